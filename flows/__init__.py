@@ -1,0 +1,20 @@
+"""Signal fields sampled at many points at once: values and spatial gradients of flow speed,
+pressure, vorticity and odor."""
+
+from flows.base import QUANTITIES, Bounds, Field, FieldKernel, Flow, MissingQuantityError, Sample
+from flows.laminar_plume import LaminarPlume
+from flows.traveling_wave import TravelingWave
+from flows.uniform import UniformFlow
+
+__all__ = [
+    "QUANTITIES",
+    "Bounds",
+    "Field",
+    "FieldKernel",
+    "Flow",
+    "LaminarPlume",
+    "MissingQuantityError",
+    "Sample",
+    "TravelingWave",
+    "UniformFlow",
+]

@@ -1,0 +1,236 @@
+"""The one interface every signal field implements, and its compiled form.
+
+A field provides, for any of its quantities, the value and the spatial gradient at many points at
+once. Each field is backed by a compiled scalar function ``sample(params, data, x, y, t, q) ->
+(g, dg/dx, dg/dy)``; the Python methods here, the batched evaluator and the RL environments all call
+that same function, so they cannot disagree about the physics.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numba as nb
+import numpy as np
+
+from trailtrack.validation import ParameterError, finite, finite_array
+
+QUANTITIES: tuple[str, ...] = ("speed", "pressure", "vorticity", "odor")
+"""Sensed scalars: flow speed |u|, pressure p, vorticity magnitude |omega|, odor concentration c."""
+
+QUANTITY_ID: dict[str, int] = {name: i for i, name in enumerate(QUANTITIES)}
+
+
+class MissingQuantityError(ParameterError):
+    """A field was asked for a quantity it does not carry."""
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """An axis-aligned rectangle ``[xmin, xmax] x [ymin, ymax]`` (the flow domain)."""
+
+    xmin: float
+    xmax: float
+    ymin: float
+    ymax: float
+
+    def __post_init__(self) -> None:
+        for name in ("xmin", "xmax", "ymin", "ymax"):
+            finite(f"bounds.{name}", getattr(self, name))
+        if not (self.xmin < self.xmax and self.ymin < self.ymax):
+            raise ParameterError(
+                f"bounds must satisfy xmin < xmax and ymin < ymax (got {self.as_tuple()})"
+            )
+
+    def as_tuple(self) -> tuple[float, float, float, float]:
+        return (self.xmin, self.xmax, self.ymin, self.ymax)
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        """Boolean mask of the points (N x 2) inside the rectangle."""
+        x, y = points[:, 0], points[:, 1]
+        return (x >= self.xmin) & (x <= self.xmax) & (y >= self.ymin) & (y <= self.ymax)
+
+
+class Sample(NamedTuple):
+    """A quantity at N points: ``value`` (N,) and spatial ``gradient`` (N, 2)."""
+
+    value: np.ndarray
+    gradient: np.ndarray
+
+
+class Flow(NamedTuple):
+    """The flow at N points: ``velocity`` (N, 2) and signed vorticity (N,)."""
+
+    velocity: np.ndarray
+    vorticity: np.ndarray
+
+
+class FieldKernel(NamedTuple):
+    """What compiled code needs to evaluate a field.
+
+    ``sample(params, data, x, y, t, q) -> (g, gx, gy)`` and ``flow(params, data, x, y, t) ->
+    (u, v, omega)`` are numba-compiled scalar functions; ``params`` is a float64 array and ``data``
+    a tuple of arrays (gridded or particle data), both passed back unchanged.
+    """
+
+    sample: Any
+    flow: Any
+    params: np.ndarray
+    data: tuple
+
+
+@nb.njit(cache=True)
+def no_flow(params, data, x, y, t):
+    """The ``flow`` function of fields that carry no velocity."""
+    return np.nan, np.nan, np.nan
+
+
+class Field(ABC):
+    """A signal field: values and spatial gradients of its quantities, sampled in batches.
+
+    Subclasses set ``quantities`` (which of :data:`QUANTITIES` they carry) and ``has_flow``, pass
+    their compiled kernel, source and domain to ``__init__`` (the domain defaults to the reference
+    CFD box around the source), and give their wavelength, period and parameters.
+    """
+
+    name: str = "field"
+    quantities: tuple[str, ...] = ()
+    has_flow: bool = False
+
+    def __init__(
+        self, kernel: FieldKernel, source: tuple[float, float], bounds: Bounds | None
+    ) -> None:
+        self._kernel = kernel
+        self._source = (finite("source x", source[0]), finite("source y", source[1]))
+        self._bounds = bounds or default_bounds(self._source)
+
+    @property
+    @abstractmethod
+    def wavelength(self) -> float:
+        """Characteristic wavelength ``lambda`` of the signal (length units of L)."""
+
+    @property
+    @abstractmethod
+    def period(self) -> float:
+        """Characteristic period ``T`` (time units of L/U)."""
+
+    @property
+    def source(self) -> tuple[float, float]:
+        """Position of the source's trailing edge, the swimmers' goal."""
+        return self._source
+
+    @property
+    def bounds(self) -> Bounds:
+        """The flow domain; a swimmer that leaves it has failed."""
+        return self._bounds
+
+    @property
+    def kernel(self) -> FieldKernel:
+        """The compiled form used by every sampler."""
+        return self._kernel
+
+    @property
+    def time_span(self) -> tuple[float, float] | None:
+        """Times over which the field is defined, or None when it is defined for all times."""
+        return None
+
+    @abstractmethod
+    def parameters(self) -> dict[str, Any]:
+        """Every parameter that defines the field, for the records of results."""
+
+    def describe(self) -> dict[str, Any]:
+        """Name, parameters and geometry, JSON-ready."""
+        return {
+            "name": self.name,
+            "parameters": self.parameters(),
+            "quantities": list(self.quantities),
+            "wavelength": self.wavelength,
+            "period": self.period,
+            "source": list(self.source),
+            "bounds": list(self.bounds.as_tuple()),
+        }
+
+    def quantity_id(self, quantity: str) -> int:
+        """The integer code of ``quantity``, with a clear error if this field lacks it."""
+        if quantity not in QUANTITY_ID:
+            raise ParameterError(
+                f"unknown quantity {quantity!r}; choose one of: {', '.join(QUANTITIES)}"
+            )
+        if quantity not in self.quantities:
+            raise MissingQuantityError(
+                f"{type(self).__name__} has no {quantity!r} signal; it provides: "
+                f"{', '.join(self.quantities)}"
+            )
+        return QUANTITY_ID[quantity]
+
+    def sample(self, quantity: str, points: np.ndarray, t: float | np.ndarray) -> Sample:
+        """Value and spatial gradient of ``quantity`` at ``points`` (N x 2) and time(s) ``t``."""
+        q = self.quantity_id(quantity)
+        x, y, times = _points_and_times(points, t)
+        k = self.kernel
+        value, gradient = _sample_points(k.sample, k.params, k.data, x, y, times, q)
+        return Sample(value, gradient)
+
+    def flow(self, points: np.ndarray, t: float | np.ndarray) -> Flow:
+        """Velocity and signed vorticity at ``points`` (N x 2) and time(s) ``t``."""
+        if not self.has_flow:
+            raise MissingQuantityError(f"{type(self).__name__} carries no velocity field")
+        x, y, times = _points_and_times(points, t)
+        k = self.kernel
+        velocity, vorticity = _flow_points(k.flow, k.params, k.data, x, y, times)
+        return Flow(velocity, vorticity)
+
+
+def _points_and_times(points: np.ndarray, t: float | np.ndarray):
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 2:
+        raise ParameterError(f"points must be an N x 2 array of (x, y) (got shape {points.shape})")
+    points = finite_array("points", points)
+    times = np.asarray(t, dtype=np.float64)
+    if times.ndim == 0:
+        times = np.full(points.shape[0], float(times))
+    elif times.shape != (points.shape[0],):
+        raise ParameterError(
+            f"t must be a scalar or one time per point, shape ({points.shape[0]},) "
+            f"(got shape {times.shape})"
+        )
+    times = finite_array("t", times)
+    return np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), times
+
+
+@nb.njit(parallel=True, cache=True)
+def _sample_points(sample, params, data, x, y, t, q):
+    n = x.size
+    value = np.empty(n)
+    gradient = np.empty((n, 2))
+    for i in nb.prange(n):
+        g, gx, gy = sample(params, data, x[i], y[i], t[i], q)
+        value[i] = g
+        gradient[i, 0] = gx
+        gradient[i, 1] = gy
+    return value, gradient
+
+
+@nb.njit(parallel=True, cache=True)
+def _flow_points(flow, params, data, x, y, t):
+    n = x.size
+    velocity = np.empty((n, 2))
+    vorticity = np.empty(n)
+    for i in nb.prange(n):
+        u, v, w = flow(params, data, x[i], y[i], t[i])
+        velocity[i, 0] = u
+        velocity[i, 1] = v
+        vorticity[i] = w
+    return velocity, vorticity
+
+
+def default_bounds(source: tuple[float, float]) -> Bounds:
+    """The reference CFD domain ``[-24, 8] x [-8, 8]`` (SPEC section 1), placed at ``source``."""
+    sx, sy = source
+    return Bounds(sx - 24.0, sx + 8.0, sy - 8.0, sy + 8.0)
+
+
+EMPTY_DATA: tuple = (np.zeros(1),)
+"""The ``data`` of analytic fields, which need none (numba wants a concrete tuple type)."""

@@ -1,0 +1,89 @@
+"""The steady laminar odor plume: a point source in a uniform stream (SPEC section 2).
+
+``c(x, y) = R / (2 pi D) exp(-U dx / (2 D)) K0(U r / (2 D))`` with ``dx = x - x*`` and
+``r = |x - x*|``, the flow running toward -x. Far downstream ``exp(-U dx / 2D)`` overflows while
+``K0`` underflows; writing ``K0(z) = k0e(z) exp(-z)`` (scipy's exponentially scaled Bessel
+functions) combines them into ``exp(-U (dx + r) / 2D)``, whose exponent is never positive.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import warnings
+
+import numba as nb
+import numpy as np
+from numba.extending import get_cython_function_address
+
+from flows.base import EMPTY_DATA, Bounds, Field, FieldKernel, no_flow
+from trailtrack.validation import positive
+
+_unary_double = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_double)
+_k0e = _unary_double(get_cython_function_address("scipy.special.cython_special", "k0e"))
+_k1e = _unary_double(get_cython_function_address("scipy.special.cython_special", "k1e"))
+
+# Compiled code that calls these through ctypes cannot be cached on disk; numba says so once per
+# function. It only costs a recompilation per process, so the warning is silenced.
+warnings.filterwarnings("ignore", message="Cannot cache compiled function", category=nb.NumbaWarning)
+
+_MIN_RADIUS = 1e-12
+"""Distance below which the source's logarithmic singularity is clamped."""
+
+
+@nb.njit
+def _sample(params, data, x, y, t, q):
+    rate, speed, diffusivity, sx, sy = params[0], params[1], params[2], params[3], params[4]
+    k = speed / (2.0 * diffusivity)
+    dx = x - sx
+    dy = y - sy
+    r = max(math.sqrt(dx * dx + dy * dy), _MIN_RADIUS)
+    scale = rate / (2.0 * math.pi * diffusivity) * math.exp(-k * (dx + r))
+    k0 = _k0e(k * r)
+    k1 = _k1e(k * r)
+    # d/dx [exp(-k dx) K0(k r)] = -k exp(-k dx) (K0 + K1 dx / r); d/dy = -k exp(-k dx) K1 dy / r
+    return scale * k0, -k * scale * (k0 + k1 * dx / r), -k * scale * k1 * dy / r
+
+
+class LaminarPlume(Field):
+    """Steady odor plume of a point source of rate ``R`` in a stream ``U`` with diffusivity ``D``.
+
+    Only ``odor`` is defined. The field is steady and has no wave, so its length scale is the body
+    length L = 1 and its period the convective time L / U.
+    """
+
+    name = "laminar-plume"
+    quantities = ("odor",)
+
+    def __init__(
+        self,
+        release_rate: float = 0.25,
+        free_stream: float = 1.0,
+        diffusivity: float = 0.1,
+        source: tuple[float, float] = (0.0, 0.0),
+        bounds: Bounds | None = None,
+    ) -> None:
+        self.release_rate = positive("release rate R", release_rate)
+        self.free_stream = positive("free-stream speed U", free_stream)
+        self.diffusivity = positive("diffusivity D", diffusivity)
+        params = np.array([self.release_rate, self.free_stream, self.diffusivity, *source],
+                          dtype=np.float64)
+        super().__init__(FieldKernel(_sample, no_flow, params, EMPTY_DATA), source, bounds)
+        self._kernel.params[3:5] = self._source
+
+    @property
+    def wavelength(self) -> float:
+        return 1.0
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.free_stream
+
+    @property
+    def peclet(self) -> float:
+        """Peclet number ``U L / D``."""
+        return self.free_stream / self.diffusivity
+
+    def parameters(self) -> dict:
+        return {"release_rate": self.release_rate, "free_stream": self.free_stream,
+                "diffusivity": self.diffusivity}

@@ -1,0 +1,57 @@
+"""The 1D traveling wave of the stability analysis (SPEC sections 2 and 6), embedded in 2D."""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from flows.base import EMPTY_DATA, QUANTITIES, Bounds, Field, FieldKernel, no_flow
+from trailtrack.validation import positive
+
+
+@nb.njit(cache=True)
+def _sample(params, data, x, y, t, q):
+    amplitude, wavelength, frequency = params[0], params[1], params[2]
+    k = 2.0 * math.pi / wavelength
+    phase = k * (x + wavelength * frequency * t)
+    return amplitude * math.cos(phase), -amplitude * k * math.sin(phase), 0.0
+
+
+class TravelingWave(Field):
+    """``g = A cos(2 pi (x + lambda f t) / lambda)``, uniform in y, moving toward -x at ``lambda f``.
+
+    Every quantity name maps to the same signal ``g``. The wave has no body: its virtual source
+    (trailing edge) sits at ``source`` (x = 0 by default) and its domain is the reference CFD box
+    around it, so the evaluation protocol's geometry applies unchanged.
+    """
+
+    name = "traveling-wave"
+    quantities = QUANTITIES
+
+    def __init__(
+        self,
+        amplitude: float = 1.0,
+        wavelength: float = 1.0,
+        frequency: float = 1.0,
+        source: tuple[float, float] = (0.0, 0.0),
+        bounds: Bounds | None = None,
+    ) -> None:
+        self.amplitude = positive("amplitude A", amplitude)
+        self._wavelength = positive("wavelength lambda", wavelength)
+        self.frequency = positive("frequency f", frequency)
+        params = np.array([self.amplitude, self._wavelength, self.frequency])
+        super().__init__(FieldKernel(_sample, no_flow, params, EMPTY_DATA), source, bounds)
+
+    @property
+    def wavelength(self) -> float:
+        return self._wavelength
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.frequency
+
+    def parameters(self) -> dict:
+        return {"amplitude": self.amplitude, "wavelength": self._wavelength,
+                "frequency": self.frequency}

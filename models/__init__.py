@@ -1,0 +1,1 @@
+"""MJCF models of the swimmers (unicycle, three-link fish); filled by a later issue."""

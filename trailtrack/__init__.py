@@ -1,0 +1,1 @@
+"""trailtrack: blind swimmers that follow hydrodynamic trails to their source."""
