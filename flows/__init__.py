@@ -4,6 +4,7 @@ pressure, vorticity and odor."""
 from flows.base import QUANTITIES, Bounds, Field, FieldKernel, Flow, MissingQuantityError, Sample
 from flows.laminar_plume import LaminarPlume
 from flows.traveling_wave import TravelingWave
+from flows.turbulent_plume import TurbulentPlume
 from flows.uniform import UniformFlow
 
 __all__ = [
@@ -16,5 +17,6 @@ __all__ = [
     "MissingQuantityError",
     "Sample",
     "TravelingWave",
+    "TurbulentPlume",
     "UniformFlow",
 ]

@@ -25,7 +25,9 @@ _k1e = _unary_double(get_cython_function_address("scipy.special.cython_special",
 
 # Compiled code that calls these through ctypes cannot be cached on disk; numba says so once per
 # function. It only costs a recompilation per process, so the warning is silenced.
-warnings.filterwarnings("ignore", message="Cannot cache compiled function", category=nb.NumbaWarning)
+warnings.filterwarnings(
+    "ignore", message="Cannot cache compiled function", category=nb.NumbaWarning
+)
 
 _MIN_RADIUS = 1e-12
 """Distance below which the source's logarithmic singularity is clamped."""

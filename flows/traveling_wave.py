@@ -11,7 +11,7 @@ from flows.base import EMPTY_DATA, QUANTITIES, Bounds, Field, FieldKernel, no_fl
 from trailtrack.validation import positive
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _sample(params, data, x, y, t, q):
     amplitude, wavelength, frequency = params[0], params[1], params[2]
     k = 2.0 * math.pi / wavelength
@@ -20,11 +20,11 @@ def _sample(params, data, x, y, t, q):
 
 
 class TravelingWave(Field):
-    """``g = A cos(2 pi (x + lambda f t) / lambda)``, uniform in y, moving toward -x at ``lambda f``.
+    """``g = A cos(2 pi (x + lambda f t) / lambda)``, uniform in y, moving toward -x.
 
-    Every quantity name maps to the same signal ``g``. The wave has no body: its virtual source
-    (trailing edge) sits at ``source`` (x = 0 by default) and its domain is the reference CFD box
-    around it, so the evaluation protocol's geometry applies unchanged.
+    The wave travels at speed ``lambda f``; every quantity name maps to the same signal ``g``.
+    It has no body: its virtual source (trailing edge) sits at ``source`` (x = 0 by default) and
+    its domain is the reference CFD box around it, so the evaluation protocol applies unchanged.
     """
 
     name = "traveling-wave"

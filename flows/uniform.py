@@ -1,4 +1,4 @@
-"""Uniform flow with no signal: the null case, in which a gradient-following swimmer goes straight."""
+"""Uniform flow with no signal: the null case, where a gradient-following swimmer goes straight."""
 
 from __future__ import annotations
 

@@ -1,0 +1,20 @@
+"""Swimmers and what they carry: the batched kinematic unicycle, body sensors and controllers."""
+
+from swimmer.agent import STRATEGIES, Swimmer, make_swimmer
+from swimmer.controllers import Braitenberg, Controller, Proportional, TemporalDifference
+from swimmer.sensors import READINGS, Sensor
+from swimmer.unicycle import arc_step, arc_steps
+
+__all__ = [
+    "READINGS",
+    "STRATEGIES",
+    "Braitenberg",
+    "Controller",
+    "Proportional",
+    "Sensor",
+    "Swimmer",
+    "TemporalDifference",
+    "arc_step",
+    "arc_steps",
+    "make_swimmer",
+]

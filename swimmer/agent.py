@@ -1,0 +1,72 @@
+"""A swimmer: the unicycle body, the sensors it carries and the controller that steers it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from swimmer.controllers import Braitenberg, Controller, Proportional, TemporalDifference
+from swimmer.sensors import Sensor
+from trailtrack.validation import ParameterError, choice, positive
+
+STRATEGIES: tuple[str, ...] = (
+    "excitatory",
+    "inhibitory",
+    "temporal-difference",
+    "temporal-difference-inverse",
+    "proportional",
+)
+
+
+@dataclass(frozen=True)
+class Swimmer:
+    """A kinematic unicycle of constant ``speed`` V whose sensors feed its controller."""
+
+    controller: Controller
+    sensors: tuple[Sensor, ...]
+    speed: float = 0.25
+
+    def __post_init__(self) -> None:
+        positive("swimming speed V", self.speed)
+        if not isinstance(self.controller, Controller):
+            raise ParameterError(
+                "controller must be callable on (N, n_inputs) readings and have n_inputs and omega"
+            )
+        if len(self.sensors) != self.controller.n_inputs:
+            raise ParameterError(
+                f"the controller takes {self.controller.n_inputs} sensor readings but the swimmer "
+                f"carries {len(self.sensors)} sensors"
+            )
+
+    @property
+    def omega(self) -> float:
+        """Maximum turn rate ``Omega``."""
+        return self.controller.omega
+
+    @property
+    def turning_radius(self) -> float:
+        """Dimensionless minimum turning radius ``V / (Omega L)``."""
+        return self.speed / self.omega
+
+
+def make_swimmer(
+    strategy: str,
+    sensor: Sensor,
+    omega: float = 3.0,
+    speed: float = 0.25,
+    tau: float = 0.5,
+    gain: float = 1.0,
+) -> Swimmer:
+    """The swimmer of a named strategy (see :data:`STRATEGIES`) built around one sensor.
+
+    The temporal-difference rules read ``sensor`` twice: now and ``tau`` later than its own delay.
+    """
+    choice("strategy", strategy, STRATEGIES)
+    if strategy in ("excitatory", "inhibitory"):
+        controller = Braitenberg(omega, excitatory=strategy == "excitatory")
+        return Swimmer(controller, (sensor,), speed)
+    if strategy == "proportional":
+        return Swimmer(Proportional(omega, gain), (sensor,), speed)
+    positive("temporal-difference delay tau", tau)
+    earlier = replace(sensor, delay=sensor.delay + tau)
+    controller = TemporalDifference(omega, inverse=strategy.endswith("inverse"))
+    return Swimmer(controller, (sensor, earlier), speed)

@@ -1,0 +1,123 @@
+"""Controllers: maps from sensor readings to turn rates (SPEC section 4).
+
+A controller is any callable that takes the readings of its sensors, an ``(N, n_inputs)`` array,
+and returns ``N`` turn rates in ``[-omega, omega]``. The rules here also carry a compiled form
+(``code``, ``params``) that the batched evaluator runs inside its kernel; a controller without one
+(a trained policy, say) is called from Python once per decision step instead.
+
+Controllers are memoryless: the temporal-difference rule compares the same sensor read now and
+``tau`` ago, which are two sensor channels, the second delayed (see :mod:`swimmer.sensors`).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numba as nb
+import numpy as np
+
+from trailtrack.validation import ParameterError, positive
+
+BRAITENBERG, TEMPORAL_DIFFERENCE, PROPORTIONAL = 0, 1, 2
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Readings ``(N, n_inputs)`` -> turn rates ``(N,)`` bounded by ``omega``."""
+
+    n_inputs: int
+    omega: float
+
+    def __call__(self, readings: np.ndarray) -> np.ndarray: ...
+
+
+@nb.njit(cache=True)
+def _sign(value):
+    return (value > 0.0) - (value < 0.0)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def control(code, params, readings):
+    """The compiled rules; ``params = (omega, sign or gain)``."""
+    omega, k = params[0], params[1]
+    if code == BRAITENBERG:
+        return k * omega * _sign(readings[0])
+    if code == TEMPORAL_DIFFERENCE:
+        return k * omega * _sign(readings[0] - readings[1])
+    return min(max(k * readings[0], -omega), omega)
+
+
+@nb.njit(cache=True)
+def _control_many(code, params, readings):
+    out = np.empty(readings.shape[0])
+    for i in range(readings.shape[0]):
+        out[i] = control(code, params, readings[i])
+    return out
+
+
+class CompiledRule:
+    """A rule with a compiled form; calling it from Python runs the same compiled code."""
+
+    name: str
+    n_inputs: int
+    code: int
+
+    def __init__(self, omega: float, k: float) -> None:
+        self.omega = positive("turn rate Omega", omega)
+        self.params = np.array([self.omega, k], dtype=np.float64)
+
+    def __call__(self, readings: np.ndarray) -> np.ndarray:
+        readings = np.asarray(readings, dtype=np.float64)
+        if readings.ndim != 2 or readings.shape[1] != self.n_inputs:
+            raise ParameterError(
+                f"{self.name} takes readings of shape (N, {self.n_inputs}) "
+                f"(got {readings.shape})"
+            )
+        return _control_many(self.code, self.params, readings)
+
+    def describe(self) -> dict:
+        return {"name": self.name, "omega": self.omega}
+
+
+class Braitenberg(CompiledRule):
+    """``a = +Omega sgn(s)`` (excitatory: turn toward the stronger signal) or ``-Omega sgn(s)``."""
+
+    n_inputs = 1
+    code = BRAITENBERG
+
+    def __init__(self, omega: float, excitatory: bool = True) -> None:
+        super().__init__(omega, 1.0 if excitatory else -1.0)
+        self.excitatory = excitatory
+        self.name = "excitatory" if excitatory else "inhibitory"
+
+
+class TemporalDifference(CompiledRule):
+    """``a = +-Omega sgn(s(t) - s(t - tau))`` on readings ``(s(t), s(t - tau))``."""
+
+    n_inputs = 2
+    code = TEMPORAL_DIFFERENCE
+
+    def __init__(self, omega: float, inverse: bool = False) -> None:
+        super().__init__(omega, -1.0 if inverse else 1.0)
+        self.inverse = inverse
+        self.name = "temporal-difference-inverse" if inverse else "temporal-difference"
+
+
+class Proportional(CompiledRule):
+    """``a = clip(K s, -Omega, Omega)``: turn in proportion to the reading."""
+
+    n_inputs = 1
+    code = PROPORTIONAL
+    name = "proportional"
+
+    def __init__(self, omega: float, gain: float) -> None:
+        gain = float(gain)
+        if not np.isfinite(gain) or gain == 0.0:
+            raise ParameterError(
+                f"proportional gain K must be a finite non-zero number (got {gain})"
+            )
+        super().__init__(omega, gain)
+        self.gain = gain
+
+    def describe(self) -> dict:
+        return {**super().describe(), "gain": self.gain}

@@ -1,0 +1,130 @@
+"""Body-mounted sensors (SPEC section 3): where they sit, what they read, how they are impaired.
+
+A sensor at offset ``l`` along the body (``l > 0`` ahead of the centre, ``l < 0`` behind) reads a
+quantity ``g`` as its transverse gradient ``n . grad g``, its longitudinal gradient
+``t . grad g`` or its raw value, with ``t = (cos theta, sin theta)`` the heading and ``n`` the left
+normal. Impairments, in the order a real sensor suffers them: additive Gaussian noise, a detection
+threshold ``s_min`` below which the reading is 0, and a delay ``tau`` (the controller sees the
+reading taken ``tau`` ago, and nothing before the first ``tau``).
+
+Noise comes from a counter-based generator keyed by (seed, trial, step, channel), so a trial's
+noise is the same whatever else runs beside it, in whatever order, on however many threads.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+from flows.base import QUANTITIES
+from trailtrack.validation import ParameterError, choice, finite, non_negative
+
+READINGS: tuple[str, ...] = ("transverse", "longitudinal", "raw")
+TRANSVERSE, LONGITUDINAL, RAW = 0, 1, 2
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """One sensing channel: a quantity read at a body offset, with its impairments.
+
+    Attributes:
+        quantity: one of ``speed``, ``pressure``, ``vorticity``, ``odor``.
+        reading: ``transverse`` (n . grad g), ``longitudinal`` (t . grad g) or ``raw`` (g).
+        offset: position ``l`` along the body axis from the centre, in units of L.
+        threshold: detection threshold ``s_min``; readings with ``|s| < s_min`` are 0.
+        noise: standard deviation of additive Gaussian noise.
+        delay: time ``tau`` between taking a reading and the controller seeing it.
+    """
+
+    quantity: str = "speed"
+    reading: str = "transverse"
+    offset: float = 0.0
+    threshold: float = 0.0
+    noise: float = 0.0
+    delay: float = 0.0
+
+    def __post_init__(self) -> None:
+        choice("sensor quantity", self.quantity, QUANTITIES)
+        choice("sensor reading", self.reading, READINGS)
+        finite("sensor offset", self.offset)
+        non_negative("sensor threshold s_min", self.threshold)
+        non_negative("sensor noise", self.noise)
+        non_negative("sensor delay tau", self.delay)
+
+    def delay_steps(self, dt: float) -> int:
+        """The delay as a whole number of decision steps ``dt``."""
+        steps = round(self.delay / dt)
+        if abs(steps * dt - self.delay) > 1e-9 * max(1.0, self.delay):
+            raise ParameterError(
+                f"sensor delay tau must be a whole number of decision steps dt = {dt:g} "
+                f"(got {self.delay:g}; nearest allowed: {steps * dt:g})"
+            )
+        return steps
+
+
+@dataclass(frozen=True)
+class SensorTable:
+    """Several sensors as the flat arrays compiled code reads."""
+
+    offset: np.ndarray
+    quantity: np.ndarray
+    reading: np.ndarray
+    threshold: np.ndarray
+    noise: np.ndarray
+    delay_steps: np.ndarray
+
+    @classmethod
+    def build(cls, sensors: tuple[Sensor, ...], quantity_ids: list[int], dt: float) -> SensorTable:
+        return cls(
+            offset=np.array([s.offset for s in sensors], dtype=np.float64),
+            quantity=np.array(quantity_ids, dtype=np.int64),
+            reading=np.array([READINGS.index(s.reading) for s in sensors], dtype=np.int64),
+            threshold=np.array([s.threshold for s in sensors], dtype=np.float64),
+            noise=np.array([s.noise for s in sensors], dtype=np.float64),
+            delay_steps=np.array([s.delay_steps(dt) for s in sensors], dtype=np.int64),
+        )
+
+
+@nb.njit(cache=True, error_model="numpy")
+def sense(sample, params, data, x, y, cos_theta, sin_theta, t, offset, quantity, reading):
+    """The instantaneous, unimpaired reading of one sensor on an agent at ``(x, y)`` heading
+    ``(cos theta, sin theta)``."""
+    g, gx, gy = sample(params, data, x + offset * cos_theta, y + offset * sin_theta, t, quantity)
+    if reading == TRANSVERSE:
+        return -sin_theta * gx + cos_theta * gy
+    if reading == LONGITUDINAL:
+        return cos_theta * gx + sin_theta * gy
+    return g
+
+
+@nb.njit(cache=True)
+def _splitmix64(z):
+    z = z + np.uint64(0x9E3779B97F4A7C15)
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+@nb.njit(cache=True)
+def gaussian(seed, trial, step, channel):
+    """A standard normal deviate determined by ``(seed, trial, step, channel)`` (Box-Muller)."""
+    key = _splitmix64(np.uint64(seed))
+    key = _splitmix64(key ^ np.uint64(trial))
+    key = _splitmix64(key ^ np.uint64(step))
+    key = _splitmix64(key ^ np.uint64(channel))
+    u1 = (float(key >> np.uint64(11)) + 0.5) * (1.0 / 9007199254740992.0)
+    u2 = float(_splitmix64(key) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def impair(value, threshold, noise, seed, trial, step, channel):
+    """Add the channel's noise, then apply its detection threshold."""
+    if noise > 0.0:
+        value += noise * gaussian(seed, trial, step, channel)
+    if abs(value) < threshold:
+        return 0.0
+    return value

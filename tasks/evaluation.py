@@ -1,0 +1,502 @@
+"""The batched evaluation rollout: every trial advanced together until it succeeds or fails.
+
+One decision step of one agent is: read the sensors at the current state and time, let the
+controller choose a turn rate (clipped to ``[-Omega, Omega]``), move along the exact arc for
+``dt``, then stop if the agent left the flow domain (failure) or crossed the source's trailing edge
+streamwise (success). Rules with a compiled form run entirely inside one numba kernel, each agent's
+whole trajectory in registers; any other controller (a trained policy) runs from Python once per
+step over all active agents. Both paths call the same compiled sensing and stepping functions.
+
+Along successful trajectories the flow agreement ``1/((t_f - t_0) Omega^2) int a omega dt`` and
+the thrust parameter ``1/((t_f - t_0) V^2) int (dy/dt - v)^2 dt`` (SPEC section 5) are summed at the
+start of each decision step, for fields that carry a velocity field.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+
+import numba as nb
+import numpy as np
+from tqdm.auto import tqdm
+
+from flows.base import Field
+from swimmer.agent import Swimmer
+from swimmer.controllers import CompiledRule, control
+from swimmer.sensors import SensorTable, impair, sense
+from swimmer.unicycle import arc_chord, arc_move, wrap_angle
+from tasks.protocol import Trials
+from trailtrack.validation import ParameterError, positive
+
+RUNNING, SUCCESS, LEFT_DOMAIN, TIMEOUT, INVALID = -1, 0, 1, 2, 3
+OUTCOMES: tuple[str, ...] = ("success", "left-domain", "timeout")
+
+DEFAULT_DT = 0.05
+"""Decision step, in periods T."""
+DEFAULT_TIME_LIMIT = 200.0
+"""Time limit of a trial, in periods T."""
+
+
+@nb.njit(cache=True, error_model="numpy")
+def advance(x, y, theta, cos_theta, sin_theta, turn_rate, dt, chord, cos_half, sin_half,
+            goal_x, xmin, xmax, ymin, ymax):
+    """One decision step of one agent along its arc (see :func:`swimmer.unicycle.arc_chord`).
+
+    Returns the new ``(x, y, theta, cos theta, sin theta)``, the status (``RUNNING``, ``SUCCESS``
+    or ``LEFT_DOMAIN``) and the fraction of the step at which the agent crossed the goal line
+    ``x = goal_x``.
+    """
+    x_new, y_new, theta_new, cos_new, sin_new = arc_move(
+        x, y, theta, cos_theta, sin_theta, turn_rate, dt, chord, cos_half, sin_half
+    )
+    status, fraction = RUNNING, 1.0
+    if not (xmin <= x_new <= xmax and ymin <= y_new <= ymax):
+        status = LEFT_DOMAIN
+    elif x_new >= goal_x:
+        status = SUCCESS
+        fraction = (goal_x - x) / (x_new - x) if x_new > x else 1.0
+    return x_new, y_new, theta_new, cos_new, sin_new, status, fraction
+
+
+@nb.njit(cache=True)
+def clip_turn(turn_rate, omega):
+    """The turn rate limited to ``[-Omega, Omega]``."""
+    return min(max(turn_rate, -omega), omega)
+
+
+@nb.njit(cache=True)
+def flow_terms(flow, params, data, x, y, sin_theta, t, turn_rate, speed):
+    """Integrands of the flow agreement (``a omega``) and thrust (``(dy/dt - v)^2``) parameters."""
+    _, v, vorticity = flow(params, data, x, y, t)
+    slip = speed * sin_theta - v
+    return turn_rate * vorticity, slip * slip
+
+
+@nb.njit(parallel=True, cache=True, error_model="numpy")
+def _rollout_compiled(
+    sample, flow, has_flow, params, data,
+    x0, y0, heading0, t0, trial_id,
+    s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
+    code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
+):  # fmt: skip
+    n, channels = x0.size, s_offset.size
+    depth = s_delay.max() + 1
+    outcome = np.full(n, TIMEOUT, np.int8)
+    steps = np.zeros(n, np.int64)
+    elapsed, x_end, y_end = np.empty(n), np.empty(n), np.empty(n)
+    agreement, thrust = np.zeros(n), np.zeros(n)
+    for i in nb.prange(n):
+        history = np.zeros((depth, channels))
+        readings = np.empty(channels)
+        x, y, theta, t = x0[i], y0[i], wrap_angle(heading0[i]), t0[i]
+        y_prev, fraction = y, 1.0
+        status, k, slot = RUNNING, 0, 0
+        agree, push = 0.0, 0.0
+        a_chord, chord, cos_half, sin_half = np.nan, 0.0, 1.0, 0.0
+        cos_theta, sin_theta = math.cos(theta), math.sin(theta)
+        while k < max_steps:
+            valid = True
+            for c in range(channels):
+                s = sense(sample, params, data, x, y, cos_theta, sin_theta, t, s_offset[c],
+                          s_quantity[c], s_reading[c])
+                valid = valid and math.isfinite(s)
+                s = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
+                if depth == 1:
+                    readings[c] = s
+                    continue
+                history[slot, c] = s
+                d = s_delay[c]
+                past = slot - d if slot >= d else slot - d + depth
+                readings[c] = history[past, c] if k >= d else 0.0
+            slot = slot + 1 if slot + 1 < depth else 0
+            if not valid:
+                status = INVALID
+                break
+            a = clip_turn(control(code, control_params, readings), omega)
+            if a != a_chord:  # the arc's shape depends on the turn rate only
+                chord, cos_half, sin_half = arc_chord(a, speed, dt)
+                a_chord = a
+            if has_flow:
+                da, dp = flow_terms(flow, params, data, x, y, sin_theta, t, a, speed)
+                agree += da * dt
+                push += dp * dt
+            y_prev = y
+            x, y, theta, cos_theta, sin_theta, status, fraction = advance(
+                x, y, theta, cos_theta, sin_theta, a, dt, chord, cos_half, sin_half, goal_x,
+                xmin, xmax, ymin, ymax,
+            )
+            t += dt
+            k += 1
+            if status != RUNNING:
+                break
+        steps[i] = k
+        if status == RUNNING:
+            status = TIMEOUT
+        outcome[i] = status
+        if status == SUCCESS:
+            elapsed[i] = (k - 1 + fraction) * dt
+            y_end[i] = y_prev + fraction * (y - y_prev)
+            x_end[i] = goal_x
+        else:
+            elapsed[i] = k * dt
+            y_end[i] = y
+            x_end[i] = x
+        agreement[i] = agree
+        thrust[i] = push
+    return outcome, steps, elapsed, x_end, y_end, agreement, thrust
+
+
+@nb.njit(parallel=True, cache=True)
+def _sense_batch(sample, params, data, x, y, cos_theta, sin_theta, t, trial_id, k,
+                 s_offset, s_quantity, s_reading, s_threshold, s_noise, seed):
+    n, channels = x.size, s_offset.size
+    raw = np.empty((n, channels))
+    impaired = np.empty((n, channels))
+    for i in nb.prange(n):
+        for c in range(channels):
+            s = sense(sample, params, data, x[i], y[i], cos_theta[i], sin_theta[i], t[i],
+                      s_offset[c], s_quantity[c], s_reading[c])
+            raw[i, c] = s
+            impaired[i, c] = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
+    return raw, impaired
+
+
+@nb.njit(parallel=True, cache=True)
+def _advance_batch(flow, has_flow, params, data, x, y, theta, cos_theta, sin_theta, t,
+                   turn_rate, speed, omega, dt, goal_x, xmin, xmax, ymin, ymax):
+    n = x.size
+    x_new, y_new, theta_new = np.empty(n), np.empty(n), np.empty(n)
+    cos_new, sin_new = np.empty(n), np.empty(n)
+    status = np.empty(n, np.int8)
+    fraction, agree, push = np.empty(n), np.zeros(n), np.zeros(n)
+    for i in nb.prange(n):
+        a = clip_turn(turn_rate[i], omega)
+        if has_flow:
+            da, dp = flow_terms(flow, params, data, x[i], y[i], sin_theta[i], t[i], a, speed)
+            agree[i] = da * dt
+            push[i] = dp * dt
+        chord, cos_half, sin_half = arc_chord(a, speed, dt)
+        (x_new[i], y_new[i], theta_new[i], cos_new[i], sin_new[i], status[i],
+         fraction[i]) = advance(x[i], y[i], theta[i], cos_theta[i], sin_theta[i], a, dt, chord,
+                                cos_half, sin_half, goal_x, xmin, xmax, ymin, ymax)
+    return x_new, y_new, theta_new, cos_new, sin_new, status, fraction, agree, push
+
+
+@dataclass
+class Evaluation:
+    """Per-trial results of a rollout, with the parameters that produced them.
+
+    ``outcome`` codes index :data:`OUTCOMES`; ``arrival_time`` (``t_f - t_0``), ``terminal_y`` and
+    the flow parameters are NaN for trials that did not succeed (and the flow parameters for
+    fields without a velocity field).
+    """
+
+    trials: Trials
+    outcome: np.ndarray
+    steps: np.ndarray
+    arrival_time: np.ndarray
+    terminal_y: np.ndarray
+    final_x: np.ndarray
+    final_y: np.ndarray
+    flow_agreement: np.ndarray
+    thrust: np.ndarray
+    period: float
+    parameters: dict
+    wall_time_s: float
+
+    @property
+    def success(self) -> np.ndarray:
+        return self.outcome == SUCCESS
+
+    @property
+    def success_rate(self) -> float:
+        return float(self.success.mean())
+
+    @property
+    def agent_steps(self) -> int:
+        return int(self.steps.sum())
+
+    def summary(self) -> dict:
+        """Success rate, outcome counts, and means and histograms over successful trials."""
+        ok = self.success
+        counts = np.bincount(self.outcome, minlength=len(OUTCOMES))
+        arrival = self.arrival_time[ok] / self.period
+        terminal = self.terminal_y[ok]
+        summary = {
+            "success_rate": self.success_rate,
+            "n_trials": len(self.trials),
+            "n_success": int(counts[SUCCESS]),
+            "outcomes": {name: int(counts[i]) for i, name in enumerate(OUTCOMES)},
+            "agent_steps": self.agent_steps,
+            "arrival_time_periods": _statistics(arrival),
+            "terminal_y": _statistics(terminal),
+            "terminal_abs_y_mean": _mean(np.abs(terminal)),
+            "flow_agreement_mean": _mean(self.flow_agreement[ok]),
+            "thrust_mean": _mean(self.thrust[ok]),
+            "histograms": {
+                "terminal_y": _histogram(terminal, 32, (-1.6, 1.6)),
+                "arrival_time_periods": _histogram(arrival, 40, None),
+            },
+        }
+        return summary
+
+
+def _mean(values: np.ndarray) -> float | None:
+    values = values[np.isfinite(values)]
+    return float(values.mean()) if values.size else None
+
+
+def _statistics(values: np.ndarray) -> dict:
+    if values.size == 0:
+        return {"mean": None, "median": None, "std": None}
+    return {"mean": float(values.mean()), "median": float(np.median(values)),
+            "std": float(values.std())}
+
+
+def _histogram(values: np.ndarray, bins: int, limits: tuple[float, float] | None) -> dict:
+    if values.size == 0:
+        return {"counts": [], "edges": []}
+    if limits is None:
+        limits = (0.0, float(values.max()) or 1.0)
+    lo, hi = limits
+    counts, edges = np.histogram(np.clip(values, lo, hi), bins=bins, range=limits)
+    return {"counts": counts.tolist(), "edges": edges.tolist()}
+
+
+def evaluate(
+    field: Field,
+    swimmer: Swimmer,
+    trials: Trials,
+    *,
+    dt: float = DEFAULT_DT,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+    seed: int = 0,
+    progress: bool = True,
+    compiled: bool | None = None,
+) -> Evaluation:
+    """Roll out ``swimmer`` from every trial in ``field``.
+
+    Args:
+        dt: decision step in periods T of the field (default 0.05), in (0, 1].
+        time_limit: time limit of each trial in periods T (default 200).
+        seed: seed of the sensors' noise.
+        progress: show a progress bar.
+        compiled: run the rule inside the compiled kernel (default: whenever it has a compiled
+            form); ``False`` steps it from Python, as a trained policy is.
+    """
+    step, max_steps, table = _prepare(field, swimmer, trials, dt, time_limit)
+    if compiled is None:
+        compiled = isinstance(swimmer.controller, CompiledRule)
+    if compiled and not isinstance(swimmer.controller, CompiledRule):
+        raise ParameterError(
+            f"controller {type(swimmer.controller).__name__} has no compiled form; "
+            "use compiled=False"
+        )
+    run = _run_compiled if compiled else _run_stepwise
+    start = time.perf_counter()
+    columns = run(field, swimmer, trials, table, step, max_steps, seed, progress)
+    wall = time.perf_counter() - start
+    outcome, steps, elapsed, x_end, y_end, agreement, thrust = columns
+    _check_invalid(field, swimmer, trials, outcome, x_end, y_end, elapsed)
+    ok = outcome == SUCCESS
+    with np.errstate(invalid="ignore", divide="ignore"):
+        duration = steps * step
+        flow_ok = ok & field.has_flow
+        agreement = np.where(flow_ok, agreement / (duration * swimmer.omega**2), np.nan)
+        thrust = np.where(flow_ok, thrust / (duration * swimmer.speed**2), np.nan)
+    parameters = {
+        "field": field.describe(),
+        "swimmer": describe_swimmer(swimmer),
+        "dt_periods": dt,
+        "time_limit_periods": time_limit,
+        "seed": seed,
+        "kernel": "compiled" if compiled else "stepwise",
+    }
+    return Evaluation(
+        trials=trials,
+        outcome=outcome,
+        steps=steps,
+        arrival_time=np.where(ok, elapsed, np.nan),
+        terminal_y=np.where(ok, y_end, np.nan),
+        final_x=x_end,
+        final_y=y_end,
+        flow_agreement=agreement,
+        thrust=thrust,
+        period=field.period,
+        parameters=parameters,
+        wall_time_s=wall,
+    )
+
+
+def describe_swimmer(swimmer: Swimmer) -> dict:
+    """The swimmer's parameters, JSON-ready."""
+    controller = swimmer.controller
+    described = getattr(controller, "describe", None)
+    return {
+        "speed": swimmer.speed,
+        "omega": swimmer.omega,
+        "turning_radius": swimmer.turning_radius,
+        "controller": described() if described else {"name": type(controller).__name__},
+        "sensors": [asdict(s) for s in swimmer.sensors],
+    }
+
+
+def _check_time_span(field: Field, trials: Trials, duration: float) -> None:
+    span = field.time_span
+    if span is None:
+        return
+    first, last = float(trials.phase.min()), float(trials.phase.max()) + duration
+    if first < span[0] or last > span[1]:
+        raise ParameterError(
+            f"{type(field).__name__} is defined for t in [{span[0]:g}, {span[1]:g}] but the "
+            f"trials need [{first:g}, {last:g}]; build the field with a longer duration or "
+            "shorten the time limit"
+        )
+
+
+def _check_invalid(field, swimmer, trials, outcome, x_end, y_end, elapsed) -> None:
+    bad = np.flatnonzero(outcome == INVALID)
+    if bad.size:
+        i = bad[0]
+        quantities = ", ".join(sorted({s.quantity for s in swimmer.sensors}))
+        raise ParameterError(
+            f"{type(field).__name__} returned NaN or infinity for {quantities} in {bad.size} "
+            f"trials (first: trial {trials.trial_id[i]}, agent at x={x_end[i]:.4g}, "
+            f"y={y_end[i]:.4g}, t={trials.phase[i] + elapsed[i]:.4g}); check the field's data"
+        )
+
+
+def _geometry(field: Field) -> tuple:
+    b = field.bounds
+    return field.source[0], b.xmin, b.xmax, b.ymin, b.ymax
+
+
+def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress):
+    k = field.kernel
+    controller = swimmer.controller
+    n = len(trials)
+    chunk = max(4096, -(-n // 50))
+    parts = []
+    with tqdm(total=n, unit="trial", desc="evaluate", disable=not progress) as bar:
+        for lo in range(0, n, chunk):
+            part = trials.take(slice(lo, lo + chunk))
+            parts.append(_rollout_compiled(
+                k.sample, k.flow, field.has_flow, k.params, k.data,
+                part.x, part.y, part.heading, part.phase, part.trial_id,
+                table.offset, table.quantity, table.reading, table.threshold, table.noise,
+                table.delay_steps, controller.code, controller.params, swimmer.speed,
+                swimmer.omega, step, max_steps, *_geometry(field), seed,
+            ))  # fmt: skip
+            bar.update(len(part))
+    return tuple(np.concatenate(column) for column in zip(*parts, strict=True))
+
+
+def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress,
+                  record: list | None = None):
+    k = field.kernel
+    n, channels = len(trials), table.offset.size
+    depth = int(table.delay_steps.max()) + 1
+    x, y, t = trials.x.copy(), trials.y.copy(), trials.phase.copy()
+    theta = np.array([wrap_angle(h) for h in trials.heading])
+    cos_theta, sin_theta = np.cos(theta), np.sin(theta)
+    history = np.zeros((n, depth, channels))
+    outcome = np.full(n, TIMEOUT, np.int8)
+    steps = np.zeros(n, np.int64)
+    elapsed, x_end, y_end = np.empty(n), np.empty(n), np.empty(n)
+    agreement, thrust = np.zeros(n), np.zeros(n)
+    active = np.arange(n)
+    geometry = _geometry(field)
+    with tqdm(total=n, unit="trial", desc="evaluate", disable=not progress) as bar:
+        if record is not None:
+            record.append(np.column_stack([x, y]))
+        for step_index in range(max_steps):
+            if not active.size:
+                break
+            a_x, a_y, a_theta, a_t = x[active], y[active], theta[active], t[active]
+            a_cos, a_sin = cos_theta[active], sin_theta[active]
+            raw, impaired = _sense_batch(
+                k.sample, k.params, k.data, a_x, a_y, a_cos, a_sin, a_t, trials.trial_id[active],
+                step_index, table.offset, table.quantity, table.reading, table.threshold,
+                table.noise, seed,
+            )
+            history[active, step_index % depth] = impaired
+            delayed = history[active[:, None], (step_index - table.delay_steps) % depth,
+                              np.arange(channels)]
+            delayed[:, table.delay_steps > step_index] = 0.0
+            invalid = ~np.isfinite(raw).all(axis=1)
+            turn_rate = np.asarray(swimmer.controller(delayed), dtype=np.float64).reshape(-1)
+            if turn_rate.shape != (active.size,) or not np.isfinite(turn_rate[~invalid]).all():
+                raise ParameterError(
+                    f"the controller must return {active.size} finite turn rates "
+                    f"(got shape {turn_rate.shape})"
+                )
+            x_new, y_new, theta_new, cos_new, sin_new, status, fraction, agree, push = (
+                _advance_batch(
+                    k.flow, field.has_flow, k.params, k.data, a_x, a_y, a_theta, a_cos, a_sin,
+                    a_t, np.nan_to_num(turn_rate), swimmer.speed, swimmer.omega, step, *geometry,
+                )
+            )
+            status[invalid] = INVALID
+            x_new[invalid], y_new[invalid], theta_new[invalid] = (
+                a_x[invalid], a_y[invalid], a_theta[invalid])
+            moved = ~invalid
+            agreement[active] += np.where(moved, agree, 0.0)
+            thrust[active] += np.where(moved, push, 0.0)
+            steps[active] += moved
+            if record is not None:
+                frame = np.full((n, 2), np.nan)
+                frame[active] = np.column_stack([x_new, y_new])
+                record.append(frame)
+            done = status != RUNNING
+            finished = active[done]
+            success = status[done] == SUCCESS
+            frac = np.where(success, fraction[done], 1.0)
+            outcome[finished] = status[done]
+            elapsed[finished] = (steps[finished] - 1.0 + frac) * step
+            y_end[finished] = np.where(success, a_y[done] + frac * (y_new[done] - a_y[done]),
+                                       y_new[done])
+            x_end[finished] = np.where(success, geometry[0], x_new[done])
+            x[active], y[active], theta[active] = x_new, y_new, theta_new
+            cos_theta[active], sin_theta[active] = cos_new, sin_new
+            t[active] += step
+            active = active[~done]
+            bar.update(int(done.sum()))
+        elapsed[active] = steps[active] * step
+        x_end[active], y_end[active] = x[active], y[active]
+        bar.update(active.size)
+    return outcome, steps, elapsed, x_end, y_end, agreement, thrust
+
+
+def trajectories(
+    field: Field,
+    swimmer: Swimmer,
+    trials: Trials,
+    *,
+    dt: float = DEFAULT_DT,
+    time_limit: float = DEFAULT_TIME_LIMIT,
+    seed: int = 0,
+) -> np.ndarray:
+    """Positions of each trial at every decision step, ``(steps + 1, N, 2)``, NaN once done."""
+    step, max_steps, table = _prepare(field, swimmer, trials, dt, time_limit)
+    record: list[np.ndarray] = []
+    _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, False, record)
+    return np.stack(record)
+
+
+def _prepare(field: Field, swimmer: Swimmer, trials: Trials, dt: float, time_limit: float):
+    """Check the run's parameters; return the step (time units), step count and sensor table."""
+    positive("decision step dt", dt)
+    if dt > 1.0:
+        raise ParameterError(f"decision step dt must be at most one period T (got {dt:g} T)")
+    positive("time limit", time_limit)
+    if time_limit < dt:
+        raise ParameterError(f"time limit ({time_limit:g} T) must be at least one step dt")
+    if not len(trials):
+        raise ParameterError("there are no trials to evaluate")
+    step = dt * field.period
+    max_steps = round(time_limit / dt)
+    _check_time_span(field, trials, max_steps * step)
+    quantities = [field.quantity_id(s.quantity) for s in swimmer.sensors]
+    return step, max_steps, SensorTable.build(swimmer.sensors, quantities, step)
