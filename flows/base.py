@@ -200,7 +200,7 @@ def _points_and_times(points: np.ndarray, t: float | np.ndarray):
     return np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), times
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True)
 def _sample_points(sample, params, data, x, y, t, q):
     n = x.size
     value = np.empty(n)
@@ -213,7 +213,7 @@ def _sample_points(sample, params, data, x, y, t, q):
     return value, gradient
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True)
 def _flow_points(flow, params, data, x, y, t):
     n = x.size
     velocity = np.empty((n, 2))

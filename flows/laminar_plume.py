@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import warnings
 
 import numba as nb
 import numpy as np
@@ -22,12 +21,6 @@ from trailtrack.validation import positive
 _unary_double = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_double)
 _k0e = _unary_double(get_cython_function_address("scipy.special.cython_special", "k0e"))
 _k1e = _unary_double(get_cython_function_address("scipy.special.cython_special", "k1e"))
-
-# Compiled code that calls these through ctypes cannot be cached on disk; numba says so once per
-# function. It only costs a recompilation per process, so the warning is silenced.
-warnings.filterwarnings(
-    "ignore", message="Cannot cache compiled function", category=nb.NumbaWarning
-)
 
 _MIN_RADIUS = 1e-12
 """Distance below which the source's logarithmic singularity is clamped."""

@@ -88,7 +88,7 @@ class SensorTable:
         )
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(error_model="numpy")
 def sense(sample, params, data, x, y, cos_theta, sin_theta, t, offset, quantity, reading):
     """The instantaneous, unimpaired reading of one sensor on an agent at ``(x, y)`` heading
     ``(cos theta, sin theta)``."""

@@ -30,6 +30,9 @@ from swimmer.unicycle import arc_chord, arc_move, wrap_angle
 from tasks.protocol import Trials
 from trailtrack.validation import ParameterError, positive
 
+# Kernels that take a field's compiled functions as arguments are compiled once per process
+# (about 3 s): numba cannot cache them on disk, since the functions' types are not picklable keys.
+
 RUNNING, SUCCESS, LEFT_DOMAIN, TIMEOUT, INVALID = -1, 0, 1, 2, 3
 OUTCOMES: tuple[str, ...] = ("success", "left-domain", "timeout")
 
@@ -66,7 +69,7 @@ def clip_turn(turn_rate, omega):
     return min(max(turn_rate, -omega), omega)
 
 
-@nb.njit(cache=True)
+@nb.njit
 def flow_terms(flow, params, data, x, y, sin_theta, t, turn_rate, speed):
     """Integrands of the flow agreement (``a omega``) and thrust (``(dy/dt - v)^2``) parameters."""
     _, v, vorticity = flow(params, data, x, y, t)
@@ -74,7 +77,7 @@ def flow_terms(flow, params, data, x, y, sin_theta, t, turn_rate, speed):
     return turn_rate * vorticity, slip * slip
 
 
-@nb.njit(parallel=True, cache=True, error_model="numpy")
+@nb.njit(parallel=True, error_model="numpy")
 def _rollout_compiled(
     sample, flow, has_flow, params, data,
     x0, y0, heading0, t0, trial_id,
@@ -148,7 +151,7 @@ def _rollout_compiled(
     return outcome, steps, elapsed, x_end, y_end, agreement, thrust
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True)
 def _sense_batch(sample, params, data, x, y, cos_theta, sin_theta, t, trial_id, k,
                  s_offset, s_quantity, s_reading, s_threshold, s_noise, seed):
     n, channels = x.size, s_offset.size
@@ -163,7 +166,7 @@ def _sense_batch(sample, params, data, x, y, cos_theta, sin_theta, t, trial_id, 
     return raw, impaired
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True)
 def _advance_batch(flow, has_flow, params, data, x, y, theta, cos_theta, sin_theta, t,
                    turn_rate, speed, omega, dt, goal_x, xmin, xmax, ymin, ymax):
     n = x.size
@@ -205,6 +208,8 @@ class Evaluation:
     period: float
     parameters: dict
     wall_time_s: float
+    paths: np.ndarray | None = None
+    """Positions at every decision step, ``(steps + 1, N, 2)``, NaN once done (if recorded)."""
 
     @property
     def success(self) -> np.ndarray:
@@ -242,6 +247,18 @@ class Evaluation:
         }
         return summary
 
+    def record(self) -> dict:
+        """Everything a results file holds: headline figures, parameters and summary."""
+        return {
+            "success_rate": self.success_rate,
+            "n_trials": len(self.trials),
+            "agent_steps": self.agent_steps,
+            "wall_time_s": self.wall_time_s,
+            "agent_steps_per_s": self.agent_steps / self.wall_time_s if self.wall_time_s else None,
+            "parameters": self.parameters,
+            "summary": self.summary(),
+        }
+
 
 def _mean(values: np.ndarray) -> float | None:
     values = values[np.isfinite(values)]
@@ -275,6 +292,7 @@ def evaluate(
     seed: int = 0,
     progress: bool = True,
     compiled: bool | None = None,
+    record_paths: bool = False,
 ) -> Evaluation:
     """Roll out ``swimmer`` from every trial in ``field``.
 
@@ -284,19 +302,29 @@ def evaluate(
         seed: seed of the sensors' noise.
         progress: show a progress bar.
         compiled: run the rule inside the compiled kernel (default: whenever it has a compiled
-            form); ``False`` steps it from Python, as a trained policy is.
+            form and no paths are recorded); ``False`` steps it from Python, as a trained policy
+            is.
+        record_paths: keep every agent's position at every step (memory grows as steps x N).
     """
     step, max_steps, table = _prepare(field, swimmer, trials, dt, time_limit)
     if compiled is None:
-        compiled = isinstance(swimmer.controller, CompiledRule)
+        compiled = isinstance(swimmer.controller, CompiledRule) and not record_paths
     if compiled and not isinstance(swimmer.controller, CompiledRule):
         raise ParameterError(
             f"controller {type(swimmer.controller).__name__} has no compiled form; "
             "use compiled=False"
         )
-    run = _run_compiled if compiled else _run_stepwise
+    if compiled and record_paths:
+        raise ParameterError("paths are recorded by the stepwise rollout; use compiled=False")
     start = time.perf_counter()
-    columns = run(field, swimmer, trials, table, step, max_steps, seed, progress)
+    if compiled:
+        columns = _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress)
+        paths = None
+    else:
+        record: list[np.ndarray] | None = [] if record_paths else None
+        columns = _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress,
+                                record)
+        paths = np.stack(record) if record_paths else None
     wall = time.perf_counter() - start
     outcome, steps, elapsed, x_end, y_end, agreement, thrust = columns
     _check_invalid(field, swimmer, trials, outcome, x_end, y_end, elapsed)
@@ -327,6 +355,7 @@ def evaluate(
         period=field.period,
         parameters=parameters,
         wall_time_s=wall,
+        paths=paths,
     )
 
 
@@ -467,22 +496,6 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
         x_end[active], y_end[active] = x[active], y[active]
         bar.update(active.size)
     return outcome, steps, elapsed, x_end, y_end, agreement, thrust
-
-
-def trajectories(
-    field: Field,
-    swimmer: Swimmer,
-    trials: Trials,
-    *,
-    dt: float = DEFAULT_DT,
-    time_limit: float = DEFAULT_TIME_LIMIT,
-    seed: int = 0,
-) -> np.ndarray:
-    """Positions of each trial at every decision step, ``(steps + 1, N, 2)``, NaN once done."""
-    step, max_steps, table = _prepare(field, swimmer, trials, dt, time_limit)
-    record: list[np.ndarray] = []
-    _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, False, record)
-    return np.stack(record)
 
 
 def _prepare(field: Field, swimmer: Swimmer, trials: Trials, dt: float, time_limit: float):

@@ -1,0 +1,205 @@
+"""The ``trailtrack`` command."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import click
+import numpy as np
+
+from flows import QUANTITIES, Field, LaminarPlume, TravelingWave, TurbulentPlume, UniformFlow
+from swimmer import READINGS, STRATEGIES, Sensor, make_swimmer
+from trailtrack.validation import ParameterError
+
+FLOWS = ("traveling-wave", "laminar-plume", "turbulent-plume", "uniform")
+
+
+class _Group(click.Group):
+    """Turns a bad parameter met deep in the library into a one-line usage error."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except ParameterError as error:
+            raise click.UsageError(str(error), ctx) from None
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"],
+                                           "show_default": True})
+@click.version_option(package_name="trailtrack")
+def main() -> None:
+    """trailtrack: blind swimmers that follow hydrodynamic trails to their source.
+
+    All quantities are dimensionless: lengths in body lengths L, speeds in free-stream units U,
+    times in the field's period T (the traveling wave's 1/f; for the plumes and the uniform flow,
+    the convective time L/U).
+    """
+
+
+def _trials(ctx, param, value: str) -> int | None:
+    if value == "full":
+        return None
+    try:
+        count = int(value)
+    except ValueError:
+        raise click.BadParameter(
+            f"must be 'full' or a whole number of trials (got {value!r})"
+        ) from None
+    if count < 1:
+        raise click.BadParameter(f"must be 'full' or at least 1 (got {count})")
+    return count
+
+
+def build_field(name: str, amplitude: float, wavelength: float, frequency: float,
+                seed: int, duration: float) -> Field:
+    """The field a CLI name stands for."""
+    if name == "traveling-wave":
+        return TravelingWave(amplitude=amplitude, wavelength=wavelength, frequency=frequency)
+    if name == "laminar-plume":
+        return LaminarPlume()
+    if name == "turbulent-plume":
+        return TurbulentPlume(seed=seed, duration=duration)
+    return UniformFlow()
+
+
+@main.command()
+@click.option("--flow", type=click.Choice(FLOWS), default="traveling-wave",
+              help="Signal field to swim in.")
+@click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default=None,
+              help="Sensed quantity. [default: speed; odor in the plumes]")
+@click.option("--reading", type=click.Choice(READINGS), default=None,
+              help="What the sensor reads: gradient across (transverse) or along (longitudinal) "
+                   "the body, or the raw value. [default: transverse; raw for the "
+                   "temporal-difference strategies]")
+@click.option("--strategy", type=click.Choice(STRATEGIES), default="excitatory",
+              help="Controller: Braitenberg excitatory (+Omega sgn s) or inhibitory "
+                   "(-Omega sgn s), temporal difference (+-Omega sgn(s(t) - s(t - tau))), "
+                   "or proportional (clip(K s, -Omega, Omega)).")
+@click.option("--offset", type=float, default=-0.25,
+              help="Sensor position l along the body from its centre (negative: behind), in "
+                   "--offset-units.")
+@click.option("--offset-units", type=click.Choice(["L", "lambda"]), default="L",
+              help="Units of --offset: body lengths L or the field's wavelength lambda.")
+@click.option("--omega", type=float, default=3.0, help="Maximum turn rate Omega, in U/L.")
+@click.option("--speed", type=float, default=0.25, help="Swimming speed V, in U.")
+@click.option("--dt", type=float, default=0.05, help="Decision step, in periods T (at most 1).")
+@click.option("--time-limit", type=float, default=200.0, help="Time limit per trial, in T.")
+@click.option("--threshold", type=float, default=0.0,
+              help="Detection threshold s_min: readings with |s| < s_min read 0.")
+@click.option("--noise", type=float, default=0.0,
+              help="Standard deviation of additive Gaussian sensor noise (seeded).")
+@click.option("--delay", type=float, default=0.0,
+              help="Sense-to-response delay tau of the sensor, in T (a whole number of --dt).")
+@click.option("--tau", type=float, default=0.25,
+              help="Temporal-difference strategies: time between the compared readings, in T "
+                   "(a whole number of --dt).")
+@click.option("--gain", type=float, default=1.0, help="Proportional strategy: gain K.")
+@click.option("--trials", default="full", callback=_trials,
+              help="'full' for the 76,500-trial protocol, or a number of trials drawn from it "
+                   "at random (seeded by --seed).")
+@click.option("--seed", type=int, default=0,
+              help="Seed of every random choice: trial subset, sensor noise, turbulent plume.")
+@click.option("--amplitude", type=float, default=1.0, help="Traveling wave: amplitude A.")
+@click.option("--wavelength", type=float, default=1.0,
+              help="Traveling wave: wavelength lambda, in L.")
+@click.option("--frequency", type=float, default=1.0,
+              help="Traveling wave: frequency f, in U/L (period T = 1/f).")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Write every parameter and the results here as JSON.")
+@click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Draw a sample of trajectories over the field to this PNG.")
+@click.option("--plot-trials", type=click.IntRange(1, 500), default=40,
+              help="Number of trajectories --plot draws.")
+@click.option("--threads", type=click.IntRange(1), default=None,
+              help="Worker threads of the compiled kernel. [default: all cores]")
+@click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
+def evaluate(flow, quantity, reading, strategy, offset, offset_units, omega, speed, dt,
+             time_limit, threshold, noise, delay, tau, gain, trials, seed, amplitude,
+             wavelength, frequency, json_path, plot_path, plot_trials, threads, progress):
+    """Run the evaluation protocol (SPEC section 5) for one strategy in one field.
+
+    Starts on a 45 x 17 grid from L to about 10 L downstream of the source, 0.2 L apart, with
+    20 headings and 5 wake phases each; a trial succeeds when the swimmer reaches the source
+    streamwise within the time limit without leaving the flow domain. Prints a summary and, with
+    --json, writes success_rate, n_trials, agent_steps, wall_time_s, parameters and summary.
+    """
+    import numba
+
+    from tasks.evaluation import evaluate as run_protocol
+    from tasks.protocol import protocol_trials
+    from trailtrack.records import write_json
+
+    if threads is not None:
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    temporal = strategy.startswith("temporal-difference")
+    quantity = quantity or ("odor" if flow.endswith("plume") else "speed")
+    reading = reading or ("raw" if temporal else "transverse")
+    for name, value in (("dt", dt), ("time-limit", time_limit)):
+        if not np.isfinite(value) or value <= 0:
+            raise ParameterError(f"--{name} must be a positive number (got {value})")
+    # The turbulent plume is simulated ahead of time: the trials' phases (< T) plus the limit.
+    field = build_field(flow, amplitude, wavelength, frequency, seed, duration=time_limit + 1.0)
+    scale = field.wavelength if offset_units == "lambda" else 1.0
+    period = field.period
+    sensor = Sensor(quantity, reading, offset * scale, threshold, noise, delay * period)
+    swimmer = make_swimmer(strategy, sensor, omega=omega, speed=speed, tau=tau * period,
+                           gain=gain)
+    grid = protocol_trials(field)
+    chosen = grid if trials is None else grid.subset(trials, seed)
+    result = run_protocol(field, swimmer, chosen, dt=dt, time_limit=time_limit, seed=seed,
+                          progress=progress)
+    record = result.record()
+    record["parameters"]["command"] = {
+        "flow": flow, "sensor": quantity, "reading": reading, "strategy": strategy,
+        "offset": offset, "offset_units": offset_units, "trials": "full" if trials is None
+        else trials,
+    }
+    _print_summary(record)
+    if json_path is not None:
+        write_json(json_path, record)
+        click.echo(f"wrote {json_path}")
+    if plot_path is not None:
+        from tasks.plots import plot_trajectories
+
+        sample = chosen.subset(min(plot_trials, len(chosen)), seed)
+        shown = run_protocol(field, swimmer, sample, dt=dt, time_limit=time_limit, seed=seed,
+                             progress=False, record_paths=True)
+        title = (f"{strategy}, {reading} {quantity} at l = {sensor.offset:+.3g} L in {flow}: "
+                 f"{shown.success_rate:.0%} of {len(sample)} shown reach the source")
+        plot_trajectories(field, quantity, shown, plot_path, title)
+        click.echo(f"wrote {plot_path}")
+
+
+def _print_summary(record: dict) -> None:
+    s = record["summary"]
+    p = record["parameters"]
+    sensors = p["swimmer"]["sensors"]
+    arrival = s["arrival_time_periods"]
+    lines = [
+        f"field       {p['field']['name']}  (lambda = {p['field']['wavelength']:g} L, "
+        f"T = {p['field']['period']:g})",
+        f"swimmer     {p['swimmer']['controller']['name']}, V = {p['swimmer']['speed']:g}, "
+        f"Omega = {p['swimmer']['omega']:g}, turning radius {p['swimmer']['turning_radius']:.3g} L",
+        "sensors     " + "; ".join(
+            f"{x['reading']} {x['quantity']} at l = {x['offset']:+.3g} L"
+            + (f", delay {x['delay']:g}" if x["delay"] else "") for x in sensors),
+        f"trials      {record['n_trials']:,}   dt = {p['dt_periods']:g} T, "
+        f"limit {p['time_limit_periods']:g} T",
+        f"success     {record['success_rate']:.1%}   "
+        + "  ".join(f"{k}: {v:,}" for k, v in s["outcomes"].items()),
+    ]
+    if arrival["mean"] is not None:
+        lines.append(f"arrival     mean {arrival['mean']:.1f} T, median {arrival['median']:.1f} T")
+        lines.append(f"terminal y  mean {s['terminal_y']['mean']:+.3f} L, "
+                     f"mean |y| {s['terminal_abs_y_mean']:.3f} L")
+    if s["flow_agreement_mean"] is not None:
+        lines.append(f"flow        agreement {s['flow_agreement_mean']:+.3f}, "
+                     f"thrust {s['thrust_mean']:.3f}")
+    lines.append(f"speed       {record['agent_steps']:,} agent-steps in "
+                 f"{record['wall_time_s']:.2f} s ({record['agent_steps_per_s'] / 1e6:.1f} M/s)")
+    click.echo("\n".join(lines))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
