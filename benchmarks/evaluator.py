@@ -88,11 +88,8 @@ def main() -> None:
     trials = protocol_trials(wave)
     swimmer = make_swimmer(args.strategy, Sensor("speed", "transverse", args.offset),
                            omega=args.omega, speed=args.speed)
-    start = time.perf_counter()
-    evaluate(wave, swimmer, trials.take(np.arange(64)), progress=False)
-    compile_s = time.perf_counter() - start
-    result = min((evaluate(wave, swimmer, trials, progress=False) for _ in range(args.repeat)),
-                 key=lambda r: r.wall_time_s)
+    runs = [evaluate(wave, swimmer, trials, progress=False) for _ in range(args.repeat)]
+    result = min(runs, key=lambda r: r.wall_time_s)
 
     sign = 1.0 if args.strategy == "excitatory" else -1.0
     dt = 0.05 * wave.period
@@ -113,7 +110,7 @@ def main() -> None:
         "repeat": args.repeat,
         "n_trials": len(trials),
         "kernel": {"wall_time_s": round(result.wall_time_s, 3),
-                   "compile_s": round(compile_s, 3),
+                   "compile_s": round(runs[0].parameters["compile_s"], 3),
                    "agent_steps": result.agent_steps,
                    "agent_steps_per_s": round(kernel_rate),
                    "success_rate": result.success_rate},

@@ -316,16 +316,20 @@ def evaluate(
         )
     if compiled and record_paths:
         raise ParameterError("paths are recorded by the stepwise rollout; use compiled=False")
+
+    def run(batch: Trials, n_steps: int, show: bool, record: list | None = None):
+        if compiled:
+            return _run_compiled(field, swimmer, batch, table, step, n_steps, seed, show)
+        return _run_stepwise(field, swimmer, batch, table, step, n_steps, seed, show, record)
+
     start = time.perf_counter()
-    if compiled:
-        columns = _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress)
-        paths = None
-    else:
-        record: list[np.ndarray] | None = [] if record_paths else None
-        columns = _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress,
-                                record)
-        paths = np.stack(record) if record_paths else None
+    run(trials.take(slice(0, 1)), 1, False)  # compiles the kernels, so wall_time_s excludes it
+    compile_s = time.perf_counter() - start
+    record: list[np.ndarray] | None = [] if record_paths else None
+    start = time.perf_counter()
+    columns = run(trials, max_steps, progress, record)
     wall = time.perf_counter() - start
+    paths = np.stack(record) if record_paths else None
     outcome, steps, elapsed, x_end, y_end, agreement, thrust = columns
     _check_invalid(field, swimmer, trials, outcome, x_end, y_end, elapsed)
     ok = outcome == SUCCESS
@@ -341,6 +345,7 @@ def evaluate(
         "time_limit_periods": time_limit,
         "seed": seed,
         "kernel": "compiled" if compiled else "stepwise",
+        "compile_s": compile_s,
     }
     return Evaluation(
         trials=trials,
