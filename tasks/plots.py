@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
 from flows.base import Field
@@ -39,8 +40,11 @@ def plot_trajectories(
     values = field.sample(quantity, np.column_stack([gx.ravel(), gy.ravel()]), 0.0).value
     fig = Figure(figsize=(10, 10 * (y_hi - y_lo) / (x_hi - x_lo) + 1.5), layout="constrained")
     ax = fig.subplots()
+    # Concentrations span decades (a puff's peak falls as r^-3): show them on a log scale.
+    top = values.max()
+    norm = LogNorm(top * 1e-4, top, clip=True) if values.min() >= 0 and top > 0 else None
     image = ax.imshow(values.reshape(gx.shape), origin="lower", extent=(x_lo, x_hi, y_lo, y_hi),
-                      cmap="Blues", aspect="equal")
+                      cmap="Blues", aspect="equal", norm=norm)
     fig.colorbar(image, ax=ax, shrink=0.8, label=f"{quantity} at t = 0")
     for i in range(paths.shape[1]):
         outcome = OUTCOMES[evaluation.outcome[i]]
