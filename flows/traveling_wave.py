@@ -13,9 +13,8 @@ from trailtrack.validation import positive
 
 @nb.njit(cache=True, error_model="numpy")
 def _sample(params, data, x, y, t, q):
-    amplitude, wavelength, frequency = params[0], params[1], params[2]
-    k = 2.0 * math.pi / wavelength
-    phase = k * (x + wavelength * frequency * t)
+    amplitude, k, phase_speed = params[0], params[1], params[2]
+    phase = k * (x + phase_speed * t)
     return amplitude * math.cos(phase), -amplitude * k * math.sin(phase), 0.0
 
 
@@ -41,7 +40,9 @@ class TravelingWave(Field):
         self.amplitude = positive("amplitude A", amplitude)
         self._wavelength = positive("wavelength lambda", wavelength)
         self.frequency = positive("frequency f", frequency)
-        params = np.array([self.amplitude, self._wavelength, self.frequency])
+        # amplitude, wavenumber 2 pi / lambda, phase speed lambda f
+        params = np.array([self.amplitude, 2.0 * math.pi / self._wavelength,
+                           self._wavelength * self.frequency])
         super().__init__(FieldKernel(_sample, no_flow, params, EMPTY_DATA), source, bounds)
 
     @property

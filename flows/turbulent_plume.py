@@ -36,7 +36,8 @@ import numba as nb
 import numpy as np
 
 from flows.base import Bounds, Field, FieldKernel, default_bounds, no_flow
-from trailtrack.validation import ParameterError, finite, in_range, non_negative, positive
+from trailtrack.validation import finite, in_range, non_negative, positive
+from trailtrack.validation import seed as check_seed
 
 _CUTOFF = 3.0
 """A puff contributes only within this many radii of its centre."""
@@ -110,9 +111,7 @@ class TurbulentPlume(Field):
         self.meander_time = positive("meander_time", meander_time)
         self.puff_dt = positive("puff_dt", puff_dt)
         self.duration = positive("duration", duration)
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ParameterError(f"seed must be a non-negative integer (got {seed!r})")
-        self.seed = int(seed)
+        self.seed = check_seed(seed)
         source = (finite("source x", source[0]), finite("source y", source[1]))
         bounds = bounds or default_bounds(source)
         in_range("source x", source[0], bounds.xmin, bounds.xmax)

@@ -29,6 +29,7 @@ from swimmer.sensors import SensorTable, impair, sense
 from swimmer.unicycle import arc_chord, arc_move, wrap_angle
 from tasks.protocol import Trials
 from trailtrack.validation import ParameterError, positive
+from trailtrack.validation import seed as check_seed
 
 # Kernels that take a field's compiled functions as arguments are compiled once per process
 # (about 3 s): numba cannot cache them on disk, since the functions' types are not picklable keys.
@@ -307,6 +308,7 @@ def evaluate(
         record_paths: keep every agent's position at every step (memory grows as steps x N).
     """
     step, max_steps, table = _prepare(field, swimmer, trials, dt, time_limit)
+    seed = check_seed(seed)
     if compiled is None:
         compiled = isinstance(swimmer.controller, CompiledRule) and not record_paths
     if compiled and not isinstance(swimmer.controller, CompiledRule):

@@ -14,6 +14,7 @@ import numpy as np
 
 from flows.base import Field
 from trailtrack.validation import ParameterError, positive
+from trailtrack.validation import seed as check_seed
 
 FULL_TRIALS = 76_500
 
@@ -35,7 +36,8 @@ class Trials:
         """``n`` trials drawn without replacement (seeded), kept in protocol order."""
         if not 1 <= n <= len(self):
             raise ParameterError(f"number of trials must be in [1, {len(self)}] (got {n})")
-        keep = np.sort(np.random.default_rng(seed).choice(len(self), size=n, replace=False))
+        rng = np.random.default_rng(check_seed(seed))
+        keep = np.sort(rng.choice(len(self), size=n, replace=False))
         return self.take(keep)
 
     def take(self, index: np.ndarray) -> Trials:

@@ -15,7 +15,7 @@ from trailtrack.validation import ParameterError
 FLOWS = ("traveling-wave", "laminar-plume", "turbulent-plume", "uniform")
 
 
-class _Group(click.Group):
+class _Command(click.Command):
     """Turns a bad parameter met deep in the library into a one-line usage error."""
 
     def invoke(self, ctx: click.Context):
@@ -23,6 +23,10 @@ class _Group(click.Group):
             return super().invoke(ctx)
         except ParameterError as error:
             raise click.UsageError(str(error), ctx) from None
+
+
+class _Group(click.Group):
+    command_class = _Command
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"],

@@ -65,3 +65,10 @@ def finite_array(name: str, values: np.ndarray) -> np.ndarray:
             f"(first at flat index {bad[0]})"
         )
     return array
+
+
+def seed(value: int) -> int:
+    """A random seed: a whole number >= 0."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise ParameterError(f"seed must be a whole number >= 0 (got {value!r})")
+    return int(value)
