@@ -183,6 +183,23 @@ class Field(ABC):
         return Flow(velocity, vorticity)
 
 
+class ConvectiveField(Field):
+    """A field carried by a stream ``free_stream`` (U) that has no wave of its own.
+
+    Its length scale is the body length L = 1 and its period the convective time L / U.
+    """
+
+    free_stream: float
+
+    @property
+    def wavelength(self) -> float:
+        return 1.0
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.free_stream
+
+
 def _points_and_times(points: np.ndarray, t: float | np.ndarray):
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] != 2:

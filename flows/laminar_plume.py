@@ -15,7 +15,7 @@ import numba as nb
 import numpy as np
 from numba.extending import get_cython_function_address
 
-from flows.base import EMPTY_DATA, Bounds, Field, FieldKernel, no_flow
+from flows.base import EMPTY_DATA, Bounds, ConvectiveField, FieldKernel, no_flow
 from trailtrack.validation import positive
 
 _unary_double = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_double)
@@ -40,7 +40,7 @@ def _sample(params, data, x, y, t, q):
     return scale * k0, -k * scale * (k0 + k1 * dx / r), -k * scale * k1 * dy / r
 
 
-class LaminarPlume(Field):
+class LaminarPlume(ConvectiveField):
     """Steady odor plume of a point source of rate ``R`` in a stream ``U`` with diffusivity ``D``.
 
     Only ``odor`` is defined. The field is steady and has no wave, so its length scale is the body
@@ -65,14 +65,6 @@ class LaminarPlume(Field):
                           dtype=np.float64)
         super().__init__(FieldKernel(_sample, no_flow, params, EMPTY_DATA), source, bounds)
         self._kernel.params[3:5] = self._source
-
-    @property
-    def wavelength(self) -> float:
-        return 1.0
-
-    @property
-    def period(self) -> float:
-        return 1.0 / self.free_stream
 
     @property
     def peclet(self) -> float:

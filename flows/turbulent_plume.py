@@ -35,7 +35,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from flows.base import Bounds, Field, FieldKernel, default_bounds, no_flow
+from flows.base import Bounds, ConvectiveField, FieldKernel, default_bounds, no_flow
 from trailtrack.validation import finite, in_range, non_negative, positive
 from trailtrack.validation import seed as check_seed
 
@@ -74,7 +74,7 @@ def _sample(params, data, x, y, t, q):
     return value, gx, gy
 
 
-class TurbulentPlume(Field):
+class TurbulentPlume(ConvectiveField):
     """Intermittent, meandering odor plume of Gaussian puffs carried by a wind ``U`` toward -x.
 
     Only ``odor`` is defined. Like the laminar plume, its length scale is the body length L = 1
@@ -157,14 +157,6 @@ class TurbulentPlume(Field):
         puff_x, puff_y, puff_r = (np.concatenate([f[j] for f in frames]) for j in range(3))
         frame_rmax = np.array([f[2].max(initial=0.0) for f in frames])
         return frame_start, puff_x, puff_y, puff_r, frame_rmax
-
-    @property
-    def wavelength(self) -> float:
-        return 1.0
-
-    @property
-    def period(self) -> float:
-        return 1.0 / self.free_stream
 
     @property
     def time_span(self) -> tuple[float, float]:

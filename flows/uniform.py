@@ -5,7 +5,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from flows.base import EMPTY_DATA, QUANTITIES, Bounds, Field, FieldKernel
+from flows.base import EMPTY_DATA, QUANTITIES, Bounds, ConvectiveField, FieldKernel
 from trailtrack.validation import positive
 
 
@@ -22,7 +22,7 @@ def _flow(params, data, x, y, t):
     return -params[0], 0.0, 0.0
 
 
-class UniformFlow(Field):
+class UniformFlow(ConvectiveField):
     """A uniform stream of speed ``U`` toward -x: constant speed, zero pressure, vorticity, odor.
 
     It has no wave, so its length scale is the body length L = 1 and its period the convective
@@ -42,14 +42,6 @@ class UniformFlow(Field):
         self.free_stream = positive("free-stream speed U", free_stream)
         params = np.array([self.free_stream])
         super().__init__(FieldKernel(_sample, _flow, params, EMPTY_DATA), source, bounds)
-
-    @property
-    def wavelength(self) -> float:
-        return 1.0
-
-    @property
-    def period(self) -> float:
-        return 1.0 / self.free_stream
 
     def parameters(self) -> dict:
         return {"free_stream": self.free_stream}
