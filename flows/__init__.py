@@ -2,6 +2,7 @@
 pressure, vorticity and odor."""
 
 from flows.base import QUANTITIES, Bounds, Field, FieldKernel, Flow, MissingQuantityError, Sample
+from flows.gridded import GriddedWake, WakeFileError
 from flows.laminar_plume import LaminarPlume
 from flows.traveling_wave import TravelingWave
 from flows.turbulent_plume import TurbulentPlume
@@ -13,10 +14,12 @@ __all__ = [
     "Field",
     "FieldKernel",
     "Flow",
+    "GriddedWake",
     "LaminarPlume",
     "MissingQuantityError",
     "Sample",
     "TravelingWave",
     "TurbulentPlume",
     "UniformFlow",
+    "WakeFileError",
 ]

@@ -1,0 +1,323 @@
+"""Gridded, time-periodic wakes: a file format and a field that interpolates it.
+
+Format (version 1): a compressed numpy ``.npz`` archive, chosen because numpy reads it with no
+other dependency, each array is stored and compressed on its own, and it is a plain zip that any
+language can open. It holds
+
+===============  =====================  =====================================================
+key              shape, type            meaning
+===============  =====================  =====================================================
+``format``       str                    ``"trailtrack-wake"``
+``version``      int                    1
+``x``, ``y``     (nx,), (ny,) float64   cell-centre coordinates, increasing, evenly spaced
+``t``            (nt,) float64          frame times, evenly spaced by ``cycle / nt``
+``u``, ``v``     (nt, ny, nx) float     velocity (the free stream is ``(-U, 0)``)
+``p``            (nt, ny, nx) float     pressure (optional)
+``vorticity``    (nt, ny, nx) float     signed vorticity ``dv/dx - du/dy``
+``odor``         (nt, ny, nx) float     passive scalar concentration (optional)
+``metadata``     str (JSON)             at least ``period``, ``cycle``, ``wavelength`` and
+                                        ``trailing_edge``; generators add the source, Re, St,
+                                        Pe, solver parameters and the command that made it
+===============  =====================  =====================================================
+
+The frames cover one whole cycle (``cycle``: a whole number of shedding periods ``period``, or a
+manoeuvre's whole cycle); the frame after the last is the first again, so time wraps seamlessly.
+
+:class:`GriddedWake` interpolates bilinearly in space and linearly in time. Its gradients are
+the exact derivatives of that interpolant, so values and gradients agree. Speed is
+``|(u, v)|`` of the interpolated velocity and vorticity magnitude ``|omega|`` of the interpolated
+vorticity, with gradients to match. A sensor that reaches past the grid reads the edge values
+(held constant outward); a swimmer whose centre leaves the grid has left the domain.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from flows.base import Bounds, Field, FieldKernel
+from trailtrack.records import atomic_path
+from trailtrack.validation import ParameterError
+
+FORMAT = "trailtrack-wake"
+VERSION = 1
+FIELDS = ("u", "v", "p", "vorticity", "odor")
+REQUIRED_METADATA = ("period", "cycle", "wavelength", "trailing_edge")
+
+
+class WakeFileError(ParameterError):
+    """A wake file is unreadable, incomplete or inconsistent."""
+
+
+@nb.njit(cache=True, inline="always")
+def _bilinear(f, k, j, i, wx, wy):
+    """Value and derivatives (per cell) of the bilinear interpolant of frame ``k`` of ``f``."""
+    f00, f01 = f[k, j, i], f[k, j, i + 1]
+    f10, f11 = f[k, j + 1, i], f[k, j + 1, i + 1]
+    low = f00 + wx * (f01 - f00)
+    high = f10 + wx * (f11 - f10)
+    return low + wy * (high - low), (f01 - f00) + wy * ((f11 - f10) - (f01 - f00)), high - low
+
+
+@nb.njit(cache=True, inline="always")
+def _locate(value, origin, spacing, n):
+    """Cell index and fraction along one axis, clamped to the grid; 0 slope outside."""
+    s = (value - origin) / spacing
+    if s <= 0.0:
+        return 0, 0.0, 0.0
+    if s >= n - 1:
+        return n - 2, 1.0, 0.0
+    i = int(s)
+    return i, s - i, 1.0
+
+
+@nb.njit(cache=True, inline="always")
+def _interpolate(f, params, x, y, t):
+    """Value and spatial gradient of field ``f`` at ``(x, y, t)``, periodic in time."""
+    x0, dx, nx, y0, dy, ny, t0, dt, nt = (params[0], params[1], int(params[2]), params[3],
+                                          params[4], int(params[5]), params[6], params[7],
+                                          int(params[8]))
+    i, wx, sx = _locate(x, x0, dx, nx)
+    j, wy, sy = _locate(y, y0, dy, ny)
+    s = (t - t0) / dt
+    s -= nt * math.floor(s / nt)
+    k = int(s)
+    wt = s - k
+    if k >= nt:  # s rounded up to nt
+        k, wt = 0, 0.0
+    k1 = k + 1 if k + 1 < nt else 0
+    a, ax, ay = _bilinear(f, k, j, i, wx, wy)
+    b, bx, by = _bilinear(f, k1, j, i, wx, wy)
+    return (a + wt * (b - a), sx * (ax + wt * (bx - ax)) / dx,
+            sy * (ay + wt * (by - ay)) / dy)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _sample(params, data, x, y, t, q):
+    u, v, p, w, c = data
+    if q == 0:  # speed |u|
+        uu, ux, uy = _interpolate(u, params, x, y, t)
+        vv, vx, vy = _interpolate(v, params, x, y, t)
+        speed = math.sqrt(uu * uu + vv * vv)
+        if speed == 0.0:
+            return 0.0, 0.0, 0.0
+        return speed, (uu * ux + vv * vx) / speed, (uu * uy + vv * vy) / speed
+    if q == 2:  # vorticity magnitude |omega|
+        ww, wx, wy = _interpolate(w, params, x, y, t)
+        sign = 1.0 if ww >= 0.0 else -1.0
+        return sign * ww, sign * wx, sign * wy
+    return _interpolate(p if q == 1 else c, params, x, y, t)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def _flow(params, data, x, y, t):
+    u, v, _, w, _ = data
+    return (_interpolate(u, params, x, y, t)[0], _interpolate(v, params, x, y, t)[0],
+            _interpolate(w, params, x, y, t)[0])
+
+
+class GriddedWake(Field):
+    """A wake stored on a regular grid and a cycle of evenly spaced frames (see module doc)."""
+
+    name = "gridded-wake"
+    has_flow = True
+
+    def __init__(self, x: np.ndarray, y: np.ndarray, t: np.ndarray,
+                 fields: dict[str, np.ndarray], metadata: dict[str, Any],
+                 origin: str = "arrays") -> None:
+        x, y, t = (np.asarray(a, dtype=np.float64) for a in (x, y, t))
+        _check_grid(x, y, t, fields, metadata, origin)
+        self.x, self.y, self.t = x, y, t
+        self.fields = fields
+        self.metadata = metadata
+        self.quantities = tuple(q for q, need in (("speed", "u"), ("pressure", "p"),
+                                                  ("vorticity", "vorticity"), ("odor", "odor"))
+                                if need in fields)
+        dtype = fields["u"].dtype
+        placeholder = np.zeros((1, 1, 1), dtype=dtype)
+        data = tuple(np.ascontiguousarray(fields[k]) if k in fields else placeholder
+                     for k in FIELDS)
+        nt = t.size
+        params = np.array([x[0], x[1] - x[0], x.size, y[0], y[1] - y[0], y.size, t[0],
+                           metadata["cycle"] / nt, nt], dtype=np.float64)
+        bounds = Bounds(float(x[0]), float(x[-1]), float(y[0]), float(y[-1]))
+        super().__init__(FieldKernel(_sample, _flow, params, data),
+                         tuple(metadata["trailing_edge"]), bounds)
+
+    @classmethod
+    def from_arrays(cls, x, y, t, u, v, *, p=None, vorticity=None, odor=None, cycle=None,
+                    period=None, wavelength=None, trailing_edge=(0.0, 0.0),
+                    metadata: dict | None = None) -> GriddedWake:
+        """A wake from plain arrays (frames ``(nt, ny, nx)``), e.g. a user's own CFD results.
+
+        ``cycle`` (the time the frames span before they repeat) defaults to ``nt`` times the
+        frame spacing and ``period`` to ``cycle``; vorticity, if not given, is computed from
+        ``u`` and ``v`` by central differences; ``wavelength`` defaults to the one measured
+        from ``v`` along the line through the trailing edge.
+        """
+        x, y, t = (np.asarray(a, dtype=np.float64) for a in (x, y, t))
+        fields = {"u": np.asarray(u), "v": np.asarray(v)}
+        if vorticity is None and fields["u"].ndim == 3:
+            vorticity = (np.gradient(fields["v"], x, axis=2) - np.gradient(fields["u"], y, axis=1))
+        for name, value in (("p", p), ("vorticity", vorticity), ("odor", odor)):
+            if value is not None:
+                fields[name] = np.asarray(value)
+        fields = {k: a.astype(np.float32) if a.dtype == np.float16 else a
+                  for k, a in fields.items()}
+        meta = dict(metadata or {})
+        if t.ndim == 1 and t.size > 1:
+            meta.setdefault("cycle", float(cycle if cycle is not None else
+                                           t.size * (t[1] - t[0])))
+        meta.setdefault("period", float(period if period is not None else meta.get("cycle", 0)))
+        meta.setdefault("trailing_edge", [float(trailing_edge[0]), float(trailing_edge[1])])
+        if wavelength is None and "wavelength" not in meta:
+            _check_grid(x, y, t, fields, {**meta, "wavelength": 1.0}, "arrays")
+            wavelength = centreline_wavelength(x, y, fields["v"], meta["cycle"] / t.size,
+                                               meta["period"], meta["trailing_edge"][1])
+        if wavelength is not None:
+            meta["wavelength"] = float(wavelength)
+        return cls(x, y, t, fields, meta)
+
+    @classmethod
+    def load(cls, path: str | Path) -> GriddedWake:
+        """Read a wake file, refusing anything corrupt or inconsistent with a one-line error."""
+        path = Path(path)
+        try:
+            archive = np.load(path, allow_pickle=False)
+        except FileNotFoundError:
+            raise WakeFileError(f"wake file {path} does not exist") from None
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
+            raise WakeFileError(f"wake file {path} is not a readable .npz archive ({error})") \
+                from None
+        with archive:
+            try:
+                keys = set(archive.files)
+                missing = [k for k in ("format", "version", "x", "y", "t", "u", "v", "metadata")
+                           if k not in keys]
+                if missing:
+                    raise WakeFileError(f"wake file {path} lacks {', '.join(missing)}")
+                if str(archive["format"]) != FORMAT:
+                    raise WakeFileError(f"{path} is not a trailtrack wake file")
+                version = int(archive["version"])
+                if version != VERSION:
+                    raise WakeFileError(f"wake file {path} has format version {version}; this "
+                                        f"trailtrack reads version {VERSION}")
+                metadata = json.loads(str(archive["metadata"]))
+                fields = {k: archive[k] for k in FIELDS if k in keys}
+                x, y, t = archive["x"], archive["y"], archive["t"]
+            except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
+                raise WakeFileError(f"wake file {path} is corrupt or truncated ({error})") \
+                    from None
+        return cls(x, y, t, fields, metadata, origin=str(path))
+
+    def save(self, path: str | Path) -> None:
+        """Write the wake in format version 1, atomically."""
+        with atomic_path(path, suffix=".npz") as tmp:
+            np.savez_compressed(tmp, format=FORMAT, version=VERSION, x=self.x, y=self.y,
+                                t=self.t, metadata=json.dumps(self.metadata), **self.fields)
+
+    @property
+    def wavelength(self) -> float:
+        return float(self.metadata["wavelength"])
+
+    @property
+    def period(self) -> float:
+        return float(self.metadata["period"])
+
+    @property
+    def cycle(self) -> float:
+        """Time the frames span before they repeat."""
+        return float(self.metadata["cycle"])
+
+    def parameters(self) -> dict[str, Any]:
+        grid = {"nx": self.x.size, "ny": self.y.size, "nt": self.t.size,
+                "dx": float(self.x[1] - self.x[0]), "dy": float(self.y[1] - self.y[0]),
+                "dtype": str(self.fields["u"].dtype)}
+        return {**self.metadata, "grid": grid}
+
+
+def _check_grid(x, y, t, fields, metadata, origin) -> None:
+    """Refuse inconsistent grids, frames and metadata with a one-line message."""
+
+    def fail(message: str):
+        raise WakeFileError(f"{origin}: {message}")
+
+    for name, axis in (("x", x), ("y", y), ("t", t)):
+        if axis.ndim != 1 or axis.size < 2:
+            fail(f"{name} must be a 1-D array of at least 2 values (got shape {axis.shape})")
+        if not np.all(np.isfinite(axis)):
+            fail(f"{name} contains NaN or infinity")
+        step = np.diff(axis)
+        if not np.all(step > 0):
+            fail(f"{name} must be strictly increasing")
+        if np.ptp(step) > 1e-6 * abs(step.mean()) * max(1, axis.size):
+            fail(f"{name} must be evenly spaced (steps range from {step.min():g} to "
+                 f"{step.max():g})")
+    for name in ("u", "v"):
+        if name not in fields:
+            fail(f"the field {name!r} is missing")
+    shape = (t.size, y.size, x.size)
+    for name, array in fields.items():
+        if name not in FIELDS:
+            fail(f"unknown field {name!r}; fields are {', '.join(FIELDS)}")
+        if array.shape != shape:
+            fail(f"field {name!r} has shape {array.shape}, expected (nt, ny, nx) = {shape}")
+        if array.dtype not in (np.float32, np.float64):
+            fail(f"field {name!r} must be float32 or float64 (got {array.dtype})")
+        bad = int(np.count_nonzero(~np.isfinite(array)))
+        if bad:
+            fail(f"field {name!r} has {bad} NaN or infinite values")
+    if len({a.dtype for a in fields.values()}) != 1:
+        fail("all fields must share one dtype")
+    missing = [k for k in REQUIRED_METADATA if k not in metadata]
+    if missing:
+        fail(f"metadata lacks {', '.join(missing)}")
+    cycle = metadata["cycle"]
+    spacing = t[1] - t[0]
+    if not (isinstance(cycle, (int, float)) and abs(cycle - t.size * spacing) <= 1e-6 * cycle):
+        fail(f"metadata cycle ({cycle}) must equal nt times the frame spacing "
+             f"({t.size} x {spacing:g} = {t.size * spacing:g})")
+    for key in ("period", "wavelength"):
+        value = metadata[key]
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            fail(f"metadata {key} must be a positive number (got {value!r})")
+    edge = metadata["trailing_edge"]
+    if not (isinstance(edge, (list, tuple)) and len(edge) == 2
+            and all(isinstance(e, (int, float)) and math.isfinite(e) for e in edge)):
+        fail(f"metadata trailing_edge must be [x, y] (got {edge!r})")
+    if not (x[0] <= edge[0] <= x[-1] and y[0] <= edge[1] <= y[-1]):
+        fail(f"the trailing edge {edge} lies outside the grid")
+
+
+def centreline_wavelength(x: np.ndarray, y: np.ndarray, signal: np.ndarray, frame_dt: float,
+                          period: float, y_line: float = 0.0, harmonic: int = 1,
+                          x_range: tuple[float, float] | None = None) -> float:
+    """Wavelength of a wake signal from its phase along a line ``y = y_line`` downstream.
+
+    Takes the temporal Fourier component at ``harmonic`` times the shedding frequency
+    ``1 / period`` at every x of the line and fits its unwrapped phase linearly in x where the
+    component is strong; the wavelength is ``2 pi / |slope|``. For a street moving as a whole, a
+    signal at the second harmonic (as speed and vorticity magnitude are on the centreline) has
+    half the street's wavelength.
+    """
+    j = int(np.argmin(np.abs(y - y_line)))
+    line = signal[:, j, :].astype(np.float64)
+    times = np.arange(line.shape[0]) * frame_dt
+    mode = np.exp(-2j * np.pi * harmonic * times / period) @ (line - line.mean(axis=0))
+    amplitude = np.abs(mode)
+    select = x < x.max()
+    if x_range is not None:
+        select &= (x >= x_range[0]) & (x <= x_range[1])
+    select &= amplitude > 0.2 * amplitude[select].max()
+    if select.sum() < 3:
+        raise ParameterError("the signal is too weak along the centreline to measure a "
+                             "wavelength; give it explicitly")
+    phase = np.unwrap(np.angle(mode[select]))
+    slope = np.polyfit(x[select], phase, 1)[0]
+    return float(2.0 * np.pi / abs(slope))
