@@ -57,3 +57,45 @@ def plot_trajectories(
     ax.set(xlim=(x_lo, x_hi), ylim=(y_lo, y_hi), xlabel="x / L", ylabel="y / L", title=title)
     ax.legend(loc="lower left", fontsize=8, framealpha=0.9)
     fig.savefig(path, dpi=130)
+
+
+_PANELS = (("vorticity", "RdBu_r"), ("speed", "viridis"), ("pressure", "PuOr_r"),
+           ("odor", "Blues"))
+
+
+def plot_wake_frame(wake: Field, t: float, path: str | Path, title: str = "") -> None:
+    """Each quantity of ``wake`` at time ``t`` over its domain, with its signal along the line
+    through the source beneath its panel; save a PNG."""
+    b = wake.bounds
+    sx, sy = wake.source
+    nx, ny = 480, max(int(480 * (b.ymax - b.ymin) / (b.xmax - b.xmin)), 60)
+    gx, gy = np.meshgrid(np.linspace(b.xmin, b.xmax, nx), np.linspace(b.ymin, b.ymax, ny))
+    line_x = np.linspace(b.xmin, b.xmax, 800)
+    line = np.column_stack([line_x, np.full_like(line_x, sy)])
+    shown = [(q, cmap) for q, cmap in _PANELS if q in wake.quantities]
+    aspect = (b.ymax - b.ymin) / (b.xmax - b.xmin)
+    fig = Figure(figsize=(11, (9.0 * aspect + 1.8) * len(shown)), layout="constrained")
+    rows = fig.subfigures(len(shown), 1)
+    for row, (quantity, cmap) in zip(np.atleast_1d(rows), shown, strict=True):
+        top, bottom = row.subplots(2, 1, sharex=True, height_ratios=(9.0 * aspect, 1.4))
+        values = wake.sample(quantity, np.column_stack([gx.ravel(), gy.ravel()]), t).value
+        if quantity == "vorticity":  # show the signed field, which tells the street's rows
+            values = wake.flow(np.column_stack([gx.ravel(), gy.ravel()]), t).vorticity
+            limit = np.percentile(np.abs(values), 99) or 1.0
+            norm = {"vmin": -limit, "vmax": limit}
+        else:
+            norm = {"vmin": np.percentile(values, 1), "vmax": np.percentile(values, 99)}
+        image = top.imshow(values.reshape(gx.shape), origin="lower", cmap=cmap, aspect="auto",
+                           extent=(b.xmin, b.xmax, b.ymin, b.ymax), **norm)
+        top.plot(sx, sy, marker="*", ms=10, color="gold", mec="k")
+        top.axhline(sy, color="k", lw=0.5, ls=":")
+        top.set(ylabel="y / L", title=quantity if quantity != "vorticity"
+                else "vorticity (signed)")
+        row.colorbar(image, ax=top, shrink=0.9)
+        bottom.plot(line_x, wake.sample(quantity, line, t).value, color="k", lw=0.9)
+        bottom.set(ylabel=f"{quantity}\non y = {sy:g}")
+        bottom.grid(alpha=0.3)
+    bottom.set_xlabel("x / L")
+    if title:
+        fig.suptitle(title)
+    fig.savefig(path, dpi=110)

@@ -65,7 +65,7 @@ def test_plumes_default_to_odor_and_temporal_difference_to_raw(runner, tmp_path)
         (["--speed", "-0.25"], "swimming speed V must be > 0"),
         (["--omega", "0"], "turn rate Omega must be > 0"),
         (["--omega", "nan"], "turn rate Omega must be a finite number"),
-        (["--flow", "vortex"], "'vortex' is not one of"),
+        (["--flow", "vortex"], "unknown flow 'vortex'; choose one of"),
         (["--sensor", "salinity"], "'salinity' is not one of"),
         (["--dt", "2"], "decision step dt must be at most one period T"),
         (["--flow", "laminar-plume", "--sensor", "speed"], "LaminarPlume has no 'speed'"),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -9,10 +10,11 @@ import click
 import numpy as np
 
 from flows import QUANTITIES, Field, LaminarPlume, TravelingWave, TurbulentPlume, UniformFlow
+from flows.catalogue import open_wake
 from swimmer import READINGS, STRATEGIES, Sensor, make_swimmer
 from trailtrack.validation import ParameterError
 
-FLOWS = ("traveling-wave", "laminar-plume", "turbulent-plume", "uniform")
+ANALYTIC_FLOWS = ("traveling-wave", "laminar-plume", "turbulent-plume", "uniform")
 
 
 class _Command(click.Command):
@@ -64,12 +66,18 @@ def build_field(name: str, amplitude: float, wavelength: float, frequency: float
         return LaminarPlume()
     if name == "turbulent-plume":
         return TurbulentPlume(seed=seed, duration=duration)
-    return UniformFlow()
+    if name == "uniform":
+        return UniformFlow()
+    if name.endswith(".npz") or Path(name).exists():
+        return open_wake(name)
+    raise ParameterError(f"unknown flow {name!r}; choose one of: {', '.join(ANALYTIC_FLOWS)}, "
+                         "or a wake file (.npz)")
 
 
 @main.command()
-@click.option("--flow", type=click.Choice(FLOWS), default="traveling-wave",
-              help="Signal field to swim in.")
+@click.option("--flow", default="traveling-wave",
+              help=f"Signal field to swim in: {', '.join(ANALYTIC_FLOWS)}, or a wake file "
+                   "(.npz).")
 @click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default=None,
               help="Sensed quantity. [default: speed; odor in the plumes]")
 @click.option("--reading", type=click.Choice(READINGS), default=None,
@@ -173,6 +181,84 @@ def evaluate(flow, quantity, reading, strategy, offset, offset_units, omega, spe
                  f"{shown.success_rate:.0%} of {len(sample)} shown reach the source")
         plot_trajectories(field, quantity, shown, plot_path, title)
         click.echo(f"wrote {plot_path}")
+
+
+@main.group()
+def wake() -> None:
+    """Vortical wakes: inspect, draw and import gridded, time-periodic wake files."""
+
+
+@wake.command("info")
+@click.argument("name")
+@click.option("--json", "as_json", is_flag=True, help="Print the metadata as JSON.")
+def wake_info(name: str, as_json: bool) -> None:
+    """Metadata of the wake NAME (a wake file): source, Re, St, wavelength, grid, solver."""
+    info = open_wake(name).parameters()
+    if as_json:
+        click.echo(json.dumps(info, indent=2))
+        return
+    for key, value in info.items():
+        click.echo(f"{key:16s} {json.dumps(value)}")
+
+
+@wake.command("show")
+@click.argument("name")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="PNG to draw to.")
+@click.option("--time", "phase", type=float, default=0.0,
+              help="Time of the frame, in periods T.")
+def wake_show(name: str, out: Path, phase: float) -> None:
+    """Draw vorticity, speed, pressure and odor of the wake NAME at one time, each with its
+    signal along the line through the source beneath it."""
+    from tasks.plots import plot_wake_frame
+
+    field = open_wake(name)
+    plot_wake_frame(field, phase * field.period, out, title=f"{name} at t = {phase:g} T")
+    click.echo(f"wrote {out}")
+
+
+@wake.command("import")
+@click.argument("files", nargs=-1, required=True, type=click.Path(exists=True, dir_okay=False))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Wake file (.npz) to write.")
+@click.option("--cycle", type=float, required=True,
+              help="Time the frames span before they repeat (frames evenly spaced over it), in "
+                   "the data's time units scaled to L/U.")
+@click.option("--period", type=float, default=None,
+              help="Shedding period T, if the cycle holds several. [default: the cycle]")
+@click.option("--spacing", type=float, default=0.1, help="Grid spacing, in L.")
+@click.option("--box", type=float, nargs=4, default=None,
+              help="Grid box xmin xmax ymin ymax, in L, in the SPEC frame (stream toward -x). "
+                   "[default: the data's bounding box]")
+@click.option("--velocity", default="U:0,U:1",
+              help="Point data of the velocity components, as name or name:component, "
+                   "comma-separated.")
+@click.option("--pressure", default="p", help="Point data of the pressure ('' if none).")
+@click.option("--vorticity", default="",
+              help="Point data of the vorticity. [default: computed from the velocity]")
+@click.option("--odor", default="", help="Point data of a passive scalar ('' if none).")
+@click.option("--flip-x", is_flag=True,
+              help="Mirror x (the data's stream runs toward +x; the SPEC's toward -x).")
+@click.option("--trailing-edge", type=float, nargs=2, default=(0.0, 0.0),
+              help="Source trailing edge x y, in L, in the SPEC frame (the swimmers' goal).")
+@click.option("--wavelength", type=float, default=None,
+              help="Wake wavelength, in L. [default: measured from v along y = trailing-edge y]")
+def wake_import(files, out, cycle, period, spacing, box, velocity, pressure, vorticity, odor,
+                flip_x, trailing_edge, wavelength) -> None:
+    """Import CFD frames (VTK, VTU, XDMF, anything meshio reads; one file per frame, in time
+    order) onto a regular grid as a wake file."""
+    from flows.importers import import_meshio
+
+    components = tuple(velocity.split(","))
+    if len(components) != 2:
+        raise ParameterError(f"--velocity needs two comma-separated components (got {velocity!r})")
+    result = import_meshio(list(files), cycle, spacing=spacing, box=box, velocity=components,
+                           pressure=pressure or None, vorticity=vorticity or None,
+                           odor=odor or None, flip_x=flip_x, period=period,
+                           wavelength=wavelength, trailing_edge=trailing_edge)
+    result.save(out)
+    click.echo(f"wrote {out}: {result.t.size} frames on a {result.x.size} x {result.y.size} grid, "
+               f"wavelength {result.wavelength:.3g} L")
 
 
 def _print_summary(record: dict) -> None:
