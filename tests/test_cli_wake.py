@@ -1,0 +1,64 @@
+"""The ``trailtrack wake`` commands and evaluation in a wake file."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from flows.gridded import GriddedWake
+from trailtrack.cli import main
+
+
+@pytest.fixture(scope="module")
+def wake_file(tmp_path_factory):
+    x = np.linspace(-12.0, 4.0, 161)
+    y = np.linspace(-4.0, 4.0, 81)
+    t = np.arange(20) / 20
+    T, Y, X = np.meshgrid(t, y, x, indexing="ij")
+    street = np.sin(2 * np.pi * (X / 2.0 + T)) * np.exp(-(Y**2))
+    u = (-1.0 + 0.2 * street).astype(np.float32)
+    v = (0.3 * street).astype(np.float32)
+    wake = GriddedWake.from_arrays(x, y, t, u, v, p=(0.1 * street).astype(np.float32),
+                                   odor=np.exp(-(Y**2) - 0.1 * np.abs(X)).astype(np.float32),
+                                   metadata={"strouhal": 0.2})
+    path = tmp_path_factory.mktemp("wakes") / "street.npz"
+    wake.save(path)
+    return path
+
+
+def test_wake_info_reports_the_measured_wavelength(wake_file):
+    result = CliRunner().invoke(main, ["wake", "info", str(wake_file), "--json"])
+    assert result.exit_code == 0, result.output
+    info = json.loads(result.output)
+    assert info["wavelength"] == pytest.approx(2.0, rel=1e-2)
+    assert info["strouhal"] == 0.2 and info["grid"]["nx"] == 161
+
+
+def test_wake_show_draws_every_quantity(wake_file, tmp_path):
+    out = tmp_path / "frame.png"
+    result = CliRunner().invoke(main, ["wake", "show", str(wake_file), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_evaluate_in_a_wake_file_with_offsets_in_wavelengths(wake_file, tmp_path):
+    out = tmp_path / "result.json"
+    result = CliRunner().invoke(main, [
+        "evaluate", "--flow", str(wake_file), "--sensor", "vorticity", "--offset", "-0.25",
+        "--offset-units", "lambda", "--trials", "300", "--json", str(out), "--no-progress"])
+    assert result.exit_code == 0, result.output
+    record = json.loads(out.read_text())
+    offset = record["parameters"]["swimmer"]["sensors"][0]["offset"]
+    assert offset == pytest.approx(-0.25 * 2.0, rel=1e-2)
+    assert record["summary"]["flow_agreement_mean"] is not None
+
+
+def test_a_broken_wake_file_is_a_one_line_error(tmp_path):
+    broken = tmp_path / "broken.npz"
+    broken.write_bytes(b"PK\x03\x04 truncated")
+    result = CliRunner().invoke(main, ["evaluate", "--flow", str(broken), "--trials", "10"])
+    assert result.exit_code == 2
+    assert "Error: wake file" in result.output and "Traceback" not in result.output
