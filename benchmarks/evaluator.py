@@ -1,10 +1,12 @@
-"""Benchmark: the full 76,500-trial protocol on the traveling wave.
+"""Benchmark: the full 76,500-trial protocol, compiled kernel against plain baselines.
 
-Measures the project's compiled kernel against a plain vectorized-numpy rollout of the same
-swimmers in the same run, checks that both give the same success rate, and prints JSON with
-agent-steps per second for each and their ratio.
+Case ``wave``: the traveling wave, against a plain vectorized-numpy rollout of the same swimmers.
+Case ``wake``: a gridded wake file, against the same numpy rollout sampling the wake with
+``scipy.interpolate.RegularGridInterpolator`` (trilinear in (t, y, x), the same interpolant; the
+transverse gradient by a central difference across the body). Both baselines are measured in
+the same run; the JSON printed holds agent-steps per second for each and their ratio.
 
-    python benchmarks/evaluator.py [--strategy inhibitory] [--offset -0.25] [--threads 2]
+    python benchmarks/evaluator.py [--case wave|wake|all] [--wake FILE] [--threads 2]
 """
 
 from __future__ import annotations
@@ -12,51 +14,104 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections.abc import Callable
 
 import numba
 import numpy as np
+from scipy.interpolate import RegularGridInterpolator
 
-from flows import TravelingWave
+from flows import Field, GriddedWake, TravelingWave
 from swimmer import Sensor, make_swimmer
 from tasks.evaluation import evaluate
-from tasks.protocol import protocol_trials
+from tasks.protocol import Trials, protocol_trials
+
+Reading = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
+FlowAt = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
-def numpy_rollout(wave: TravelingWave, trials, sign: float, offset: float, omega: float,
-                  speed: float, dt: float, max_steps: int,
-                  threshold: float = 0.0) -> tuple[np.ndarray, np.ndarray, int]:
-    """The same rollout as plain vectorized numpy over the active agents.
+def wave_reading(wave: TravelingWave, offset: float) -> Reading:
+    """Transverse gradient of the wave at the sensor, from the field's value and gradient."""
+    k, c, amplitude = 2.0 * np.pi / wave.wavelength, wave.wavelength * wave.frequency, 1.0
 
-    Step for step it does what the kernel does for this swimmer: sample the field's value and
-    gradient at the sensor (the field interface returns both), take the transverse reading,
-    apply the detection threshold (0 here), check the reading is finite, clip the turn rate, move
-    along the exact arc, wrap the heading, stop on leaving the domain or reaching the source, and
-    record the arrival time (goal crossing interpolated within the step) and the terminal lateral
-    offset.
+    def read(x, y, cos_t, sin_t, t):
+        phase = k * (x + offset * cos_t + c * t)
+        _, gx, gy = amplitude * np.cos(phase), -amplitude * k * np.sin(phase), np.zeros_like(x)
+        return -sin_t * gx + cos_t * gy
+
+    return read
+
+
+def wake_interpolator(wake: GriddedWake) -> Callable[[np.ndarray, np.ndarray, np.ndarray],
+                                                       np.ndarray]:
+    """(u, v, vorticity) at points and times, by RegularGridInterpolator over (t, y, x)."""
+    frames = np.stack([wake.fields[k] for k in ("u", "v", "vorticity")], axis=-1)
+    frames = np.concatenate([frames, frames[:1]]).astype(np.float64)  # close the cycle
+    times = np.append(wake.t, wake.t[0] + wake.cycle)
+    interpolate = RegularGridInterpolator((times, wake.y, wake.x), frames)
+    lo, hi = np.array([wake.y[0], wake.x[0]]), np.array([wake.y[-1], wake.x[-1]])
+
+    def at(x, y, t):
+        tt = wake.t[0] + np.mod(t - wake.t[0], wake.cycle)
+        return interpolate(np.column_stack([tt, np.clip(np.column_stack([y, x]), lo, hi)]))
+
+    return at
+
+
+def wake_reading(wake: GriddedWake, offset: float, h: float = 1e-4) -> tuple[Reading, FlowAt]:
+    """Transverse gradient of the flow speed at the sensor, by a central difference across the
+    body, and the flow (v, vorticity) at the agent, both by RegularGridInterpolator."""
+    at = wake_interpolator(wake)
+
+    def speed(x, y, t):
+        uvw = at(x, y, t)
+        return np.hypot(uvw[:, 0], uvw[:, 1])
+
+    def read(x, y, cos_t, sin_t, t):
+        sx, sy = x + offset * cos_t, y + offset * sin_t
+        return (speed(sx - h * sin_t, sy + h * cos_t, t)
+                - speed(sx + h * sin_t, sy - h * cos_t, t)) / (2 * h)
+
+    def flow(x, y, t):
+        uvw = at(x, y, t)
+        return uvw[:, 1], uvw[:, 2]
+
+    return read, flow
+
+
+def numpy_rollout(field: Field, trials: Trials, read: Reading, flow: FlowAt | None,
+                  sign: float, omega: float, speed: float, dt: float, max_steps: int,
+                  threshold: float = 0.0) -> tuple[np.ndarray, int]:
+    """The rollout as plain vectorized numpy over the active agents.
+
+    Step for step it does what the kernel does for a Braitenberg swimmer: take the reading,
+    apply the detection threshold (0 here), check the reading is finite, clip the turn rate,
+    move along the exact arc, wrap the heading, stop on leaving the domain or reaching the
+    source, and record the arrival time (goal crossing interpolated within the step), the
+    terminal lateral offset and, given the ``flow``, the flow-agreement and thrust integrals.
+    Returns the arrival times (NaN: failed) and the agent-steps.
     """
-    k = 2.0 * np.pi / wave.wavelength
-    c = wave.wavelength * wave.frequency
-    amplitude = wave.amplitude
-    xmin, xmax, ymin, ymax = wave.bounds.as_tuple()
-    goal = wave.source[0]
+    xmin, xmax, ymin, ymax = field.bounds.as_tuple()
+    goal = field.source[0]
     x, y = trials.x.copy(), trials.y.copy()
     theta, t = np.mod(trials.heading + np.pi, 2.0 * np.pi) - np.pi, trials.phase.copy()
     index = np.arange(x.size)
     arrival = np.full(x.size, np.nan)
     terminal_y = np.full(x.size, np.nan)
+    agreement, thrust = np.zeros(x.size), np.zeros(x.size)
     agent_steps = 0
     for step in range(max_steps):
         if not index.size:
             break
         agent_steps += index.size
-        cos_t, sin_t = np.cos(theta), np.sin(theta)
-        phase = k * (x + offset * cos_t + c * t)
-        _, gx, gy = amplitude * np.cos(phase), -amplitude * k * np.sin(phase), np.zeros_like(x)
-        reading = -sin_t * gx + cos_t * gy
+        reading = read(x, y, np.cos(theta), np.sin(theta), t)
         if not np.isfinite(reading).all():
             raise FloatingPointError("the field returned NaN")
         reading = np.where(np.abs(reading) < threshold, 0.0, reading)
         a = np.clip(sign * omega * np.sign(reading), -omega, omega)
+        if flow is not None:
+            v, vorticity = flow(x, y, t)
+            agreement[index] += a * vorticity * dt
+            thrust[index] += (speed * np.sin(theta) - v) ** 2 * dt
         half = 0.5 * a * dt
         chord = speed * dt * np.sinc(half / np.pi)
         x_new = x + chord * np.cos(theta + half)
@@ -70,56 +125,81 @@ def numpy_rollout(wave: TravelingWave, trials, sign: float, offset: float, omega
         terminal_y[index[arrived]] = y[arrived] + fraction * (y_new[arrived] - y[arrived])
         keep = inside & ~arrived
         index, x, y, theta, t = index[keep], x_new[keep], y_new[keep], theta[keep], t[keep]
-    return arrival, terminal_y, agent_steps
+    return arrival, agent_steps
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--strategy", default="inhibitory", choices=["excitatory", "inhibitory"])
-    parser.add_argument("--offset", type=float, default=-0.25, help="sensor offset l (L)")
-    parser.add_argument("--omega", type=float, default=3.0, help="turn rate Omega (U/L)")
-    parser.add_argument("--speed", type=float, default=0.25, help="swimming speed V (U)")
-    parser.add_argument("--threads", type=int, default=numba.config.NUMBA_NUM_THREADS)
-    parser.add_argument("--repeat", type=int, default=3, help="runs of each; the fastest counts")
-    args = parser.parse_args()
-    numba.set_num_threads(args.threads)
-
-    wave = TravelingWave()
-    trials = protocol_trials(wave)
-    swimmer = make_swimmer(args.strategy, Sensor("speed", "transverse", args.offset),
+def measure(case: str, field: Field, read: Reading, flow: FlowAt | None, quantity: str, args,
+            baseline_repeat: int) -> dict:
+    """Both rollouts on the full protocol; the fastest of several runs of each."""
+    trials = protocol_trials(field)
+    offset = args.offset * (field.wavelength if args.offset_units == "lambda" else 1.0)
+    swimmer = make_swimmer(args.strategy, Sensor(quantity, "transverse", offset),
                            omega=args.omega, speed=args.speed)
-    runs = [evaluate(wave, swimmer, trials, progress=False) for _ in range(args.repeat)]
+    runs = [evaluate(field, swimmer, trials, progress=False) for _ in range(args.repeat)]
     result = min(runs, key=lambda r: r.wall_time_s)
-
     sign = 1.0 if args.strategy == "excitatory" else -1.0
-    dt = 0.05 * wave.period
-    numpy_s = np.inf
-    for _ in range(args.repeat):
+    dt = 0.05 * field.period
+    baseline_s, baseline = np.inf, None
+    for _ in range(baseline_repeat):
         start = time.perf_counter()
-        arrival, _, numpy_steps = numpy_rollout(wave, trials, sign, args.offset, args.omega,
-                                                args.speed, dt, round(200 / 0.05))
-        numpy_s = min(numpy_s, time.perf_counter() - start)
-
+        baseline = numpy_rollout(field, trials, read, flow, sign, args.omega, args.speed, dt,
+                                 4000)
+        baseline_s = min(baseline_s, time.perf_counter() - start)
+    arrival, baseline_steps = baseline
     kernel_rate = result.agent_steps / result.wall_time_s
-    numpy_rate = numpy_steps / numpy_s
-    print(json.dumps({
-        "benchmark": "evaluator, full protocol, traveling wave",
+    baseline_rate = baseline_steps / baseline_s
+    return {
+        "case": case,
+        "field": field.describe()["name"],
+        "sensor": f"transverse {quantity} at l = {offset:+.4g} L",
         "strategy": args.strategy,
-        "offset": args.offset,
-        "threads": args.threads,
-        "repeat": args.repeat,
         "n_trials": len(trials),
         "kernel": {"wall_time_s": round(result.wall_time_s, 3),
                    "compile_s": round(runs[0].parameters["compile_s"], 3),
                    "agent_steps": result.agent_steps,
                    "agent_steps_per_s": round(kernel_rate),
                    "success_rate": result.success_rate},
-        "numpy": {"wall_time_s": round(numpy_s, 3),
-                  "agent_steps": numpy_steps,
-                  "agent_steps_per_s": round(numpy_rate),
-                  "success_rate": float(np.isfinite(arrival).mean())},
-        "speedup": round(kernel_rate / numpy_rate, 2),
-    }, indent=2))
+        "baseline": {"kind": "numpy" if case == "wave" else "numpy + RegularGridInterpolator",
+                     "wall_time_s": round(baseline_s, 3),
+                     "agent_steps": baseline_steps,
+                     "agent_steps_per_s": round(baseline_rate),
+                     "success_rate": float(np.isfinite(arrival).mean())},
+        "speedup": round(kernel_rate / baseline_rate, 2),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--case", default="all", choices=["wave", "wake", "all"])
+    parser.add_argument("--wake", default=None,
+                        help="wake file for the 'wake' case [default: the shipped default wake]")
+    parser.add_argument("--strategy", default="inhibitory", choices=["excitatory", "inhibitory"])
+    parser.add_argument("--offset", type=float, default=-0.25, help="sensor offset l")
+    parser.add_argument("--offset-units", default="lambda", choices=["L", "lambda"])
+    parser.add_argument("--omega", type=float, default=3.0, help="turn rate Omega (U/L)")
+    parser.add_argument("--speed", type=float, default=0.25, help="swimming speed V (U)")
+    parser.add_argument("--threads", type=int, default=numba.config.NUMBA_NUM_THREADS)
+    parser.add_argument("--repeat", type=int, default=3, help="kernel runs; the fastest counts")
+    parser.add_argument("--wake-baseline-repeat", type=int, default=1,
+                        help="runs of the (slow) RegularGridInterpolator baseline")
+    args = parser.parse_args()
+    numba.set_num_threads(args.threads)
+    results = []
+    if args.case in ("wave", "all"):
+        wave = TravelingWave()
+        offset = args.offset * (wave.wavelength if args.offset_units == "lambda" else 1.0)
+        results.append(measure("wave", wave, wave_reading(wave, offset), None, "speed", args,
+                               args.repeat))
+    if args.case in ("wake", "all"):
+        from flows.catalogue import DEFAULT_WAKE, open_wake
+
+        wake = open_wake(args.wake or DEFAULT_WAKE)
+        offset = args.offset * (wake.wavelength if args.offset_units == "lambda" else 1.0)
+        read, flow = wake_reading(wake, offset)
+        results.append(measure("wake", wake, read, flow, "speed", args,
+                               args.wake_baseline_repeat))
+    print(json.dumps({"benchmark": "evaluator, full 76,500-trial protocol",
+                      "threads": args.threads, "results": results}, indent=2))
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ that same function, so they cannot disagree about the physics.
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -71,8 +72,9 @@ class FieldKernel(NamedTuple):
     """What compiled code needs to evaluate a field.
 
     ``sample(params, data, x, y, t, q) -> (g, gx, gy)`` and ``flow(params, data, x, y, t) ->
-    (u, v, omega)`` are numba-compiled scalar functions; ``params`` is a float64 array and ``data``
-    a tuple of arrays (gridded or particle data), both passed back unchanged.
+    (u, v, omega)`` are numba-compiled scalar functions, best declared ``inline="always"`` (see
+    :func:`point_samplers`); ``params`` is a float64 array and ``data`` a tuple of arrays
+    (gridded or particle data), both passed back unchanged.
     """
 
     sample: Any
@@ -81,7 +83,7 @@ class FieldKernel(NamedTuple):
     data: tuple
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def no_flow(params, data, x, y, t):
     """The ``flow`` function of fields that carry no velocity."""
     return np.nan, np.nan, np.nan
@@ -170,7 +172,8 @@ class Field(ABC):
         q = self.quantity_id(quantity)
         x, y, times = _points_and_times(points, t)
         k = self.kernel
-        value, gradient = _sample_points(k.sample, k.params, k.data, x, y, times, q)
+        sample_points, _ = point_samplers(k.sample, k.flow)
+        value, gradient = sample_points(k.params, k.data, x, y, times, q)
         return Sample(value, gradient)
 
     def flow(self, points: np.ndarray, t: float | np.ndarray) -> Flow:
@@ -179,7 +182,8 @@ class Field(ABC):
             raise MissingQuantityError(f"{type(self).__name__} carries no velocity field")
         x, y, times = _points_and_times(points, t)
         k = self.kernel
-        velocity, vorticity = _flow_points(k.flow, k.params, k.data, x, y, times)
+        _, flow_points = point_samplers(k.sample, k.flow)
+        velocity, vorticity = flow_points(k.params, k.data, x, y, times)
         return Flow(velocity, vorticity)
 
 
@@ -217,30 +221,40 @@ def _points_and_times(points: np.ndarray, t: float | np.ndarray):
     return np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), times
 
 
-@nb.njit(parallel=True)
-def _sample_points(sample, params, data, x, y, t, q):
-    n = x.size
-    value = np.empty(n)
-    gradient = np.empty((n, 2))
-    for i in nb.prange(n):
-        g, gx, gy = sample(params, data, x[i], y[i], t[i], q)
-        value[i] = g
-        gradient[i, 0] = gx
-        gradient[i, 1] = gy
-    return value, gradient
+@functools.cache
+def point_samplers(sample, flow):
+    """Batched samplers of one field's compiled functions: ``(sample_points, flow_points)``.
 
+    Compiled code calls a field through functions made here around its kernel (closures), not
+    through function arguments: numba then inlines the field into the loop, which saves the
+    reference counting of its arrays at every call (tens of ns a sample).
+    """
 
-@nb.njit(parallel=True)
-def _flow_points(flow, params, data, x, y, t):
-    n = x.size
-    velocity = np.empty((n, 2))
-    vorticity = np.empty(n)
-    for i in nb.prange(n):
-        u, v, w = flow(params, data, x[i], y[i], t[i])
-        velocity[i, 0] = u
-        velocity[i, 1] = v
-        vorticity[i] = w
-    return velocity, vorticity
+    @nb.njit(parallel=True)
+    def sample_points(params, data, x, y, t, q):
+        n = x.size
+        value = np.empty(n)
+        gradient = np.empty((n, 2))
+        for i in nb.prange(n):
+            g, gx, gy = sample(params, data, x[i], y[i], t[i], q)
+            value[i] = g
+            gradient[i, 0] = gx
+            gradient[i, 1] = gy
+        return value, gradient
+
+    @nb.njit(parallel=True)
+    def flow_points(params, data, x, y, t):
+        n = x.size
+        velocity = np.empty((n, 2))
+        vorticity = np.empty(n)
+        for i in nb.prange(n):
+            u, v, w = flow(params, data, x[i], y[i], t[i])
+            velocity[i, 0] = u
+            velocity[i, 1] = v
+            vorticity[i] = w
+        return velocity, vorticity
+
+    return sample_points, flow_points
 
 
 def default_bounds(source: tuple[float, float]) -> Bounds:

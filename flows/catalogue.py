@@ -6,6 +6,9 @@ from pathlib import Path
 
 from flows.gridded import GriddedWake, WakeFileError
 
+DEFAULT_WAKE = Path(__file__).parent / "data" / "cylinder-re200.npz"
+"""The wake shipped with the package, made by ``trailtrack wake generate cylinder-re200``."""
+
 
 def open_wake(name_or_path: str | Path) -> GriddedWake:
     """The wake stored at a path (a ``.npz`` wake file)."""

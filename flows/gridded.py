@@ -55,71 +55,84 @@ class WakeFileError(ParameterError):
     """A wake file is unreadable, incomplete or inconsistent."""
 
 
-@nb.njit(cache=True, inline="always")
-def _bilinear(f, k, j, i, wx, wy):
-    """Value and derivatives (per cell) of the bilinear interpolant of frame ``k`` of ``f``."""
-    f00, f01 = f[k, j, i], f[k, j, i + 1]
-    f10, f11 = f[k, j + 1, i], f[k, j + 1, i + 1]
+@nb.njit(cache=True, error_model="numpy")
+def _bilinear(grid, k, j, i, f, wx, wy):
+    """Value and derivatives (per cell) of the bilinear interpolant of field ``f`` in frame
+    ``k`` of ``grid``, stored ``(ny, nx, nt, fields)``."""
+    f00, f01 = grid[j, i, k, f], grid[j, i + 1, k, f]
+    f10, f11 = grid[j + 1, i, k, f], grid[j + 1, i + 1, k, f]
     low = f00 + wx * (f01 - f00)
     high = f10 + wx * (f11 - f10)
     return low + wy * (high - low), (f01 - f00) + wy * ((f11 - f10) - (f01 - f00)), high - low
 
 
-@nb.njit(cache=True, inline="always")
-def _locate(value, origin, spacing, n):
-    """Cell index and fraction along one axis, clamped to the grid; 0 slope outside."""
-    s = (value - origin) / spacing
+@nb.njit(cache=True, error_model="numpy")
+def _locate(value, origin, inverse_spacing, n):
+    """Cell index, fraction and slope factor along one axis, clamped to the grid."""
+    s = (value - origin) * inverse_spacing
     if s <= 0.0:
         return 0, 0.0, 0.0
     if s >= n - 1:
         return n - 2, 1.0, 0.0
     i = int(s)
-    return i, s - i, 1.0
+    return i, s - i, inverse_spacing
 
 
-@nb.njit(cache=True, inline="always")
-def _interpolate(f, params, x, y, t):
-    """Value and spatial gradient of field ``f`` at ``(x, y, t)``, periodic in time."""
-    x0, dx, nx, y0, dy, ny, t0, dt, nt = (params[0], params[1], int(params[2]), params[3],
-                                          params[4], int(params[5]), params[6], params[7],
-                                          int(params[8]))
-    i, wx, sx = _locate(x, x0, dx, nx)
-    j, wy, sy = _locate(y, y0, dy, ny)
-    s = (t - t0) / dt
+@nb.njit(cache=True, error_model="numpy")
+def _cell(params, x, y, t):
+    """Where ``(x, y, t)`` falls: cell indices, fractions and the derivative factors.
+
+    ``params`` = (x0, 1/dx, nx, y0, 1/dy, ny, t0, 1/dt, nt); time is periodic over nt frames.
+    """
+    i, wx, sx = _locate(x, params[0], params[1], int(params[2]))
+    j, wy, sy = _locate(y, params[3], params[4], int(params[5]))
+    nt = int(params[8])
+    s = (t - params[6]) * params[7]
     s -= nt * math.floor(s / nt)
     k = int(s)
     wt = s - k
     if k >= nt:  # s rounded up to nt
         k, wt = 0, 0.0
     k1 = k + 1 if k + 1 < nt else 0
-    a, ax, ay = _bilinear(f, k, j, i, wx, wy)
-    b, bx, by = _bilinear(f, k1, j, i, wx, wy)
-    return (a + wt * (b - a), sx * (ax + wt * (bx - ax)) / dx,
-            sy * (ay + wt * (by - ay)) / dy)
+    return i, j, k, k1, wx, wy, wt, sx, sy
 
 
 @nb.njit(cache=True, error_model="numpy")
+def _interpolate(grid, cell, f):
+    """Value and spatial gradient of field ``f`` in the ``cell`` found by :func:`_cell`."""
+    i, j, k, k1, wx, wy, wt, sx, sy = cell
+    a, ax, ay = _bilinear(grid, k, j, i, f, wx, wy)
+    b, bx, by = _bilinear(grid, k1, j, i, f, wx, wy)
+    return a + wt * (b - a), sx * (ax + wt * (bx - ax)), sy * (ay + wt * (by - ay))
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _sample(params, data, x, y, t, q):
-    u, v, p, w, c = data
+    # One array for all fields, indexed by a number: choosing among several arrays would cost
+    # reference counting at every sample. params[9 + n] is the slot of FIELDS[n].
+    grid = data[0]
+    cell = _cell(params, x, y, t)
     if q == 0:  # speed |u|
-        uu, ux, uy = _interpolate(u, params, x, y, t)
-        vv, vx, vy = _interpolate(v, params, x, y, t)
+        uu, ux, uy = _interpolate(grid, cell, int(params[9]))
+        vv, vx, vy = _interpolate(grid, cell, int(params[10]))
         speed = math.sqrt(uu * uu + vv * vv)
         if speed == 0.0:
             return 0.0, 0.0, 0.0
         return speed, (uu * ux + vv * vx) / speed, (uu * uy + vv * vy) / speed
     if q == 2:  # vorticity magnitude |omega|
-        ww, wx, wy = _interpolate(w, params, x, y, t)
+        ww, wx, wy = _interpolate(grid, cell, int(params[12]))
         sign = 1.0 if ww >= 0.0 else -1.0
         return sign * ww, sign * wx, sign * wy
-    return _interpolate(p if q == 1 else c, params, x, y, t)
+    return _interpolate(grid, cell, int(params[11] if q == 1 else params[13]))
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _flow(params, data, x, y, t):
-    u, v, _, w, _ = data
-    return (_interpolate(u, params, x, y, t)[0], _interpolate(v, params, x, y, t)[0],
-            _interpolate(w, params, x, y, t)[0])
+    grid = data[0]
+    cell = _cell(params, x, y, t)
+    return (_interpolate(grid, cell, int(params[9]))[0],
+            _interpolate(grid, cell, int(params[10]))[0],
+            _interpolate(grid, cell, int(params[12]))[0])
 
 
 class GriddedWake(Field):
@@ -134,20 +147,26 @@ class GriddedWake(Field):
         x, y, t = (np.asarray(a, dtype=np.float64) for a in (x, y, t))
         _check_grid(x, y, t, fields, metadata, origin)
         self.x, self.y, self.t = x, y, t
-        self.fields = fields
         self.metadata = metadata
         self.quantities = tuple(q for q, need in (("speed", "u"), ("pressure", "p"),
                                                   ("vorticity", "vorticity"), ("odor", "odor"))
                                 if need in fields)
-        dtype = fields["u"].dtype
-        placeholder = np.zeros((1, 1, 1), dtype=dtype)
-        data = tuple(np.ascontiguousarray(fields[k]) if k in fields else placeholder
-                     for k in FIELDS)
+        # The kernel reads all fields from one array (ny, nx, nt, fields): a grid point's whole
+        # cycle is contiguous, and a swimmer stays near a few points for many steps while time
+        # runs through the frames, so its samples hit the cache. ``fields`` keeps (nt, ny, nx)
+        # views into it.
+        names = [k for k in FIELDS if k in fields]
+        grid = np.empty((y.size, x.size, t.size, len(names)), dtype=fields["u"].dtype)
+        for slot, name in enumerate(names):
+            grid[..., slot] = np.moveaxis(fields[name], 0, -1)
+        self.fields = {name: np.moveaxis(grid[..., slot], -1, 0)
+                       for slot, name in enumerate(names)}
         nt = t.size
-        params = np.array([x[0], x[1] - x[0], x.size, y[0], y[1] - y[0], y.size, t[0],
-                           metadata["cycle"] / nt, nt], dtype=np.float64)
+        slots = [names.index(k) if k in names else -1 for k in FIELDS]
+        params = np.array([x[0], 1.0 / (x[1] - x[0]), x.size, y[0], 1.0 / (y[1] - y[0]),
+                           y.size, t[0], nt / metadata["cycle"], nt, *slots], dtype=np.float64)
         bounds = Bounds(float(x[0]), float(x[-1]), float(y[0]), float(y[-1]))
-        super().__init__(FieldKernel(_sample, _flow, params, data),
+        super().__init__(FieldKernel(_sample, _flow, params, (grid,)),
                          tuple(metadata["trailing_edge"]), bounds)
 
     @classmethod
@@ -198,8 +217,8 @@ class GriddedWake(Field):
         with archive:
             try:
                 keys = set(archive.files)
-                missing = [k for k in ("format", "version", "x", "y", "t", "u", "v", "metadata")
-                           if k not in keys]
+                missing = [k for k in ("format", "version", "x", "y", "t", "u", "v",
+                                       "vorticity", "metadata") if k not in keys]
                 if missing:
                     raise WakeFileError(f"wake file {path} lacks {', '.join(missing)}")
                 if str(archive["format"]) != FORMAT:
@@ -259,7 +278,7 @@ def _check_grid(x, y, t, fields, metadata, origin) -> None:
         if np.ptp(step) > 1e-6 * abs(step.mean()) * max(1, axis.size):
             fail(f"{name} must be evenly spaced (steps range from {step.min():g} to "
                  f"{step.max():g})")
-    for name in ("u", "v"):
+    for name in ("u", "v", "vorticity"):
         if name not in fields:
             fail(f"the field {name!r} is missing")
     shape = (t.size, y.size, x.size)

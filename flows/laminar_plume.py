@@ -26,7 +26,7 @@ _MIN_RADIUS = 1e-12
 """Distance below which the source's logarithmic singularity is clamped."""
 
 
-@nb.njit
+@nb.njit(inline="always")
 def _sample(params, data, x, y, t, q):
     rate, speed, diffusivity, sx, sy = params[0], params[1], params[2], params[3], params[4]
     k = speed / (2.0 * diffusivity)

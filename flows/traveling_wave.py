@@ -11,7 +11,7 @@ from flows.base import EMPTY_DATA, QUANTITIES, Bounds, Field, FieldKernel, no_fl
 from trailtrack.validation import positive
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _sample(params, data, x, y, t, q):
     amplitude, k, phase_speed = params[0], params[1], params[2]
     phase = k * (x + phase_speed * t)

@@ -43,7 +43,7 @@ _CUTOFF = 3.0
 """A puff contributes only within this many radii of its centre."""
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _sample(params, data, x, y, t, q):
     c0, r0, dt, n_frames, duration = params[0], params[1], params[2], params[3], params[4]
     frame_start, puff_x, puff_y, puff_r, frame_rmax = data

@@ -9,7 +9,7 @@ from flows.base import EMPTY_DATA, QUANTITIES, Bounds, ConvectiveField, FieldKer
 from trailtrack.validation import positive
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _sample(params, data, x, y, t, q):
     # speed is the free-stream speed U; pressure, vorticity and odor are zero; no gradients.
     if q == 0:
@@ -17,7 +17,7 @@ def _sample(params, data, x, y, t, q):
     return 0.0, 0.0, 0.0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _flow(params, data, x, y, t):
     return -params[0], 0.0, 0.0
 

@@ -88,16 +88,21 @@ class SensorTable:
         )
 
 
-@nb.njit(error_model="numpy")
-def sense(sample, params, data, x, y, cos_theta, sin_theta, t, offset, quantity, reading):
-    """The instantaneous, unimpaired reading of one sensor on an agent at ``(x, y)`` heading
-    ``(cos theta, sin theta)``."""
-    g, gx, gy = sample(params, data, x + offset * cos_theta, y + offset * sin_theta, t, quantity)
+@nb.njit(cache=True, error_model="numpy")
+def sensor_position(x, y, cos_theta, sin_theta, offset):
+    """Where a sensor at body offset ``l`` sits on an agent at ``(x, y)`` heading ``theta``."""
+    return x + offset * cos_theta, y + offset * sin_theta
+
+
+@nb.njit(cache=True, error_model="numpy")
+def reading_of(value, gx, gy, cos_theta, sin_theta, reading):
+    """What a sensor reads from a sampled value and gradient: ``n . grad g``, ``t . grad g``
+    or ``g``, with ``t = (cos theta, sin theta)`` the heading and ``n`` the left normal."""
     if reading == TRANSVERSE:
         return -sin_theta * gx + cos_theta * gy
     if reading == LONGITUDINAL:
         return cos_theta * gx + sin_theta * gy
-    return g
+    return value
 
 
 @nb.njit(cache=True)

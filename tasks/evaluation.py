@@ -14,6 +14,7 @@ start of each decision step, for fields that carry a velocity field.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import asdict, dataclass
@@ -25,14 +26,14 @@ from tqdm.auto import tqdm
 from flows.base import Field
 from swimmer.agent import Swimmer
 from swimmer.controllers import CompiledRule, control
-from swimmer.sensors import SensorTable, impair, sense
+from swimmer.sensors import SensorTable, impair, reading_of, sensor_position
 from swimmer.unicycle import arc_chord, arc_move, wrap_angle
 from tasks.protocol import Trials
 from trailtrack.validation import ParameterError, positive
 from trailtrack.validation import seed as check_seed
 
-# Kernels that take a field's compiled functions as arguments are compiled once per process
-# (about 3 s): numba cannot cache them on disk, since the functions' types are not picklable keys.
+# Kernels made around a field's compiled functions are compiled once per process (a few
+# seconds); numba cannot cache closures on disk.
 
 RUNNING, SUCCESS, LEFT_DOMAIN, TIMEOUT, INVALID = -1, 0, 1, 2, 3
 OUTCOMES: tuple[str, ...] = ("success", "left-domain", "timeout")
@@ -70,122 +71,136 @@ def clip_turn(turn_rate, omega):
     return min(max(turn_rate, -omega), omega)
 
 
-@nb.njit
-def flow_terms(flow, params, data, x, y, sin_theta, t, turn_rate, speed):
+@nb.njit(cache=True)
+def flow_terms(v, vorticity, sin_theta, turn_rate, speed):
     """Integrands of the flow agreement (``a omega``) and thrust (``(dy/dt - v)^2``) parameters."""
-    _, v, vorticity = flow(params, data, x, y, t)
     slip = speed * sin_theta - v
     return turn_rate * vorticity, slip * slip
 
 
-@nb.njit(parallel=True, error_model="numpy")
-def _rollout_compiled(
-    sample, flow, has_flow, params, data,
-    x0, y0, heading0, t0, trial_id,
-    s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
-    code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
-):  # fmt: skip
-    n, channels = x0.size, s_offset.size
-    depth = s_delay.max() + 1
-    outcome = np.full(n, TIMEOUT, np.int8)
-    steps = np.zeros(n, np.int64)
-    elapsed, x_end, y_end = np.empty(n), np.empty(n), np.empty(n)
-    agreement, thrust = np.zeros(n), np.zeros(n)
-    for i in nb.prange(n):
-        history = np.zeros((depth, channels))
-        readings = np.empty(channels)
-        x, y, theta, t = x0[i], y0[i], wrap_angle(heading0[i]), t0[i]
-        y_prev, fraction = y, 1.0
-        status, k, slot = RUNNING, 0, 0
-        agree, push = 0.0, 0.0
-        a_chord, chord, cos_half, sin_half = np.nan, 0.0, 1.0, 0.0
-        cos_theta, sin_theta = math.cos(theta), math.sin(theta)
-        while k < max_steps:
-            valid = True
+@functools.cache
+def rollout_kernels(sample, flow):
+    """The compiled rollout and the stepwise batch functions for one field's kernel.
+
+    Made around the field's functions (closures) so that numba inlines them into the loops; see
+    :func:`flows.base.point_samplers`. Returns ``(rollout, sense_batch, advance_batch)``.
+    """
+
+    @nb.njit(inline="always")
+    def sense(params, data, x, y, cos_theta, sin_theta, t, offset, quantity, reading):
+        px, py = sensor_position(x, y, cos_theta, sin_theta, offset)
+        g, gx, gy = sample(params, data, px, py, t, quantity)
+        return reading_of(g, gx, gy, cos_theta, sin_theta, reading)
+
+    @nb.njit(parallel=True, error_model="numpy")
+    def rollout(
+        has_flow, params, data, x0, y0, heading0, t0, trial_id,
+        s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
+        code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
+    ):  # fmt: skip
+        n, channels = x0.size, s_offset.size
+        depth = s_delay.max() + 1
+        outcome = np.full(n, TIMEOUT, np.int8)
+        steps = np.zeros(n, np.int64)
+        elapsed, x_end, y_end = np.empty(n), np.empty(n), np.empty(n)
+        agreement, thrust = np.zeros(n), np.zeros(n)
+        for i in nb.prange(n):
+            history = np.zeros((depth, channels))
+            readings = np.empty(channels)
+            x, y, theta, t = x0[i], y0[i], wrap_angle(heading0[i]), t0[i]
+            y_prev, fraction = y, 1.0
+            status, k, slot = RUNNING, 0, 0
+            agree, push = 0.0, 0.0
+            a_chord, chord, cos_half, sin_half = np.nan, 0.0, 1.0, 0.0
+            cos_theta, sin_theta = math.cos(theta), math.sin(theta)
+            while k < max_steps:
+                valid = True
+                for c in range(channels):
+                    s = sense(params, data, x, y, cos_theta, sin_theta, t, s_offset[c],
+                              s_quantity[c], s_reading[c])
+                    valid = valid and math.isfinite(s)
+                    s = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
+                    if depth == 1:
+                        readings[c] = s
+                        continue
+                    history[slot, c] = s
+                    d = s_delay[c]
+                    past = slot - d if slot >= d else slot - d + depth
+                    readings[c] = history[past, c] if k >= d else 0.0
+                slot = slot + 1 if slot + 1 < depth else 0
+                if not valid:
+                    status = INVALID
+                    break
+                a = clip_turn(control(code, control_params, readings), omega)
+                if a != a_chord:  # the arc's shape depends on the turn rate only
+                    chord, cos_half, sin_half = arc_chord(a, speed, dt)
+                    a_chord = a
+                if has_flow:
+                    _, v, vorticity = flow(params, data, x, y, t)
+                    da, dp = flow_terms(v, vorticity, sin_theta, a, speed)
+                    agree += da * dt
+                    push += dp * dt
+                y_prev = y
+                x, y, theta, cos_theta, sin_theta, status, fraction = advance(
+                    x, y, theta, cos_theta, sin_theta, a, dt, chord, cos_half, sin_half, goal_x,
+                    xmin, xmax, ymin, ymax,
+                )
+                t += dt
+                k += 1
+                if status != RUNNING:
+                    break
+            steps[i] = k
+            if status == RUNNING:
+                status = TIMEOUT
+            outcome[i] = status
+            if status == SUCCESS:
+                elapsed[i] = (k - 1 + fraction) * dt
+                y_end[i] = y_prev + fraction * (y - y_prev)
+                x_end[i] = goal_x
+            else:
+                elapsed[i] = k * dt
+                y_end[i] = y
+                x_end[i] = x
+            agreement[i] = agree
+            thrust[i] = push
+        return outcome, steps, elapsed, x_end, y_end, agreement, thrust
+
+    @nb.njit(parallel=True)
+    def sense_batch(params, data, x, y, cos_theta, sin_theta, t, trial_id, k,
+                    s_offset, s_quantity, s_reading, s_threshold, s_noise, seed):
+        n, channels = x.size, s_offset.size
+        raw = np.empty((n, channels))
+        impaired = np.empty((n, channels))
+        for i in nb.prange(n):
             for c in range(channels):
-                s = sense(sample, params, data, x, y, cos_theta, sin_theta, t, s_offset[c],
-                          s_quantity[c], s_reading[c])
-                valid = valid and math.isfinite(s)
-                s = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
-                if depth == 1:
-                    readings[c] = s
-                    continue
-                history[slot, c] = s
-                d = s_delay[c]
-                past = slot - d if slot >= d else slot - d + depth
-                readings[c] = history[past, c] if k >= d else 0.0
-            slot = slot + 1 if slot + 1 < depth else 0
-            if not valid:
-                status = INVALID
-                break
-            a = clip_turn(control(code, control_params, readings), omega)
-            if a != a_chord:  # the arc's shape depends on the turn rate only
-                chord, cos_half, sin_half = arc_chord(a, speed, dt)
-                a_chord = a
+                s = sense(params, data, x[i], y[i], cos_theta[i], sin_theta[i], t[i],
+                          s_offset[c], s_quantity[c], s_reading[c])
+                raw[i, c] = s
+                impaired[i, c] = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
+        return raw, impaired
+
+    @nb.njit(parallel=True)
+    def advance_batch(has_flow, params, data, x, y, theta, cos_theta, sin_theta, t,
+                      turn_rate, speed, omega, dt, goal_x, xmin, xmax, ymin, ymax):
+        n = x.size
+        x_new, y_new, theta_new = np.empty(n), np.empty(n), np.empty(n)
+        cos_new, sin_new = np.empty(n), np.empty(n)
+        status = np.empty(n, np.int8)
+        fraction, agree, push = np.empty(n), np.zeros(n), np.zeros(n)
+        for i in nb.prange(n):
+            a = clip_turn(turn_rate[i], omega)
             if has_flow:
-                da, dp = flow_terms(flow, params, data, x, y, sin_theta, t, a, speed)
-                agree += da * dt
-                push += dp * dt
-            y_prev = y
-            x, y, theta, cos_theta, sin_theta, status, fraction = advance(
-                x, y, theta, cos_theta, sin_theta, a, dt, chord, cos_half, sin_half, goal_x,
-                xmin, xmax, ymin, ymax,
-            )
-            t += dt
-            k += 1
-            if status != RUNNING:
-                break
-        steps[i] = k
-        if status == RUNNING:
-            status = TIMEOUT
-        outcome[i] = status
-        if status == SUCCESS:
-            elapsed[i] = (k - 1 + fraction) * dt
-            y_end[i] = y_prev + fraction * (y - y_prev)
-            x_end[i] = goal_x
-        else:
-            elapsed[i] = k * dt
-            y_end[i] = y
-            x_end[i] = x
-        agreement[i] = agree
-        thrust[i] = push
-    return outcome, steps, elapsed, x_end, y_end, agreement, thrust
+                _, v, vorticity = flow(params, data, x[i], y[i], t[i])
+                da, dp = flow_terms(v, vorticity, sin_theta[i], a, speed)
+                agree[i] = da * dt
+                push[i] = dp * dt
+            chord, cos_half, sin_half = arc_chord(a, speed, dt)
+            (x_new[i], y_new[i], theta_new[i], cos_new[i], sin_new[i], status[i],
+             fraction[i]) = advance(x[i], y[i], theta[i], cos_theta[i], sin_theta[i], a, dt,
+                                    chord, cos_half, sin_half, goal_x, xmin, xmax, ymin, ymax)
+        return x_new, y_new, theta_new, cos_new, sin_new, status, fraction, agree, push
 
-
-@nb.njit(parallel=True)
-def _sense_batch(sample, params, data, x, y, cos_theta, sin_theta, t, trial_id, k,
-                 s_offset, s_quantity, s_reading, s_threshold, s_noise, seed):
-    n, channels = x.size, s_offset.size
-    raw = np.empty((n, channels))
-    impaired = np.empty((n, channels))
-    for i in nb.prange(n):
-        for c in range(channels):
-            s = sense(sample, params, data, x[i], y[i], cos_theta[i], sin_theta[i], t[i],
-                      s_offset[c], s_quantity[c], s_reading[c])
-            raw[i, c] = s
-            impaired[i, c] = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
-    return raw, impaired
-
-
-@nb.njit(parallel=True)
-def _advance_batch(flow, has_flow, params, data, x, y, theta, cos_theta, sin_theta, t,
-                   turn_rate, speed, omega, dt, goal_x, xmin, xmax, ymin, ymax):
-    n = x.size
-    x_new, y_new, theta_new = np.empty(n), np.empty(n), np.empty(n)
-    cos_new, sin_new = np.empty(n), np.empty(n)
-    status = np.empty(n, np.int8)
-    fraction, agree, push = np.empty(n), np.zeros(n), np.zeros(n)
-    for i in nb.prange(n):
-        a = clip_turn(turn_rate[i], omega)
-        if has_flow:
-            da, dp = flow_terms(flow, params, data, x[i], y[i], sin_theta[i], t[i], a, speed)
-            agree[i] = da * dt
-            push[i] = dp * dt
-        chord, cos_half, sin_half = arc_chord(a, speed, dt)
-        (x_new[i], y_new[i], theta_new[i], cos_new[i], sin_new[i], status[i],
-         fraction[i]) = advance(x[i], y[i], theta[i], cos_theta[i], sin_theta[i], a, dt, chord,
-                                cos_half, sin_half, goal_x, xmin, xmax, ymin, ymax)
-    return x_new, y_new, theta_new, cos_new, sin_new, status, fraction, agree, push
+    return rollout, sense_batch, advance_batch
 
 
 @dataclass
@@ -411,6 +426,7 @@ def _geometry(field: Field) -> tuple:
 
 def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress):
     k = field.kernel
+    rollout, _, _ = rollout_kernels(k.sample, k.flow)
     controller = swimmer.controller
     n = len(trials)
     chunk = max(4096, -(-n // 50))
@@ -418,8 +434,8 @@ def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress
     with tqdm(total=n, unit="trial", desc="evaluate", disable=not progress) as bar:
         for lo in range(0, n, chunk):
             part = trials.take(slice(lo, lo + chunk))
-            parts.append(_rollout_compiled(
-                k.sample, k.flow, field.has_flow, k.params, k.data,
+            parts.append(rollout(
+                field.has_flow, k.params, k.data,
                 part.x, part.y, part.heading, part.phase, part.trial_id,
                 table.offset, table.quantity, table.reading, table.threshold, table.noise,
                 table.delay_steps, controller.code, controller.params, swimmer.speed,
@@ -432,6 +448,7 @@ def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress
 def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress,
                   record: list | None = None):
     k = field.kernel
+    _, sense_batch, advance_batch = rollout_kernels(k.sample, k.flow)
     n, channels = len(trials), table.offset.size
     depth = int(table.delay_steps.max()) + 1
     x, y, t = trials.x.copy(), trials.y.copy(), trials.phase.copy()
@@ -452,8 +469,8 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
                 break
             a_x, a_y, a_theta, a_t = x[active], y[active], theta[active], t[active]
             a_cos, a_sin = cos_theta[active], sin_theta[active]
-            raw, impaired = _sense_batch(
-                k.sample, k.params, k.data, a_x, a_y, a_cos, a_sin, a_t, trials.trial_id[active],
+            raw, impaired = sense_batch(
+                k.params, k.data, a_x, a_y, a_cos, a_sin, a_t, trials.trial_id[active],
                 step_index, table.offset, table.quantity, table.reading, table.threshold,
                 table.noise, seed,
             )
@@ -469,8 +486,8 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
                     f"(got shape {turn_rate.shape})"
                 )
             x_new, y_new, theta_new, cos_new, sin_new, status, fraction, agree, push = (
-                _advance_batch(
-                    k.flow, field.has_flow, k.params, k.data, a_x, a_y, a_theta, a_cos, a_sin,
+                advance_batch(
+                    field.has_flow, k.params, k.data, a_x, a_y, a_theta, a_cos, a_sin,
                     a_t, np.nan_to_num(turn_rate), swimmer.speed, swimmer.omega, step, *geometry,
                 )
             )

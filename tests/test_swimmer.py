@@ -21,7 +21,7 @@ from swimmer import (
     arc_steps,
     make_swimmer,
 )
-from swimmer.sensors import gaussian, impair, sense
+from swimmer.sensors import gaussian, impair, reading_of, sensor_position
 from trailtrack.validation import ParameterError
 
 
@@ -73,19 +73,16 @@ def test_batched_arcs_equal_single_arcs():
 
 def test_sensor_readings_are_gradients_across_and_along_the_body():
     wave = TravelingWave()
-    sample = wave.kernel.sample
-    params, data = wave.kernel.params, wave.kernel.data
     x, y, theta, t, offset = -2.3, 0.4, 0.7, 0.35, -0.25
     c, s = math.cos(theta), math.sin(theta)
-    at = np.array([[x + offset * c, y + offset * s]])
-    field = wave.sample("speed", at, t)
-    grad = field.gradient[0]
+    px, py = sensor_position(x, y, c, s, offset)
+    assert (px, py) == pytest.approx((x + offset * c, y + offset * s), abs=1e-15)
+    field = wave.sample("speed", np.array([[px, py]]), t)
+    value, (gx, gy) = field.value[0], field.gradient[0]
     normal, tangent = np.array([-s, c]), np.array([c, s])
-    assert sense(sample, params, data, x, y, c, s, t, offset, 0, 0) == pytest.approx(
-        normal @ grad, abs=1e-15)
-    assert sense(sample, params, data, x, y, c, s, t, offset, 0, 1) == pytest.approx(
-        tangent @ grad, abs=1e-15)
-    assert sense(sample, params, data, x, y, c, s, t, offset, 0, 2) == field.value[0]
+    assert reading_of(value, gx, gy, c, s, 0) == pytest.approx(normal @ (gx, gy), abs=1e-15)
+    assert reading_of(value, gx, gy, c, s, 1) == pytest.approx(tangent @ (gx, gy), abs=1e-15)
+    assert reading_of(value, gx, gy, c, s, 2) == value
 
 
 def test_threshold_and_noise():
