@@ -10,7 +10,7 @@ import click
 import numpy as np
 
 from flows import QUANTITIES, Field, LaminarPlume, TravelingWave, TurbulentPlume, UniformFlow
-from flows.catalogue import open_wake
+from flows.catalogue import CATALOGUE, DEFAULT_WAKE, cached_path, is_wake_name, open_wake
 from swimmer import READINGS, STRATEGIES, Sensor, make_swimmer
 from trailtrack.validation import ParameterError
 
@@ -68,16 +68,17 @@ def build_field(name: str, amplitude: float, wavelength: float, frequency: float
         return TurbulentPlume(seed=seed, duration=duration)
     if name == "uniform":
         return UniformFlow()
-    if name.endswith(".npz") or Path(name).exists():
+    if is_wake_name(name):
         return open_wake(name)
     raise ParameterError(f"unknown flow {name!r}; choose one of: {', '.join(ANALYTIC_FLOWS)}, "
-                         "or a wake file (.npz)")
+                         f"default, {', '.join(CATALOGUE)}, or a wake file (.npz)")
 
 
 @main.command()
 @click.option("--flow", default="traveling-wave",
-              help=f"Signal field to swim in: {', '.join(ANALYTIC_FLOWS)}, or a wake file "
-                   "(.npz).")
+              help=f"Signal field to swim in: {', '.join(ANALYTIC_FLOWS)}; 'default' (the "
+                   "shipped cylinder wake); a named wake ('trailtrack wake list', generated on "
+                   "first use); or a wake file (.npz).")
 @click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default=None,
               help="Sensed quantity. [default: speed; odor in the plumes]")
 @click.option("--reading", type=click.Choice(READINGS), default=None,
@@ -185,14 +186,46 @@ def evaluate(flow, quantity, reading, strategy, offset, offset_units, omega, spe
 
 @main.group()
 def wake() -> None:
-    """Vortical wakes: inspect, draw and import gridded, time-periodic wake files."""
+    """Vortical wakes: list, generate, inspect, draw and import gridded, time-periodic wakes."""
+
+
+@wake.command("list")
+def wake_list() -> None:
+    """The named wakes, and which are generated already (cached)."""
+    click.echo(f"{'default':18s} shipped   {DEFAULT_WAKE}")
+    for name, recipe in CATALOGUE.items():
+        path = cached_path(name)
+        state = "cached  " if path.exists() else "not yet "
+        click.echo(f"{name:18s} {state}  {recipe.description}"
+                   + (f"  ({path})" if path.exists() else ""))
+
+
+@wake.command("generate")
+@click.argument("name", type=click.Choice(list(CATALOGUE)))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the wake here. [default: the cache, where NAME then loads from]")
+@click.option("--cells-per-length", type=click.IntRange(4), default=None,
+              help="Lattice cells per body length L. [default: the recipe's, 20]")
+def wake_generate(name: str, out: Path | None, cells_per_length: int | None) -> None:
+    """Compute the named wake with the lattice-Boltzmann generator (pylbm) and store it."""
+    import time
+
+    overrides = {} if cells_per_length is None else {"cells_per_length": cells_per_length}
+    start = time.perf_counter()
+    result = CATALOGUE[name].generate(**overrides)
+    target = out or cached_path(name)
+    result.save(target)
+    meta = result.metadata
+    click.echo(f"wrote {target} in {time.perf_counter() - start:.0f} s: St = "
+               f"{meta.get('strouhal', float('nan')):.3f}, wavelength {result.wavelength:.3f} L")
 
 
 @wake.command("info")
 @click.argument("name")
 @click.option("--json", "as_json", is_flag=True, help="Print the metadata as JSON.")
 def wake_info(name: str, as_json: bool) -> None:
-    """Metadata of the wake NAME (a wake file): source, Re, St, wavelength, grid, solver."""
+    """Metadata of the wake NAME (default, a named wake or a file): source, Re, strouhal,
+    wavelength, grid, solver and the command that made it."""
     info = open_wake(name).parameters()
     if as_json:
         click.echo(json.dumps(info, indent=2))
