@@ -11,10 +11,13 @@ key              shape, type            meaning
 ``version``      int                    1
 ``x``, ``y``     (nx,), (ny,) float64   cell-centre coordinates, increasing, evenly spaced
 ``t``            (nt,) float64          frame times, evenly spaced by ``cycle / nt``
-``u``, ``v``     (nt, ny, nx) float     velocity (the free stream is ``(-U, 0)``)
+``u``, ``v``     (nt, ny, nx) number    velocity (the free stream is ``(-U, 0)``); fields are
+                                        float32, float64 or scaled int16 (below)
 ``p``            (nt, ny, nx) float     pressure (optional)
 ``vorticity``    (nt, ny, nx) float     signed vorticity ``dv/dx - du/dy``
 ``odor``         (nt, ny, nx) float     passive scalar concentration (optional)
+``<f>_scale``,   float64                for a field ``f`` stored as int16 (see ``save``):
+``<f>_offset``                          ``value = offset + scale * stored``
 ``metadata``     str (JSON)             at least ``period``, ``cycle``, ``wavelength`` and
                                         ``trailing_edge``; generators add the source, Re, St,
                                         Pe, solver parameters and the command that made it
@@ -228,18 +231,48 @@ class GriddedWake(Field):
                     raise WakeFileError(f"wake file {path} has format version {version}; this "
                                         f"trailtrack reads version {VERSION}")
                 metadata = json.loads(str(archive["metadata"]))
-                fields = {k: archive[k] for k in FIELDS if k in keys}
+                fields = {k: _decode(archive, k, path) for k in FIELDS if k in keys}
                 x, y, t = archive["x"], archive["y"], archive["t"]
             except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
                 raise WakeFileError(f"wake file {path} is corrupt or truncated ({error})") \
                     from None
         return cls(x, y, t, fields, metadata, origin=str(path))
 
-    def save(self, path: str | Path) -> None:
-        """Write the wake in format version 1, atomically."""
+    def save(self, path: str | Path, precision: str = "float32") -> None:
+        """Write the wake in format version 1, atomically.
+
+        ``precision`` ``"int16"`` stores each field as 16-bit integers spanning its range
+        (``value = offset + scale * q``, resolution range / 65535), a third of the compressed
+        size of float32; ``"float32"`` stores the fields as they are.
+        """
+        if precision not in ("float32", "int16"):
+            raise ParameterError(f"precision must be float32 or int16 (got {precision!r})")
+        arrays: dict[str, np.ndarray] = {}
+        for name, values in self.fields.items():
+            if precision == "float32":
+                arrays[name] = values.astype(np.float32)
+                continue
+            low, high = float(values.min()), float(values.max())
+            scale = (high - low) / 65535 or 1.0
+            arrays[name] = np.round((values - low) / scale - 32768).astype(np.int16)
+            arrays[f"{name}_scale"] = np.float64(scale)
+            arrays[f"{name}_offset"] = np.float64(low + 32768 * scale)
+        metadata = {**self.metadata, "storage": precision}
         with atomic_path(path, suffix=".npz") as tmp:
             np.savez_compressed(tmp, format=FORMAT, version=VERSION, x=self.x, y=self.y,
-                                t=self.t, metadata=json.dumps(self.metadata), **self.fields)
+                                t=self.t, metadata=json.dumps(metadata), **arrays)
+
+    def cropped(self, box: tuple[float, float, float, float], stride: int = 1) -> GriddedWake:
+        """The wake on the grid points inside ``box`` (xmin, xmax, ymin, ymax), every
+        ``stride``-th point along x and y."""
+        xmin, xmax, ymin, ymax = box
+        tol = 1e-6 * (self.x[1] - self.x[0])  # points on the box's edges are inside
+        ix = np.flatnonzero((self.x >= xmin - tol) & (self.x <= xmax + tol))[::stride]
+        iy = np.flatnonzero((self.y >= ymin - tol) & (self.y <= ymax + tol))[::stride]
+        if ix.size < 2 or iy.size < 2:
+            raise ParameterError(f"the box {box} holds fewer than 2 x 2 grid points")
+        fields = {k: a[:, iy][:, :, ix] for k, a in self.fields.items()}
+        return GriddedWake(self.x[ix], self.y[iy], self.t, fields, dict(self.metadata))
 
     @property
     def wavelength(self) -> float:
@@ -259,6 +292,19 @@ class GriddedWake(Field):
                 "dx": float(self.x[1] - self.x[0]), "dy": float(self.y[1] - self.y[0]),
                 "dtype": str(self.fields["u"].dtype)}
         return {**self.metadata, "grid": grid}
+
+
+def _decode(archive, name: str, path: Path) -> np.ndarray:
+    """A stored field as float32, whether stored as floats or as scaled 16-bit integers."""
+    values = archive[name]
+    if values.dtype != np.int16:
+        return values
+    try:
+        scale, offset = float(archive[f"{name}_scale"]), float(archive[f"{name}_offset"])
+    except KeyError:
+        raise WakeFileError(f"wake file {path}: int16 field {name!r} lacks {name}_scale or "
+                            f"{name}_offset") from None
+    return (offset + scale * values.astype(np.float64)).astype(np.float32)
 
 
 def _check_grid(x, y, t, fields, metadata, origin) -> None:

@@ -147,8 +147,25 @@ def test_save_and_load_round_trip(wave_wake, tmp_path):
     for quantity in ("speed", "pressure", "vorticity", "odor"):
         a, b = wave_wake.sample(quantity, points, 0.4), loaded.sample(quantity, points, 0.4)
         np.testing.assert_array_equal(a.value, b.value)
-    assert loaded.metadata == wave_wake.metadata
+    assert loaded.metadata == {**wave_wake.metadata, "storage": "float32"}
     assert not list(tmp_path.glob(".*"))  # no temporary file left behind
+
+
+def test_int16_storage_and_cropping(wave_wake, tmp_path):
+    path = tmp_path / "packed.npz"
+    small = wave_wake.cropped((-12.0, 2.0, -3.0, 3.0), stride=2)
+    xmin, xmax, ymin, ymax = small.bounds.as_tuple()
+    assert xmin == pytest.approx(-12.0) and ymin == pytest.approx(-3.0)
+    assert 1.85 < xmax <= 2.0 and 2.85 < ymax <= 3.0
+    assert small.x[1] - small.x[0] == pytest.approx(0.1)
+    small.save(path, precision="int16")
+    packed = GriddedWake.load(path)
+    assert packed.metadata["storage"] == "int16"
+    for name, original in small.fields.items():
+        resolution = np.ptp(original) / 65535
+        assert np.abs(packed.fields[name] - original).max() <= 0.6 * resolution + 1e-7, name
+    with pytest.raises(ValueError, match="precision must be float32 or int16"):
+        small.save(path, precision="float8")
 
 
 def _write(path, **overrides):
