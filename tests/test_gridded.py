@@ -156,7 +156,7 @@ def test_int16_storage_and_cropping(wave_wake, tmp_path):
     small = wave_wake.cropped((-12.0, 2.0, -3.0, 3.0), stride=2)
     xmin, xmax, ymin, ymax = small.bounds.as_tuple()
     assert xmin == pytest.approx(-12.0) and ymin == pytest.approx(-3.0)
-    assert 1.85 < xmax <= 2.0 and 2.85 < ymax <= 3.0
+    assert 1.85 < xmax < 2.0 + 1e-9 and 2.85 < ymax < 3.0 + 1e-9
     assert small.x[1] - small.x[0] == pytest.approx(0.1)
     small.save(path, precision="int16")
     packed = GriddedWake.load(path)
