@@ -220,6 +220,29 @@ def wake_generate(name: str, out: Path | None, cells_per_length: int | None) -> 
                f"{meta.get('strouhal', float('nan')):.3f}, wavelength {result.wavelength:.3f} L")
 
 
+@wake.command("pack")
+@click.argument("name")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Wake file (.npz) to write.")
+@click.option("--box", type=float, nargs=4, default=None,
+              help="Keep the grid inside xmin xmax ymin ymax, in L. [default: all of it]")
+@click.option("--stride", type=click.IntRange(1), default=1,
+              help="Keep every STRIDE-th grid point along x and y.")
+@click.option("--precision", type=click.Choice(["float32", "int16"]), default="float32",
+              help="Storage of the fields: float32, or int16 spanning each field's range.")
+def wake_pack(name: str, out: Path, box, stride: int, precision: str) -> None:
+    """Crop, thin and compress the wake NAME into a smaller file (as the shipped default)."""
+    source = open_wake(name)
+    packed = source.cropped(box or source.bounds.as_tuple(), stride)
+    box_text = " ".join(f"{v:g}" for v in box) if box else ""
+    packed.metadata["pack_command"] = (
+        f"trailtrack wake pack {name} --out {out.name} --stride {stride} --precision {precision}"
+        + (f" --box {box_text}" if box else ""))
+    packed.save(out, precision=precision)
+    click.echo(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB): {packed.x.size} x "
+               f"{packed.y.size} x {packed.t.size}, {precision}")
+
+
 @wake.command("info")
 @click.argument("name")
 @click.option("--json", "as_json", is_flag=True, help="Print the metadata as JSON.")
