@@ -75,7 +75,7 @@ def build_field(name: str, amplitude: float, wavelength: float, frequency: float
 
 
 @main.command()
-@click.option("--flow", default="traveling-wave",
+@click.option("--flow", default="default",
               help=f"Signal field to swim in: {', '.join(ANALYTIC_FLOWS)}; 'default' (the "
                    "shipped cylinder wake); a named wake ('trailtrack wake list', generated on "
                    "first use); or a wake file (.npz).")
@@ -92,7 +92,7 @@ def build_field(name: str, amplitude: float, wavelength: float, frequency: float
 @click.option("--offset", type=float, default=-0.25,
               help="Sensor position l along the body from its centre (negative: behind), in "
                    "--offset-units.")
-@click.option("--offset-units", type=click.Choice(["L", "lambda"]), default="L",
+@click.option("--offset-units", type=click.Choice(["L", "lambda"]), default="lambda",
               help="Units of --offset: body lengths L or the field's wavelength lambda.")
 @click.option("--omega", type=float, default=3.0, help="Maximum turn rate Omega, in U/L.")
 @click.option("--speed", type=float, default=0.25, help="Swimming speed V, in U.")
