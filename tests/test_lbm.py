@@ -1,0 +1,125 @@
+"""A coarse, fast validation of the pylbm wake generator (flows/lbm.py).
+
+One cylinder run at Re 200 on a small box (10 cells per diameter, Mach 0.1) shared by most
+tests, and one short, coarse run of the pitching foil: about 35 s in all on this project's
+2-core machine, most of it the two cython builds (about 9 s each).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pylbm")
+
+from flows.gridded import GriddedWake
+from flows.lbm import WakeFrames, far_field_noise, simulate_cylinder
+
+FRAMES_PER_PERIOD = 40
+
+
+@pytest.fixture(scope="module")
+def wake() -> WakeFrames:
+    return simulate_cylinder(reynolds=200.0, cells_per_length=10, box=(-8.0, 3.0, -4.0, 4.0),
+                             mach=0.1, transient=60.0, frames_per_period=FRAMES_PER_PERIOD,
+                             periods=1, progress=False, sponge=(0.5, 1.5, 0.5))
+
+
+def test_sheds_at_the_strouhal_number_of_re_200(wake):
+    st = wake.metadata["strouhal"]
+    assert st == pytest.approx(1.0 / wake.period)
+    assert abs(st - 0.2) <= 0.1 * 0.2, st
+    # the period measured at the end of the run agrees with the one the frames use
+    assert wake.metadata["period_end_of_run"] == pytest.approx(wake.period, rel=2e-3)
+
+
+def test_mean_velocity_deficit_on_the_wake_centreline(wake):
+    j = int(np.argmin(np.abs(wake.y)))
+    upstream = wake.u[:, j, int(np.argmin(np.abs(wake.x - 2.5)))].mean()
+    assert upstream == pytest.approx(-1.0, abs=0.1)  # free stream toward -x
+    for x in (-2.0, -3.0, -4.0):
+        mean_u = wake.u[:, j, int(np.argmin(np.abs(wake.x - x)))].mean()
+        assert -0.95 < mean_u < 0.0, (x, mean_u)  # |u| < U: a deficit, still downstream
+
+
+def test_frames_are_evenly_spaced_and_periodic(wake):
+    nt = FRAMES_PER_PERIOD
+    assert wake.t.shape == (nt,)
+    assert wake.t[0] == 0.0
+    np.testing.assert_allclose(np.diff(wake.t), wake.period / nt, rtol=1e-9)
+    assert wake.cycle == pytest.approx(wake.period)
+    for name, array in wake.fields().items():
+        assert array.shape == (nt, wake.y.size, wake.x.size), name
+        assert np.all(np.isfinite(array)), name
+    np.testing.assert_allclose(np.diff(wake.x), wake.x[1] - wake.x[0], rtol=1e-9)
+    np.testing.assert_allclose(np.diff(wake.y), wake.y[1] - wake.y[0], rtol=1e-9)
+    # the frame one step past the last matches the first (the cycle wraps seamlessly)
+    error = wake.metadata["periodicity_error"]
+    assert error["u"] < 0.02 and error["v"] < 0.02 and error["p"] < 0.02, error
+    # and consecutive frames differ by much more than that
+    step = np.sqrt(np.mean((wake.v[1] - wake.v[0]) ** 2)) / np.sqrt(np.mean(wake.v**2))
+    assert step > 10 * error["v"]
+
+
+def test_frame_geometry_and_signs(wake):
+    m = wake.metadata
+    assert m["source"] == "cylinder" and m["trailing_edge"] == [0.0, 0.0]
+    assert m["geometry"]["centre"] == [0.5, 0.0]
+    # no flow inside the body, and the shear layers carry vorticity of the right sign:
+    # with the stream toward -x, du/dy < 0 above the body, so omega = dv/dx - du/dy > 0
+    i_body = int(np.argmin(np.abs(wake.x - 0.5)))
+    j0 = int(np.argmin(np.abs(wake.y)))
+    assert np.all(wake.u[:, j0, i_body] == 0.0)
+    i = int(np.argmin(np.abs(wake.x + 0.3)))
+    upper = wake.vorticity[:, int(np.argmin(np.abs(wake.y - 0.55))), i].mean()
+    lower = wake.vorticity[:, int(np.argmin(np.abs(wake.y + 0.55))), i].mean()
+    assert upper > 1.0 and lower < -1.0
+    assert upper == pytest.approx(-lower, rel=0.05)
+    # the street alternates: v on the centreline oscillates about 0 and the odor is shed
+    assert np.ptp(wake.v[:, j0, int(np.argmin(np.abs(wake.x + 3.0)))]) > 0.5
+    assert wake.odor[:, j0, int(np.argmin(np.abs(wake.x + 4.0)))].mean() > 0.0
+    assert m["peclet"] > 0 and m["mach"] == 0.1 and np.isfinite(m["wavelength"])
+
+
+def test_far_field_is_quiet_compared_with_the_wake(wake):
+    noise = far_field_noise(wake)
+    for name in ("speed", "pressure", "vorticity"):
+        assert noise[name]["ratio"] < 0.2, (name, noise[name])
+
+
+def test_frames_load_as_a_gridded_wake(wake):
+    field = wake.to_wake()
+    assert isinstance(field, GriddedWake)
+    assert field.period == pytest.approx(wake.period)
+    assert field.cycle == pytest.approx(wake.cycle)
+
+
+@pytest.fixture(scope="module")
+def foil() -> WakeFrames:
+    from flows.lbm import simulate_foil
+
+    return simulate_foil(reynolds=500.0, frequency=1.25, amplitude=0.2, cells_per_length=25,
+                         box=(-4.0, 1.6, -1.6, 1.6), mach=0.1, transient=6.0,
+                         frames_per_period=FRAMES_PER_PERIOD, progress=False,
+                         sponge=(0.4, 1.0, 0.4))
+
+
+def test_pitching_foil_smoke(foil):
+    m = foil.metadata
+    assert foil.period == pytest.approx(0.8) and m["strouhal"] == pytest.approx(0.25)
+    assert m["trailing_edge"] == [-0.75, 0.0]
+    assert m["kinematics"]["alpha0_rad"] == pytest.approx(np.arcsin(0.2 / 1.5))
+    np.testing.assert_allclose(np.diff(foil.t), 0.8 / FRAMES_PER_PERIOD, rtol=1e-9)
+    for name, array in foil.fields().items():
+        assert np.all(np.isfinite(array)), name
+    # the penalized body covers the section's area (0.082 L^2) and moves rigidly: at t = 0
+    # it pitches up (counterclockwise) at alpha0 2 pi f, so at x = -0.2 on the chord v = -0.21
+    area_cells = m["geometry"]["solid_area_cells_last_step"]
+    assert area_cells * m["dx"] ** 2 == pytest.approx(0.082, rel=0.2)
+    i = int(np.argmin(np.abs(foil.x + 0.2)))
+    j = int(np.argmin(np.abs(foil.y)))
+    omega = m["kinematics"]["alpha0_rad"] * 2 * np.pi * 1.25
+    assert foil.v[0, j, i] == pytest.approx(-0.2 * omega, abs=0.05)
+    assert foil.v[FRAMES_PER_PERIOD // 2, j, i] == pytest.approx(0.2 * omega, abs=0.05)
+    # odor leaves from the trailing edge into the wake
+    assert foil.odor[:, j, int(np.argmin(np.abs(foil.x + 2.0)))].mean() > 0.0
