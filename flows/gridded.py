@@ -151,6 +151,7 @@ class GriddedWake(Field):
         _check_grid(x, y, t, fields, metadata, origin)
         self.x, self.y, self.t = x, y, t
         self.metadata = metadata
+        self.name = str(metadata.get("name", GriddedWake.name))
         self.quantities = tuple(q for q, need in (("speed", "u"), ("pressure", "p"),
                                                   ("vorticity", "vorticity"), ("odor", "odor"))
                                 if need in fields)

@@ -184,6 +184,33 @@ def evaluate(flow, quantity, reading, strategy, offset, offset_units, omega, spe
         click.echo(f"wrote {plot_path}")
 
 
+@main.command("survey")
+@click.option("--flow", default="default",
+              help="Field: as for 'trailtrack evaluate --flow'.")
+@click.option("--trials", default="full", callback=_trials,
+              help="'full' for the 76,500-trial protocol, or a number drawn from it (seeded).")
+@click.option("--omega", type=float, default=3.0, help="Maximum turn rate Omega, in U/L.")
+@click.option("--speed", type=float, default=0.25, help="Swimming speed V, in U.")
+@click.option("--threshold", type=float, default=0.0, help="Detection threshold s_min.")
+@click.option("--seed", type=int, default=0, help="Seed of the trial subset.")
+@click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Record (and resume from) the cells here.")
+def survey_command(flow, trials, omega, speed, threshold, seed, json_path) -> None:
+    """Both Braitenberg rules with every sensed quantity, transverse and longitudinal readings,
+    the sensor a quarter wavelength behind and ahead: a table of success rates."""
+    from tasks.protocol import protocol_trials
+    from tasks.survey import markdown_table, survey
+
+    field = build_field(flow, 1.0, 1.0, 1.0, seed, duration=201.0)
+    grid = protocol_trials(field)
+    chosen = grid if trials is None else grid.subset(trials, seed)
+    record = survey(field, chosen, omega=omega, speed=speed, threshold=threshold, seed=seed,
+                    path=json_path)
+    click.echo(f"{field.describe()['name']}, {len(chosen):,} trials, Omega = {omega:g}, "
+               f"V = {speed:g}, s_min = {threshold:g}, lambda = {field.wavelength:.3g} L\n")
+    click.echo(markdown_table(record))
+
+
 @main.group()
 def wake() -> None:
     """Vortical wakes: list, generate, inspect, draw and import gridded, time-periodic wakes."""

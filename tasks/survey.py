@@ -1,0 +1,85 @@
+"""A survey of the Braitenberg rules in one field: every sensed quantity, reading, sensor side
+and sign, on the same trials; saved cell by cell, so an interrupted survey resumes."""
+
+from __future__ import annotations
+
+import itertools
+import json
+from pathlib import Path
+
+from tqdm.auto import tqdm
+
+from flows.base import Field
+from swimmer import Sensor, make_swimmer
+from tasks.evaluation import evaluate
+from tasks.protocol import Trials
+from trailtrack.records import write_json
+
+STRATEGIES = ("excitatory", "inhibitory")
+
+
+def survey(
+    field: Field,
+    trials: Trials,
+    *,
+    readings: tuple[str, ...] = ("transverse", "longitudinal"),
+    offsets: tuple[float, ...] = (-0.25, 0.25),
+    omega: float = 3.0,
+    speed: float = 0.25,
+    threshold: float = 0.0,
+    seed: int = 0,
+    path: str | Path | None = None,
+    progress: bool = True,
+) -> dict:
+    """Success rates of both Braitenberg rules for every quantity of ``field``, every reading
+    and every sensor offset (in wavelengths of the field).
+
+    With ``path``, the record is rewritten atomically after each cell, and cells already in a
+    record made with the same parameters are not run again.
+    """
+    parameters = {"field": field.describe(), "n_trials": len(trials),
+                  "trial_ids_sum": int(trials.trial_id.sum()), "omega": omega, "speed": speed,
+                  "threshold": threshold, "seed": seed}
+    record = {"parameters": parameters, "cells": []}
+    if path is not None and Path(path).exists():
+        previous = json.loads(Path(path).read_text())
+        if previous.get("parameters") == json.loads(json.dumps(parameters)):
+            record = previous
+    done = {(c["quantity"], c["reading"], c["offset_lambda"], c["strategy"])
+            for c in record["cells"]}
+    cells = list(itertools.product(field.quantities, readings, offsets, STRATEGIES))
+    for quantity, reading, offset, strategy in tqdm(cells, desc="survey", unit="cell",
+                                                    disable=not progress):
+        if (quantity, reading, offset, strategy) in done:
+            continue
+        sensor = Sensor(quantity, reading, offset * field.wavelength, threshold)
+        result = evaluate(field, make_swimmer(strategy, sensor, omega=omega, speed=speed),
+                          trials, seed=seed, progress=False)
+        record["cells"].append({
+            "quantity": quantity, "reading": reading, "offset_lambda": offset,
+            "strategy": strategy, "success_rate": result.success_rate,
+            "arrival_time_periods_mean": result.summary()["arrival_time_periods"]["mean"],
+        })
+        if path is not None:
+            write_json(path, record)
+    return record
+
+
+def markdown_table(record: dict) -> str:
+    """The survey as a Markdown table: a row per quantity and reading, a column per sensor
+    offset and rule."""
+    cells = record["cells"]
+    offsets = sorted({c["offset_lambda"] for c in cells})
+    columns = [(o, s) for o in offsets for s in STRATEGIES]
+    header = "| quantity | reading | " + " | ".join(
+        f"l = {o:+g} lambda, {s[:2]}" for o, s in columns) + " |"
+    lines = [header, "|" + "---|" * (2 + len(columns))]
+    rows = sorted({(c["quantity"], c["reading"]) for c in cells},
+                  key=lambda r: (["speed", "pressure", "vorticity", "odor"].index(r[0]), r[1]))
+    rates = {(c["quantity"], c["reading"], c["offset_lambda"], c["strategy"]): c["success_rate"]
+             for c in cells}
+    for quantity, reading in rows:
+        values = [rates.get((quantity, reading, o, s)) for o, s in columns]
+        lines.append(f"| {quantity} | {reading} | " + " | ".join(
+            "" if v is None else f"{100 * v:.1f} %" for v in values) + " |")
+    return "\n".join(lines)

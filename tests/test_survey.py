@@ -1,0 +1,32 @@
+"""The survey of Braitenberg rules: its table, and resuming without rerunning cells."""
+
+from __future__ import annotations
+
+import json
+
+import tasks.survey
+from flows import TravelingWave
+from tasks.protocol import protocol_trials
+from tasks.survey import markdown_table, survey
+
+
+def test_survey_of_the_traveling_wave_resumes_from_its_record(tmp_path, monkeypatch):
+    wave = TravelingWave()
+    trials = protocol_trials(wave).subset(300, 0)
+    path = tmp_path / "survey.json"
+    record = survey(wave, trials, readings=("transverse",), path=path, progress=False)
+    assert len(record["cells"]) == 4 * 1 * 2 * 2
+    rates = {(c["quantity"], c["offset_lambda"], c["strategy"]): c["success_rate"]
+             for c in record["cells"]}
+    for strategy in ("excitatory", "inhibitory"):  # SPEC section 6, every quantity alike
+        assert rates[("pressure", -0.25, strategy)] > 0.95
+        assert rates[("pressure", 0.25, strategy)] < 0.1
+    assert json.loads(path.read_text()) == json.loads(json.dumps(record))
+
+    calls = []
+    monkeypatch.setattr(tasks.survey, "evaluate", lambda *a, **k: calls.append(a))
+    again = survey(wave, trials, readings=("transverse",), path=path, progress=False)
+    assert calls == [] and again == json.loads(json.dumps(record))
+
+    table = markdown_table(record).splitlines()
+    assert len(table) == 2 + 4 and "l = -0.25 lambda, ex" in table[0]
