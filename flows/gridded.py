@@ -377,7 +377,7 @@ def centreline_wavelength(x: np.ndarray, y: np.ndarray, signal: np.ndarray, fram
     times = np.arange(line.shape[0]) * frame_dt
     mode = np.exp(-2j * np.pi * harmonic * times / period) @ (line - line.mean(axis=0))
     amplitude = np.abs(mode)
-    select = x < x.max()
+    select = np.ones(x.size, dtype=bool)
     if x_range is not None:
         select &= (x >= x_range[0]) & (x <= x_range[1])
     select &= amplitude > 0.2 * amplitude[select].max()

@@ -73,6 +73,9 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from flows.gridded import GriddedWake, centreline_wavelength
+from trailtrack.validation import ParameterError
+
 __all__ = [
     "WakeFrames",
     "far_field_noise",
@@ -127,15 +130,16 @@ class WakeFrames:
         return {"u": self.u, "v": self.v, "p": self.p, "vorticity": self.vorticity,
                 "odor": self.odor}
 
-    def to_wake(self):
+    def to_wake(self) -> GriddedWake:
         """The frames as a :class:`flows.gridded.GriddedWake`."""
-        from flows.gridded import GriddedWake
-
         meta = dict(self.metadata)
+        wavelength = meta.pop("wavelength", None)
+        if wavelength is not None and not math.isfinite(wavelength):
+            wavelength = None  # let flows.gridded measure it (or refuse)
         return GriddedWake.from_arrays(
             self.x, self.y, self.t, self.u, self.v, p=self.p, vorticity=self.vorticity,
-            odor=self.odor, cycle=self.cycle, period=self.period,
-            wavelength=meta.get("wavelength"), trailing_edge=self.trailing_edge, metadata=meta)
+            odor=self.odor, cycle=self.cycle, period=self.period, wavelength=wavelength,
+            trailing_edge=self.trailing_edge, metadata=meta)
 
 
 # --------------------------------------------------------------------------------------------
@@ -554,19 +558,13 @@ def _period_from_crossings(times: np.ndarray, signal: np.ndarray, n_last: int = 
 def street_wavelength(x: np.ndarray, y: np.ndarray, signal: np.ndarray, period: float,
                       frame_dt: float, harmonic: int = 1,
                       x_range: tuple[float, float] = (-20.0, -2.0), y_line: float = 0.0):
-    """Wavelength (and phase speed) of a periodic wake signal along ``y = y_line``: the slope of
-    the unwrapped phase of its ``harmonic``-th temporal Fourier component in ``x_range``."""
-    j = int(np.argmin(np.abs(y - y_line)))
-    line = signal[:, j, :].astype(np.float64)
-    times = np.arange(line.shape[0]) * frame_dt
-    mode = np.exp(-2j * np.pi * harmonic * times / period) @ (line - line.mean(axis=0))
-    sel = (x >= x_range[0]) & (x <= x_range[1])
-    sel &= np.abs(mode) > 0.2 * np.abs(mode[sel]).max()
-    if sel.sum() < 3:
+    """Wavelength and phase speed of a periodic wake signal along ``y = y_line`` in ``x_range``
+    (see :func:`flows.gridded.centreline_wavelength`); NaN where the signal is too weak."""
+    try:
+        wavelength = centreline_wavelength(x, y, signal, frame_dt, period, y_line, harmonic,
+                                           x_range)
+    except ParameterError:
         return math.nan, math.nan
-    phase = np.unwrap(np.angle(mode[sel]))
-    slope = np.polyfit(x[sel], phase, 1)[0]
-    wavelength = float(2 * np.pi / abs(slope))
     return wavelength, wavelength * harmonic / period
 
 
@@ -684,7 +682,7 @@ def _run(lat: _Lattice, *, probe_xy, transient, frames_per_period, periods, prog
     out = {k: np.empty(shape, dtype=dtype) for k in ("u", "v", "p", "odor")}
     last = None
     sample_times, sample_probe = [], []
-    bar = _progress(nt * frame_dt, progress, f"{desc} frames")
+    bar = _progress((nt + 1) * frame_dt, progress, f"{desc} frames")
     for k in range(nt + 1):
         target = t_start + k * frame_dt
         while lat.t + lat.dt <= target + 1e-12 * lat.dt:
@@ -805,11 +803,12 @@ def simulate_cylinder(reynolds: float = 200.0, cells_per_length: int = 20,
     ``trailing_edge`` of the metadata, is the origin. The odor is released at ``odor_rate`` per
     unit time in a Gaussian patch (width 0.075 L) centred 0.15 L behind the rear point, in the
     recirculation bubble; its diffusivity is ``1 / peclet`` (or ``1 / (schmidt * reynolds)``
-    when ``schmidt`` is given). Shedding is started by an initial potential flow with
-    circulation ``kick`` (in U L), which brings the shedding to saturation by t = 15;
-    ``transient`` (L/U) defaults to that plus twice the time the street needs to cross the box
-    (it moves at about 0.9 U): ``15 + 1.8 |xmin|`` (with ``15 + 1.3 |xmin|`` the frames were
-    periodic to only 3 %, against 0.3 %).
+    when ``schmidt`` is given; Pe 1000 by default, see the module notes on the far-field odor
+    noise at higher Pe). Shedding is started by an initial potential flow with circulation
+    ``kick`` (in U L), which brings the shedding to saturation by t = 15; ``transient`` (L/U)
+    defaults to that plus about 1.6 times the time the street needs to cross the box (it
+    moves at about 0.9 U): ``15 + 1.8 |xmin|`` (with ``15 + 1.3 |xmin|`` the default frames
+    were periodic to only 3 %, against 0.4 %).
 
     ``sponge`` is the thickness (inflow, outflow, sides) of the absorbing layers outside ``box``
     and ``sponge_rate`` their maximum relaxation rate per unit time. Returns

@@ -87,11 +87,15 @@ def test_far_field_is_quiet_compared_with_the_wake(wake):
         assert noise[name]["ratio"] < 0.2, (name, noise[name])
 
 
-def test_frames_load_as_a_gridded_wake(wake):
+def test_frames_load_as_a_gridded_wake(wake, tmp_path):
     field = wake.to_wake()
     assert isinstance(field, GriddedWake)
     assert field.period == pytest.approx(wake.period)
     assert field.cycle == pytest.approx(wake.cycle)
+    assert field.wavelength == pytest.approx(wake.metadata["wavelength"])
+    field.save(tmp_path / "cylinder.npz")  # the metadata is plain JSON
+    again = GriddedWake.load(tmp_path / "cylinder.npz")
+    assert again.metadata["strouhal"] == pytest.approx(wake.metadata["strouhal"])
 
 
 @pytest.fixture(scope="module")
