@@ -173,7 +173,7 @@ def main() -> None:
     parser.add_argument("--case", default="all", choices=["wave", "wake", "all"])
     parser.add_argument("--wake", default=None,
                         help="wake file for the 'wake' case [default: the shipped default wake]")
-    parser.add_argument("--strategy", default="inhibitory", choices=["excitatory", "inhibitory"])
+    parser.add_argument("--strategy", default="excitatory", choices=["excitatory", "inhibitory"])
     parser.add_argument("--offset", type=float, default=-0.25, help="sensor offset l")
     parser.add_argument("--offset-units", default="lambda", choices=["L", "lambda"])
     parser.add_argument("--omega", type=float, default=3.0, help="turn rate Omega (U/L)")
