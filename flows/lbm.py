@@ -784,6 +784,37 @@ def _lattice_metadata(lat: _Lattice) -> dict[str, Any]:
     }
 
 
+def _frames(x, y, period, frame_dt, out, lat, diag, t_wall, *, periods, frames_per_period,
+            reynolds, peclet, trailing_edge, specific) -> WakeFrames:
+    """The sampled frames with the metadata every source shares: scales, sampling, the measured
+    wavelengths (of v, and of the speed's second harmonic), lattice and diagnostics."""
+    wavelength, phase_speed = street_wavelength(x, y, out["v"], period, frame_dt)
+    wavelength2, _ = street_wavelength(x, y, np.hypot(out["u"], out["v"]), period, frame_dt,
+                                       harmonic=2)
+    meta = {
+        **specific,
+        "reynolds": reynolds,
+        "U": 1.0,
+        "L": 1.0,
+        "peclet": peclet,
+        "schmidt": peclet / reynolds,
+        "trailing_edge": trailing_edge,
+        "period": period,
+        "cycle": periods * period,
+        "periods": periods,
+        "frames_per_period": frames_per_period,
+        "wavelength": wavelength,
+        "phase_speed": phase_speed,
+        "wavelength_second_harmonic_speed": wavelength2,
+        **_lattice_metadata(lat),
+        **diag,
+        "wall_time_s": time.perf_counter() - t_wall,
+    }
+    t = np.arange(frames_per_period * periods) * frame_dt
+    return WakeFrames(x=x, y=y, t=t, period=period, u=out["u"], v=out["v"], p=out["p"],
+                      vorticity=out["vorticity"], odor=out["odor"], metadata=meta)
+
+
 # --------------------------------------------------------------------------------------------
 # The cylinder
 # --------------------------------------------------------------------------------------------
@@ -860,37 +891,17 @@ def simulate_cylinder(reynolds: float = 200.0, cells_per_length: int = 20,
         lat, probe_xy=(-3.0, 0.0), transient=transient, frames_per_period=frames_per_period,
         periods=periods, progress=progress, dtype=dtype,
         desc=f"cylinder Re {reynolds:g}")
-    t = np.arange(frames_per_period * periods) * frame_dt
-    wavelength, phase_speed = street_wavelength(x, y, out["v"], period, frame_dt)
-    wavelength2, _ = street_wavelength(x, y, np.hypot(out["u"], out["v"]), period, frame_dt,
-                                       harmonic=2)
-    meta = {
+    return _frames(x, y, period, frame_dt, out, lat, diag, t_wall, periods=periods,
+                   frames_per_period=frames_per_period, reynolds=reynolds, peclet=peclet,
+                   trailing_edge=[0.0, 0.0], specific={
         "source": "cylinder",
         "geometry": {"diameter": 1.0, "centre": list(centre),
                      "placement": "centre at x = 0.5 so that the rear point is the origin"},
-        "reynolds": reynolds,
         "strouhal": 1.0 / period,
-        "U": 1.0,
-        "L": 1.0,
-        "peclet": peclet,
-        "schmidt": peclet / reynolds,
         "odor_source": {"kind": "gaussian release", "centre": list(source_xy),
                         "width": 0.075, "rate": odor_rate},
-        "trailing_edge": [0.0, 0.0],
-        "period": period,
-        "cycle": periods * period,
-        "periods": periods,
-        "frames_per_period": frames_per_period,
-        "wavelength": wavelength,
-        "phase_speed": phase_speed,
-        "wavelength_second_harmonic_speed": wavelength2,
         "kick_circulation": kick,
-        **_lattice_metadata(lat),
-        **diag,
-        "wall_time_s": time.perf_counter() - t_wall,
-    }
-    return WakeFrames(x=x, y=y, t=t, period=period, u=out["u"], v=out["v"], p=out["p"],
-                      vorticity=out["vorticity"], odor=out["odor"], metadata=meta)
+    })
 
 
 # --------------------------------------------------------------------------------------------
@@ -1037,12 +1048,9 @@ def simulate_foil(reynolds: float = 500.0, frequency: float = 1.25, amplitude: f
         lat, probe_xy=(-2.75, 0.0), transient=transient, frames_per_period=frames_per_period,
         periods=periods, progress=progress, dtype=dtype,
         desc=f"foil Re {reynolds:g} f {frequency:g}", forced_period=period)
-    t = np.arange(frames_per_period * periods) * frame_dt
-    wavelength, phase_speed = street_wavelength(x, y, out["v"], period, frame_dt,
-                                                x_range=(-20.0, -2.0))
-    wavelength2, _ = street_wavelength(x, y, np.hypot(out["u"], out["v"]), period, frame_dt,
-                                       harmonic=2)
-    meta = {
+    return _frames(x, y, period, frame_dt, out, lat, diag, t_wall, periods=periods,
+                   frames_per_period=frames_per_period, reynolds=reynolds, peclet=peclet,
+                   trailing_edge=[pivot - 1.0, 0.0], specific={
         "source": "foil",
         "geometry": {"section": "symmetric Joukowski", "chord": 1.0, "thickness": thickness,
                      "pivot_from_leading_edge": pivot, "leading_edge": [pivot, 0.0],
@@ -1052,26 +1060,8 @@ def simulate_foil(reynolds: float = 500.0, frequency: float = 1.25, amplitude: f
         "kinematics": {"alpha": "alpha0 sin(2 pi f t), counterclockwise positive",
                        "alpha0_rad": alpha0, "frequency": frequency,
                        "amplitude_peak_to_peak": amplitude},
-        "reynolds": reynolds,
         "strouhal": frequency * amplitude,
         "strouhal_definition": "f A / U",
-        "U": 1.0,
-        "L": 1.0,
-        "peclet": peclet,
-        "schmidt": peclet / reynolds,
         "odor_source": {"kind": "gaussian release behind the moving trailing edge",
                         "offset": offset, "width": width, "rate": odor_rate},
-        "trailing_edge": [pivot - 1.0, 0.0],
-        "period": period,
-        "cycle": periods * period,
-        "periods": periods,
-        "frames_per_period": frames_per_period,
-        "wavelength": wavelength,
-        "phase_speed": phase_speed,
-        "wavelength_second_harmonic_speed": wavelength2,
-        **_lattice_metadata(lat),
-        **diag,
-        "wall_time_s": time.perf_counter() - t_wall,
-    }
-    return WakeFrames(x=x, y=y, t=t, period=period, u=out["u"], v=out["v"], p=out["p"],
-                      vorticity=out["vorticity"], odor=out["odor"], metadata=meta)
+    })
