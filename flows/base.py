@@ -154,6 +154,20 @@ class Field(ABC):
             "bounds": list(self.bounds.as_tuple()),
         }
 
+    def gradient_scale(self, quantity: str, n: int = 40_000, phases: int = 8) -> float:
+        """The largest gradient magnitude of ``quantity`` over the domain: the maximum over a
+        regular grid of about ``n`` points at ``phases`` times in one period. A scale for
+        detection thresholds, which differ by orders of magnitude between quantities."""
+        b = self.bounds
+        side = max(int(np.sqrt(n * (b.xmax - b.xmin) / (b.ymax - b.ymin))), 2)
+        gx, gy = np.meshgrid(np.linspace(b.xmin, b.xmax, side),
+                             np.linspace(b.ymin, b.ymax, max(n // side, 2)))
+        points = np.column_stack([gx.ravel(), gy.ravel()])
+        start = 0.0 if self.time_span is None else self.time_span[0]
+        return float(max(np.hypot(*self.sample(quantity, points, start + k * self.period
+                                               / phases).gradient.T).max()
+                         for k in range(phases)))
+
     def quantity_id(self, quantity: str) -> int:
         """The integer code of ``quantity``, with a clear error if this field lacks it."""
         if quantity not in QUANTITY_ID:

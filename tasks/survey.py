@@ -27,6 +27,7 @@ def survey(
     omega: float = 3.0,
     speed: float = 0.25,
     threshold: float = 0.0,
+    relative_threshold: bool = False,
     seed: int = 0,
     path: str | Path | None = None,
     progress: bool = True,
@@ -34,12 +35,15 @@ def survey(
     """Success rates of both Braitenberg rules for every quantity of ``field``, every reading
     and every sensor offset (in wavelengths of the field).
 
-    With ``path``, the record is rewritten atomically after each cell, and cells already in a
-    record made with the same parameters are not run again.
+    ``threshold`` is the detection threshold s_min, or with ``relative_threshold`` its fraction
+    of each quantity's largest gradient (:meth:`~flows.base.Field.gradient_scale`). With
+    ``path``, the record is rewritten atomically after each cell, and cells already in a record
+    made with the same parameters are not run again.
     """
     parameters = {"field": field.describe(), "n_trials": len(trials),
                   "trial_ids_sum": int(trials.trial_id.sum()), "omega": omega, "speed": speed,
-                  "threshold": threshold, "seed": seed}
+                  "threshold": threshold, "relative_threshold": relative_threshold,
+                  "seed": seed}
     record = {"parameters": parameters, "cells": []}
     if path is not None and Path(path).exists():
         previous = json.loads(Path(path).read_text())
@@ -48,16 +52,19 @@ def survey(
     done = {(c["quantity"], c["reading"], c["offset_lambda"], c["strategy"])
             for c in record["cells"]}
     cells = list(itertools.product(field.quantities, readings, offsets, STRATEGIES))
+    s_min = {q: threshold * (field.gradient_scale(q) if relative_threshold else 1.0)
+             for q in field.quantities}
     for quantity, reading, offset, strategy in tqdm(cells, desc="survey", unit="cell",
                                                     disable=not progress):
         if (quantity, reading, offset, strategy) in done:
             continue
-        sensor = Sensor(quantity, reading, offset * field.wavelength, threshold)
+        sensor = Sensor(quantity, reading, offset * field.wavelength, s_min[quantity])
         result = evaluate(field, make_swimmer(strategy, sensor, omega=omega, speed=speed),
                           trials, seed=seed, progress=False)
         record["cells"].append({
             "quantity": quantity, "reading": reading, "offset_lambda": offset,
-            "strategy": strategy, "success_rate": result.success_rate,
+            "strategy": strategy, "threshold": s_min[quantity],
+            "success_rate": result.success_rate,
             "arrival_time_periods_mean": result.summary()["arrival_time_periods"]["mean"],
         })
         if path is not None:

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+import pytest
+
 import tasks.survey
 from flows import TravelingWave
 from tasks.protocol import protocol_trials
@@ -30,3 +33,13 @@ def test_survey_of_the_traveling_wave_resumes_from_its_record(tmp_path, monkeypa
 
     table = markdown_table(record).splitlines()
     assert len(table) == 2 + 4 and "l = -0.25 lambda, ex" in table[0]
+
+
+def test_relative_thresholds_scale_with_each_quantitys_largest_gradient():
+    wave = TravelingWave(amplitude=2.0, wavelength=0.5)
+    assert wave.gradient_scale("odor") == pytest.approx(2.0 * 2 * np.pi / 0.5, rel=1e-3)
+    trials = protocol_trials(wave).subset(100, 0)
+    record = survey(wave, trials, readings=("transverse",), offsets=(-0.25,), threshold=0.5,
+                    relative_threshold=True, progress=False)
+    for cell in record["cells"]:
+        assert cell["threshold"] == pytest.approx(0.5 * 8 * np.pi, rel=1e-3)

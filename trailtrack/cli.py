@@ -192,10 +192,13 @@ def evaluate(flow, quantity, reading, strategy, offset, offset_units, omega, spe
 @click.option("--omega", type=float, default=3.0, help="Maximum turn rate Omega, in U/L.")
 @click.option("--speed", type=float, default=0.25, help="Swimming speed V, in U.")
 @click.option("--threshold", type=float, default=0.0, help="Detection threshold s_min.")
+@click.option("--relative-threshold", is_flag=True,
+              help="Read --threshold as a fraction of each quantity's largest gradient.")
 @click.option("--seed", type=int, default=0, help="Seed of the trial subset.")
 @click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
               default=None, help="Record (and resume from) the cells here.")
-def survey_command(flow, trials, omega, speed, threshold, seed, json_path) -> None:
+def survey_command(flow, trials, omega, speed, threshold, relative_threshold, seed,
+                   json_path) -> None:
     """Both Braitenberg rules with every sensed quantity, transverse and longitudinal readings,
     the sensor a quarter wavelength behind and ahead: a table of success rates."""
     from tasks.protocol import protocol_trials
@@ -204,10 +207,12 @@ def survey_command(flow, trials, omega, speed, threshold, seed, json_path) -> No
     field = build_field(flow, 1.0, 1.0, 1.0, seed, duration=201.0)
     grid = protocol_trials(field)
     chosen = grid if trials is None else grid.subset(trials, seed)
-    record = survey(field, chosen, omega=omega, speed=speed, threshold=threshold, seed=seed,
-                    path=json_path)
+    record = survey(field, chosen, omega=omega, speed=speed, threshold=threshold,
+                    relative_threshold=relative_threshold, seed=seed, path=json_path)
+    scale = " of each largest gradient" if relative_threshold else ""
     click.echo(f"{field.describe()['name']}, {len(chosen):,} trials, Omega = {omega:g}, "
-               f"V = {speed:g}, s_min = {threshold:g}, lambda = {field.wavelength:.3g} L\n")
+               f"V = {speed:g}, s_min = {threshold:g}{scale}, "
+               f"lambda = {field.wavelength:.3g} L\n")
     click.echo(markdown_table(record))
 
 
