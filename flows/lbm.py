@@ -291,10 +291,10 @@ def _require_pylbm():
     try:
         import pylbm
         import sympy
-    except ImportError as error:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "flows.lbm needs pylbm: pip install mpich && pip install pylbm (and a C compiler)"
-        ) from error
+    except ImportError:  # pragma: no cover - depends on the environment
+        raise ParameterError(
+            "generating wakes needs pylbm: pip install 'trailtrack[cfd]' (and a C compiler)"
+        ) from None
     return pylbm, sympy
 
 
