@@ -57,9 +57,9 @@ def _trials(ctx, param, value: str) -> int | None:
     return count
 
 
-def build_field(name: str, amplitude: float, wavelength: float, frequency: float,
-                seed: int, duration: float) -> Field:
-    """The field a CLI name stands for."""
+def build_field(name: str, amplitude: float = 1.0, wavelength: float = 1.0,
+                frequency: float = 1.0, seed: int = 0, duration: float = 201.0) -> Field:
+    """The field a CLI name stands for (``duration``: the turbulent plume's simulated time)."""
     if name == "traveling-wave":
         return TravelingWave(amplitude=amplitude, wavelength=wavelength, frequency=frequency)
     if name == "laminar-plume":
@@ -204,7 +204,7 @@ def survey_command(flow, trials, omega, speed, threshold, relative_threshold, se
     from tasks.protocol import protocol_trials
     from tasks.survey import markdown_table, survey
 
-    field = build_field(flow, 1.0, 1.0, 1.0, seed, duration=201.0)
+    field = build_field(flow, seed=seed)
     grid = protocol_trials(field)
     chosen = grid if trials is None else grid.subset(trials, seed)
     record = survey(field, chosen, omega=omega, speed=speed, threshold=threshold,
