@@ -62,3 +62,19 @@ def test_a_broken_wake_file_is_a_one_line_error(tmp_path):
     result = CliRunner().invoke(main, ["evaluate", "--flow", str(broken), "--trials", "10"])
     assert result.exit_code == 2
     assert "Error: wake file" in result.output and "Traceback" not in result.output
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["wake", "info", "absent.npz"], "does not exist"),
+        (["wake", "show", "nowhere", "--out", "x.png"], "unknown wake 'nowhere'"),
+        (["wake", "pack", "absent.npz", "--out", "y.npz"], "does not exist"),
+        (["survey", "--flow", "vortex", "--trials", "10"], "unknown flow 'vortex'"),
+    ],
+)
+def test_wake_commands_report_bad_input_in_one_line(arguments, message):
+    result = CliRunner().invoke(main, arguments)
+    assert result.exit_code == 2, result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and message in errors[0], result.output

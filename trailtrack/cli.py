@@ -29,6 +29,7 @@ class _Command(click.Command):
 
 class _Group(click.Group):
     command_class = _Command
+    group_class = type  # subgroups are _Group too, so their commands are _Command
 
 
 @click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"],
