@@ -31,7 +31,8 @@ FlowAt = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.nda
 
 def wave_reading(wave: TravelingWave, offset: float) -> Reading:
     """Transverse gradient of the wave at the sensor, from the field's value and gradient."""
-    k, c, amplitude = 2.0 * np.pi / wave.wavelength, wave.wavelength * wave.frequency, 1.0
+    k, c, amplitude = 2.0 * np.pi / wave.wavelength, wave.wavelength * wave.frequency, \
+        wave.amplitude
 
     def read(x, y, cos_t, sin_t, t):
         phase = k * (x + offset * cos_t + c * t)

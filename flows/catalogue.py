@@ -20,7 +20,8 @@ CACHE_ENV = "TRAILTRACK_CACHE"
 
 @dataclass(frozen=True)
 class WakeRecipe:
-    """How to generate a named wake with the project's CFD generator (:mod:`flows.lbm`)."""
+    """How to generate a named wake with the project's CFD generator (:mod:`flows.lbm`):
+    ``source`` names its simulation (``simulate_<source>``)."""
 
     name: str
     description: str
@@ -34,7 +35,7 @@ class WakeRecipe:
 
         options = {"reynolds": self.reynolds, "cells_per_length": self.cells_per_length,
                    "progress": progress, **overrides}
-        frames = lbm.simulate_cylinder(**options)
+        frames = getattr(lbm, f"simulate_{self.source}")(**options)
         wake = frames.to_wake()
         extra = " ".join(f"--{k.replace('_', '-')} {v}" for k, v in overrides.items())
         wake.metadata["command"] = f"trailtrack wake generate {self.name} {extra}".strip()
