@@ -4,8 +4,10 @@ generated on first use into a cache folder and load instantly afterwards."""
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import platformdirs
 
@@ -21,20 +23,21 @@ CACHE_ENV = "TRAILTRACK_CACHE"
 @dataclass(frozen=True)
 class WakeRecipe:
     """How to generate a named wake with the project's CFD generator (:mod:`flows.lbm`):
-    ``source`` names its simulation (``simulate_<source>``)."""
+    ``source`` names its simulation (``simulate_<source>``), ``options`` its other arguments."""
 
     name: str
     description: str
     source: str
     reynolds: float
     cells_per_length: int = 20
+    options: Mapping[str, Any] = field(default_factory=dict)
 
     def generate(self, progress: bool = True, **overrides) -> GriddedWake:
         """Run the simulation (minutes) and return the wake, its command recorded."""
         from flows import lbm
 
         options = {"reynolds": self.reynolds, "cells_per_length": self.cells_per_length,
-                   "progress": progress, **overrides}
+                   **self.options, "progress": progress, **overrides}
         frames = getattr(lbm, f"simulate_{self.source}")(**options)
         wake = frames.to_wake()
         extra = " ".join(f"--{k.replace('_', '-')} {v}" for k, v in overrides.items())
@@ -43,14 +46,34 @@ class WakeRecipe:
         return wake
 
 
-CATALOGUE: dict[str, WakeRecipe] = {
-    recipe.name: recipe
-    for recipe in (
-        WakeRecipe(f"cylinder-re{re}", f"fixed cylinder at Re {re}, 2S drag wake", "cylinder",
-                   float(re))
-        for re in (200, 300, 400, 500)
-    )
-}
+def _recipes() -> list[WakeRecipe]:
+    cylinders = [WakeRecipe(f"cylinder-re{re}", f"fixed cylinder at Re {re}, 2S drag wake",
+                            "cylinder", float(re)) for re in (200, 300, 400, 500)]
+    # the foil needs 50 cells per chord (at 25 its street smears within 3 chords); frames
+    # keep every third lattice cell (0.06 L), every fourth for the long cycles (0.08 L)
+    foil = {"cells_per_length": 50}
+    pitching = [
+        WakeRecipe(f"foil-re{re}-st{st:g}", f"pitching foil at Re {re}, St {st:g}, {kind}",
+                   "foil", float(re), **foil,
+                   options={"frequency": st / 0.2, "amplitude": 0.2, "store_stride": 3})
+        for re, st, kind in ((500, 0.25, "2S balanced wake"), (500, 0.1, "2S drag wake"),
+                             (5000, 0.25, "2S thrust wake (the training wake)"),
+                             (5000, 0.1, "2P+2S wake"))
+    ]
+    variants = [
+        WakeRecipe("foil-re1000-intermittent", "foil at Re 1000, St 0.25, burst and coast "
+                   "(pitching 3 of every 5 periods, duty 0.6)", "foil", 1000.0, **foil,
+                   options={"frequency": 1.25, "amplitude": 0.2, "duty": 0.6,
+                            "cycle_periods": 5, "store_stride": 4}),
+        WakeRecipe("foil-re1000-curved", "foil at Re 1000, St 0.25, on a course that turns "
+                   "left and right (+-0.5 rad over 8 periods)", "foil", 1000.0, **foil,
+                   options={"frequency": 1.25, "amplitude": 0.2, "turn": 0.5,
+                            "cycle_periods": 8, "store_stride": 4}),
+    ]
+    return cylinders + pitching + variants
+
+
+CATALOGUE: dict[str, WakeRecipe] = {recipe.name: recipe for recipe in _recipes()}
 
 
 def cache_dir() -> Path:

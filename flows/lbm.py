@@ -57,8 +57,19 @@ forcing period instead, and the frames start at a whole number of forcing period
 
 Moving bodies (the pitching foil): pylbm cannot move its elements, and writing ``sol.m`` does
 nothing (the step works on the distributions ``sol.container.F``, whose buffers swap every
-step). After each step, inside a box around the foil, the D2Q9 distributions are blended toward
-the equilibrium at the rigid-body velocity with a smoothed solid fraction.
+step). After each step, inside a box around the foil's reach, the D2Q9 distributions are
+blended toward the equilibrium at the rigid-body velocity with a smoothed solid fraction. The
+foil's motion (:class:`FoilMotion`) may pitch continuously, in bursts (burst and coast) or
+along a course that turns left and right; the frames then span the whole cycle.
+
+Resolution and stability (measured on box [-5, 1.6] x [-2, 2]): the foil needs 50 cells per
+chord. At 25 the Re 2000 street did not lock to the forcing (probe period 0.775 for 0.8) and
+smeared within three chords; at 40 it locked, with a centreline jet of -1.12 U at x = -2, and
+at 50 the jet was -1.19 U (Re 5000: -1.37 at 40, -1.45 at 50, -1.62 after 30 L/U). Re 5000 at
+50 cells per chord and Mach 0.05 ran stably for 30 L/U (the upper end of the SPEC's range);
+the cylinder ran stably up to Re 5000 at 20 cells per diameter but sheds periodically (as the
+frames need) only up to Re 500. At 50 cells per chord a full-box foil wake (1800 x 950 cells,
+1732 steps per L/U) costs about 90 s of one core per L/U, about an hour in all.
 """
 
 from __future__ import annotations
@@ -175,21 +186,22 @@ def _feq9(coef, rho, qx, qy, out):
 
 
 @nb.njit(cache=True)
-def _blend_rigid_body(f, xl, yl, i0, i1, j0, j1, halo, dist, d_x0, d_y0, d_h, alpha, omega,
-                      dx, coef):
-    """Penalize a rigid section rotating about the origin (SPEC frame) at angle ``alpha`` and
-    rate ``omega``: ``f = (1 - chi) f + chi feq(rho, rho u_body)`` with the smoothed solid
-    fraction ``chi = clip(0.5 - d / dx, 0, 1)``, ``d`` the signed distance (negative inside)
-    interpolated from the body-frame table ``dist`` (origin ``d_x0, d_y0``, spacing ``d_h``).
-    Lattice cells are mirrored: x = -x_l, u = -u_l. Returns the solid area (in cells)."""
-    ca, sa = math.cos(alpha), math.sin(alpha)
+def _blend_rigid_body(f, xl, yl, i0, i1, j0, j1, halo, dist, d_x0, d_y0, d_h, xp, yp, vx, vy,
+                      angle, rate, dx, coef):
+    """Penalize a rigid section with its pivot at ``(xp, yp)`` moving at ``(vx, vy)``, turned
+    by ``angle`` and turning at ``rate`` (SPEC frame): ``f = (1 - chi) f + chi feq(rho, rho
+    u_body)`` with the smoothed solid fraction ``chi = clip(0.5 - d / dx, 0, 1)``, ``d`` the
+    signed distance (negative inside) interpolated from the body-frame table ``dist`` (origin
+    ``d_x0, d_y0``, spacing ``d_h``). Lattice cells are mirrored: x = -x_l, u = -u_l. Returns
+    the solid area (in cells)."""
+    ca, sa = math.cos(angle), math.sin(angle)
     nxd, nyd = dist.shape
     feq = np.empty(9)
     area = 0.0
     for i in range(i0, i1):
-        x = -xl[i]
+        x = -xl[i] - xp
         for j in range(j0, j1):
-            y = yl[j]
+            y = yl[j] - yp
             xb = ca * x + sa * y
             yb = -sa * x + ca * y
             sx = (xb - d_x0) / d_h
@@ -213,9 +225,9 @@ def _blend_rigid_body(f, xl, yl, i0, i1, j0, j1, halo, dist, d_x0, d_y0, d_h, al
             rho = 0.0
             for k in range(9):
                 rho += f[ii, jj, k]
-            # rigid rotation about the origin: (u, v) = omega (-y, x); mirrored: u_l = -u
-            ub = omega * y
-            vb = omega * x
+            # rigid motion: u = v_pivot + rate z x (r - r_pivot); mirrored lattice: u_l = -u
+            ub = -(vx - rate * y)
+            vb = vy + rate * x
             _feq9(coef, rho, rho * ub, rho * vb, feq)
             for k in range(9):
                 f[ii, jj, k] = (1.0 - chi) * f[ii, jj, k] + chi * feq[k]
@@ -510,8 +522,9 @@ class _Lattice:
         """Transverse velocity (SPEC frame) at the array cell ``(i, j)``."""
         return float(_probe(self.sim.container.F.array, i, j, self.cy))
 
-    def fields(self) -> dict[str, np.ndarray]:
-        """Macroscopic fields on the stored window, SPEC frame, arrays (ny, nx), x increasing."""
+    def fields(self, stride: int = 1) -> dict[str, np.ndarray]:
+        """Macroscopic fields on the stored window, SPEC frame, arrays (ny, nx), x increasing,
+        every ``stride``-th cell; the vorticity from the full lattice."""
         f = self.sim.container.F.array
         h = self.halo
         sub = f[h + self.ix[0]:h + self.ix[-1] + 1, h + self.iy[0]:h + self.iy[-1] + 1]
@@ -527,14 +540,16 @@ class _Lattice:
         p = (rho - 1.0) * self.la**2 / 3.0
         # mirror back: x = -x_l (flip the x axis), u = -u_l; arrays (ny, nx)
         out = {"u": -ux[::-1].T, "v": uy[::-1].T, "p": p[::-1].T, "odor": c[::-1].T}
-        return {k: np.ascontiguousarray(a) for k, a in out.items()}
+        x, y = self.grid()
+        out["vorticity"] = _vorticity(out["u"], out["v"], x, y)
+        return {k: np.ascontiguousarray(a[::stride, ::stride]) for k, a in out.items()}
 
-    def grid(self) -> tuple[np.ndarray, np.ndarray]:
-        return -self.xl[self.ix][::-1].copy(), self.yl[self.iy].copy()
+    def grid(self, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        return -self.xl[self.ix][::-1][::stride].copy(), self.yl[self.iy][::stride].copy()
 
-    def stored_solid(self) -> np.ndarray:
+    def stored_solid(self, stride: int = 1) -> np.ndarray:
         s = self.solid[self.ix[0]:self.ix[-1] + 1, self.iy[0]:self.iy[-1] + 1]
-        return np.ascontiguousarray(s[::-1].T)
+        return np.ascontiguousarray(s[::-1].T[::stride, ::stride])
 
 
 # --------------------------------------------------------------------------------------------
@@ -636,12 +651,13 @@ def _progress(total: float, enabled: bool, desc: str):
 
 
 def _run(lat: _Lattice, *, probe_xy, transient, frames_per_period, periods, progress,
-         dtype, desc, forced_period=None):
-    """Run the transient, measure the period at the probe, then sample the frames.
+         dtype, desc, forced_period=None, align=None, store_stride=1):
+    """Run the transient, measure the period at the probe, then sample the frames (every
+    ``store_stride``-th cell).
 
     With ``forced_period`` (a forced source) the frames use that period, start at a whole
-    number of forcing periods (so frame time ``t`` is the forcing phase) and the measured
-    period is only recorded."""
+    number of forcing cycles ``align`` (default: one period; so frame time ``t`` is the
+    forcing phase) and the measured period is only recorded."""
     t_wall = time.perf_counter()
     pi, pj = lat.cell(*probe_xy)
     n_transient = round(transient / lat.dt)
@@ -676,10 +692,11 @@ def _run(lat: _Lattice, *, probe_xy, transient, frames_per_period, periods, prog
     frame_dt = period / frames_per_period
     t_start = lat.t
     if forced_period is not None:
-        t_start = math.ceil(lat.t / forced_period - 1e-9) * forced_period
-    x, y = lat.grid()
+        align = align or forced_period
+        t_start = math.ceil(lat.t / align - 1e-9) * align
+    x, y = lat.grid(store_stride)
     shape = (nt, y.size, x.size)
-    out = {k: np.empty(shape, dtype=dtype) for k in ("u", "v", "p", "odor")}
+    out = {k: np.empty(shape, dtype=dtype) for k in ("u", "v", "p", "vorticity", "odor")}
     last = None
     sample_times, sample_probe = [], []
     bar = _progress((nt + 1) * frame_dt, progress, f"{desc} frames")
@@ -689,12 +706,12 @@ def _run(lat: _Lattice, *, probe_xy, transient, frames_per_period, periods, prog
             lat.step()
             sample_times.append(lat.t)
             sample_probe.append(lat.probe_v(pi, pj))
-        a = lat.fields()
+        a = lat.fields(store_stride)
         t_a = lat.t
         lat.step()
         sample_times.append(lat.t)
         sample_probe.append(lat.probe_v(pi, pj))
-        b = lat.fields()
+        b = lat.fields(store_stride)
         w = (target - t_a) / lat.dt
         frame = {q: (1 - w) * a[q] + w * b[q] for q in a}
         if k < nt:
@@ -709,7 +726,7 @@ def _run(lat: _Lattice, *, probe_xy, transient, frames_per_period, periods, prog
     if not np.all(np.isfinite(out["u"])):
         raise FloatingPointError(f"{desc}: the lattice diverged (NaN) while sampling")
 
-    solid = lat.stored_solid()
+    solid = lat.stored_solid(store_stride)
     for q in ("p", "odor"):
         out[q] = _fill_solid(out[q], solid)
     last = {q: _fill_solid(last[q], solid) if q in ("p", "odor") else last[q] for q in last}
@@ -718,9 +735,6 @@ def _run(lat: _Lattice, *, probe_xy, transient, frames_per_period, periods, prog
     p_ref = float(out["p"][:, ref_rows, -1].mean())
     out["p"] -= p_ref
     last["p"] = last["p"] - p_ref
-    vort = _vorticity(out["u"].astype(np.float64), out["v"].astype(np.float64), x, y)
-    out["vorticity"] = vort.astype(dtype)
-
     # diagnostics
     all_t = np.concatenate([times[:n_transient], sample_times])
     all_v = np.concatenate([probe[:n_transient], sample_probe])
@@ -933,6 +947,114 @@ def joukowski_section(thickness: float = 0.12, chord: float = 1.0, pivot: float 
     return shape(0.5 * (lo + hi))
 
 
+@dataclass(frozen=True)
+class FoilMotion:
+    """Rigid kinematics of the foil in the SPEC frame (free stream ``-U e_x``, ``U = 1``).
+
+    Pitch ``alpha(t) = alpha0 sin(2 pi f t)`` about the pivot, ``alpha0 = asin(A / (2 (1 -
+    pivot)))`` so that ``amplitude`` is the trailing edge's peak-to-peak excursion ``A``
+    (SPEC section 1). A cycle spans ``cycle_periods`` pitching periods ``T = 1 / f``:
+
+    - burst and coast (``duty < 1``): the foil pitches during the first ``duty`` of each cycle
+      and is held at ``alpha = 0`` for the rest (``duty * cycle_periods`` must be whole, so the
+      angle is continuous);
+    - a turning source (``turn > 0``): the source swims through still water at speed ``U_s``
+      along a course that swings left and right, ``beta(t) = turn sin(2 pi t / cycle)``, and
+      pitches about it (foil angle ``beta + alpha``). Seen from the frame that moves with the
+      source's mean velocity, where the water streams at ``U = 1`` toward ``-x``, the pivot
+      moves at ``U_s (cos beta - J0(turn), sin beta)`` with ``U_s = 1 / J0(turn)``; its position
+      (zero mean over the cycle) has the exact Fourier-Bessel series used here.
+    """
+
+    frequency: float = 1.25
+    amplitude: float = 0.2
+    pivot: float = 0.25
+    duty: float = 1.0
+    cycle_periods: int = 1
+    turn: float = 0.0
+
+    def __post_init__(self) -> None:
+        arm = 1.0 - self.pivot
+        if not self.frequency > 0:
+            raise ParameterError(f"pitching frequency must be positive (got {self.frequency})")
+        if not 0.0 <= self.amplitude < 2.0 * arm:
+            raise ParameterError(f"amplitude must lie in [0, {2 * arm:g}) (got {self.amplitude})")
+        if int(self.cycle_periods) != self.cycle_periods or self.cycle_periods < 1:
+            raise ParameterError("cycle_periods must be a whole number >= 1 "
+                                 f"(got {self.cycle_periods})")
+        if not 0.0 < self.duty <= 1.0:
+            raise ParameterError(f"duty cycle must lie in (0, 1] (got {self.duty})")
+        burst = self.duty * self.cycle_periods
+        if abs(burst - round(burst)) > 1e-9:
+            raise ParameterError(f"duty x cycle_periods must be a whole number of pitching "
+                                 f"periods (got {self.duty} x {self.cycle_periods})")
+        if not 0.0 <= self.turn < 1.0:
+            raise ParameterError(f"turn (peak course angle, rad) must lie in [0, 1) "
+                                 f"(got {self.turn})")
+
+    @property
+    def alpha0(self) -> float:
+        return math.asin(self.amplitude / (2.0 * (1.0 - self.pivot)))
+
+    @property
+    def period(self) -> float:
+        return 1.0 / self.frequency
+
+    @property
+    def cycle(self) -> float:
+        return self.cycle_periods * self.period
+
+    @property
+    def source_speed(self) -> float:
+        """``U_s``: the source's speed through the water."""
+        from scipy.special import j0
+
+        return 1.0 / float(j0(self.turn)) if self.turn else 1.0
+
+    def _course_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        from scipy.special import jv
+
+        k = np.arange(1, 25)
+        return k, 2.0 * jv(k, self.turn)
+
+    def state(self, t: float) -> tuple[float, float, float, float, float, float]:
+        """``(xp, yp, vx, vy, angle, rate)``: pivot position and velocity, foil angle
+        (counterclockwise from +x) and its rate at time ``t``."""
+        w = 2.0 * math.pi * self.frequency
+        alpha = self.alpha0 * math.sin(w * t)
+        rate = self.alpha0 * w * math.cos(w * t)
+        if self.duty < 1.0 and (t % self.cycle) >= self.duty * self.cycle - 1e-12:
+            alpha = rate = 0.0
+        if not self.turn:
+            return 0.0, 0.0, 0.0, 0.0, alpha, rate
+        us = self.source_speed
+        big = 2.0 * math.pi / self.cycle
+        phi = big * t
+        beta = self.turn * math.sin(phi)
+        beta_rate = self.turn * big * math.cos(phi)
+        # cos(b sin phi) = J0 + sum_even 2 Jk cos(k phi), sin(b sin phi) = sum_odd 2 Jk sin(k phi)
+        k, c = self._course_terms()
+        odd, even = k % 2 == 1, k % 2 == 0
+        xp = us / big * float(np.sum(c[even] * np.sin(k[even] * phi) / k[even]))
+        yp = -us / big * float(np.sum(c[odd] * np.cos(k[odd] * phi) / k[odd]))
+        vx = us * (math.cos(beta) - 1.0 / us)
+        vy = us * math.sin(beta)
+        return xp, yp, vx, vy, beta + alpha, beta_rate + rate
+
+    def trailing_edge(self, t: float) -> tuple[float, float]:
+        xp, yp, _, _, angle, _ = self.state(t)
+        arm = 1.0 - self.pivot
+        return xp - arm * math.cos(angle), yp - arm * math.sin(angle)
+
+    def describe(self) -> dict[str, Any]:
+        return {"alpha": "alpha0 sin(2 pi f t), counterclockwise positive",
+                "alpha0_rad": self.alpha0, "frequency": self.frequency,
+                "amplitude_peak_to_peak": self.amplitude, "pivot_from_leading_edge": self.pivot,
+                "cycle_periods": self.cycle_periods, "duty": self.duty,
+                "turn_rad": self.turn, "course": "beta = turn sin(2 pi t / cycle)",
+                "source_speed_through_water": self.source_speed}
+
+
 def _signed_distance_table(polygon: np.ndarray, margin: float, h: float):
     """Signed distance (negative inside) to ``polygon`` on a regular grid of spacing ``h``
     around it; returns the table (nx, ny) and its origin."""
@@ -960,64 +1082,67 @@ def _signed_distance_table(polygon: np.ndarray, margin: float, h: float):
 
 
 def simulate_foil(reynolds: float = 500.0, frequency: float = 1.25, amplitude: float = 0.2,
-                  cells_per_length: int = 25,
+                  cells_per_length: int = 50,
                   box: tuple[float, float, float, float] = (-24.0, 8.0, -8.0, 8.0),
                   mach: float = 0.05, schmidt: float | None = None,
                   transient: float | None = None, frames_per_period: int = 40,
-                  periods: int = 1, progress: bool = True, *, peclet: float = 1000.0,
-                  thickness: float = 0.12, pivot: float = 0.25,
+                  cycles: int = 1, progress: bool = True, *, duty: float = 1.0,
+                  cycle_periods: int = 1, turn: float = 0.0, store_stride: int = 1,
+                  peclet: float = 1000.0, thickness: float = 0.12, pivot: float = 0.25,
                   sponge: tuple[float, float, float] = (1.0, 3.0, 1.5),
                   sponge_rate: float = 20.0, odor_rate: float = 1.0,
                   dtype=np.float32) -> WakeFrames:
     """The wake of a Joukowski foil (chord ``L = 1``) pitching about the origin (SPEC section 1).
 
-    Leading edge at ``x = pivot = 0.25``, trailing edge at ``x = -0.75``; pitch
-    ``alpha(t) = alpha0 sin(2 pi f t)`` (counterclockwise positive in the SPEC frame) with
-    ``alpha0 = asin(amplitude / (2 (1 - pivot)))``, so ``amplitude`` is the trailing edge's
-    peak-to-peak excursion ``A = 1.5 L sin(alpha0)`` and ``St = f A / U``. Frame time ``t``
-    is the forcing phase (``t = 0``: ``alpha = 0``, pitching up).
+    Leading edge at ``x = pivot = 0.25``, trailing edge at ``x = -0.75``; the motion is a
+    :class:`FoilMotion` (pitch of peak-to-peak trailing-edge excursion ``amplitude`` at
+    ``frequency``, so ``St = f A / U``; optionally in bursts, ``duty < 1``, or along a course
+    that turns, ``turn > 0``, over a cycle of ``cycle_periods`` pitching periods). Frame time
+    ``t`` is the forcing phase (``t = 0``: start of a cycle, ``alpha = 0``, pitching up);
+    ``amplitude = 0`` holds the foil still.
 
     pylbm cannot move a body: after every lattice step the D2Q9 distributions around the foil
     are blended toward the equilibrium at the rigid-body velocity, ``f = (1 - chi) f + chi
     feq(rho, rho u_body)``, with the smoothed solid fraction ``chi = clip(0.5 - d / dx, 0, 1)``
-    of the rotated section (``d`` its signed distance). The odor is released at ``odor_rate``
+    of the moving section (``d`` its signed distance). The odor is released at ``odor_rate``
     in a Gaussian (width 0.05 L, at least one cell) centred 0.05 L behind the moving
-    trailing edge. Frames use the forcing period; the period measured at a wake probe is
-    recorded. ``transient`` defaults to ``10 + 1.5 |xmin|``.
+    trailing edge. Frames span ``cycles`` whole cycles of the forcing; the period measured at
+    a wake probe is recorded. ``transient`` defaults to ``10 + 1.2 |xmin|`` (the street moves
+    at about 0.9 U; the measured periodicity error is recorded) and the frames start at the
+    first whole cycle after it; ``store_stride`` keeps every n-th lattice cell in the frames
+    (vorticity is computed on the full lattice first).
     """
     t_wall = time.perf_counter()
     _require_pylbm()
     if schmidt is not None:
         peclet = schmidt * reynolds
+    motion = FoilMotion(frequency=frequency, amplitude=amplitude, pivot=pivot, duty=duty,
+                        cycle_periods=cycle_periods, turn=turn)
     if transient is None:
-        transient = 10.0 + 1.5 * abs(box[0])
+        transient = 10.0 + 1.2 * abs(box[0])
     arm = 1.0 - pivot  # pivot to trailing edge
-    if not 0.0 < amplitude < 2.0 * arm:
-        raise ValueError(f"amplitude must lie in (0, {2 * arm}) (got {amplitude})")
-    alpha0 = math.asin(amplitude / (2.0 * arm))
-    omega_f = 2.0 * math.pi * frequency
-    period = 1.0 / frequency
 
     lat = _Lattice(reynolds=reynolds, cells_per_length=cells_per_length, box=box, mach=mach,
                    peclet=peclet, pad=sponge, sponge_rate=sponge_rate)
     polygon = joukowski_section(thickness, 1.0, pivot)
-    dist, d_x0, d_y0 = _signed_distance_table(polygon, max(0.1, 2 * lat.dx),
-                                              min(lat.dx / 4, 0.005))
     d_h = min(lat.dx / 4, 0.005)
-    # cells that the rotated table can reach (lattice indices, mirrored x)
-    corners = np.array([[d_x0, d_y0], [d_x0 + d_h * (dist.shape[0] - 1), d_y0],
-                        [d_x0, d_y0 + d_h * (dist.shape[1] - 1)],
-                        [d_x0 + d_h * (dist.shape[0] - 1), d_y0 + d_h * (dist.shape[1] - 1)]])
+    dist, d_x0, d_y0 = _signed_distance_table(polygon, max(0.1, 2 * lat.dx), d_h)
+    # the cells that the moving table can reach over a cycle (lattice indices, mirrored x)
+    ex = d_x0 + d_h * (dist.shape[0] - 1)
+    ey = d_y0 + d_h * (dist.shape[1] - 1)
+    corners = np.array([[d_x0, d_y0], [ex, d_y0], [d_x0, ey], [ex, ey]])
     reach = []
-    for a in np.linspace(-alpha0, alpha0, 9):
+    for t in np.linspace(0.0, motion.cycle, 64 * motion.cycle_periods + 1):
+        xp, yp, _, _, a, _ = motion.state(float(t))
         ca, sa = math.cos(a), math.sin(a)
-        reach.append(corners @ np.array([[ca, sa], [-sa, ca]]))
+        reach.append(corners @ np.array([[ca, sa], [-sa, ca]]) + [xp, yp])
     reach = np.concatenate(reach)
+    margin = 0.2  # covers the rotation between the sampled states
     xs, ys = -reach[:, 0], reach[:, 1]
-    i0 = max(int(np.searchsorted(lat.xl, xs.min())) - 2, 0)
-    i1 = min(int(np.searchsorted(lat.xl, xs.max())) + 2, lat.xl.size)
-    j0 = max(int(np.searchsorted(lat.yl, ys.min())) - 2, 0)
-    j1 = min(int(np.searchsorted(lat.yl, ys.max())) + 2, lat.yl.size)
+    i0 = max(int(np.searchsorted(lat.xl, xs.min() - margin)), 0)
+    i1 = min(int(np.searchsorted(lat.xl, xs.max() + margin)), lat.xl.size)
+    j0 = max(int(np.searchsorted(lat.yl, ys.min() - margin)), 0)
+    j1 = min(int(np.searchsorted(lat.yl, ys.max() + margin)), lat.yl.size)
     width = max(0.05, lat.dx)
     offset = 0.05 + width  # from the trailing edge, along the chord, downstream
     src = math.ceil(4 * width / lat.dx) + 1
@@ -1025,16 +1150,14 @@ def simulate_foil(reynolds: float = 500.0, frequency: float = 1.25, amplitude: f
     state = {"area": 0.0}
 
     def rigid_body(lattice: _Lattice) -> None:
-        t = lattice.t
-        alpha = alpha0 * math.sin(omega_f * t)
-        rate = alpha0 * omega_f * math.cos(omega_f * t)
+        xp, yp, vx, vy, angle, rate = motion.state(lattice.t)
         f = lattice.sim.container.F.array
         state["area"] = _blend_rigid_body(f, lattice.xl, lattice.yl, i0, i1, j0, j1,
-                                          lattice.halo, dist, d_x0, d_y0, d_h, alpha, rate,
-                                          lattice.dx, lattice.feq_coef)
+                                          lattice.halo, dist, d_x0, d_y0, d_h, xp, yp, vx, vy,
+                                          angle, rate, lattice.dx, lattice.feq_coef)
         # odor just behind the moving trailing edge
         r = arm + offset
-        xe, ye = -r * math.cos(alpha), -r * math.sin(alpha)
+        xe, ye = xp - r * math.cos(angle), yp - r * math.sin(angle)
         ic = int(np.argmin(np.abs(lattice.xl + xe)))
         jc = int(np.argmin(np.abs(lattice.yl - ye)))
         _moving_source(f, lattice.xl, lattice.yl, max(ic - src, 0),
@@ -1044,24 +1167,35 @@ def simulate_foil(reynolds: float = 500.0, frequency: float = 1.25, amplitude: f
 
     lat.hooks.append(rigid_body)
     rigid_body(lat)  # the body at t = 0
+    kind = "turning " if turn else "intermittent " if duty < 1 else ""
     x, y, period, frame_dt, out, diag = _run(
         lat, probe_xy=(-2.75, 0.0), transient=transient, frames_per_period=frames_per_period,
-        periods=periods, progress=progress, dtype=dtype,
-        desc=f"foil Re {reynolds:g} f {frequency:g}", forced_period=period)
-    return _frames(x, y, period, frame_dt, out, lat, diag, t_wall, periods=periods,
-                   frames_per_period=frames_per_period, reynolds=reynolds, peclet=peclet,
-                   trailing_edge=[pivot - 1.0, 0.0], specific={
+        periods=cycles * motion.cycle_periods, progress=progress, dtype=dtype,
+        desc=f"{kind}foil Re {reynolds:g} f {frequency:g}", forced_period=motion.period,
+        align=motion.cycle, store_stride=store_stride)
+    edges = np.array([motion.trailing_edge(float(t)) for t in
+                      np.arange(64 * motion.cycle_periods) * motion.cycle
+                      / (64 * motion.cycle_periods)])
+    variant = ("turning" if turn else "intermittent" if duty < 1 else
+               "pitching" if amplitude else "held still")
+    specific = {
         "source": "foil",
+        "variant": variant,
         "geometry": {"section": "symmetric Joukowski", "chord": 1.0, "thickness": thickness,
                      "pivot_from_leading_edge": pivot, "leading_edge": [pivot, 0.0],
-                     "trailing_edge": [pivot - 1.0, 0.0],
+                     "trailing_edge_at_rest": [pivot - 1.0, 0.0],
                      "body": "penalized (smoothed solid fraction), not a pylbm element",
                      "solid_area_cells_last_step": state["area"]},
-        "kinematics": {"alpha": "alpha0 sin(2 pi f t), counterclockwise positive",
-                       "alpha0_rad": alpha0, "frequency": frequency,
-                       "amplitude_peak_to_peak": amplitude},
+        "kinematics": motion.describe(),
+        "trailing_edge_mean": edges.mean(axis=0).round(6).tolist(),
+        "trailing_edge_excursion": np.ptp(edges, axis=0).round(6).tolist(),
         "strouhal": frequency * amplitude,
         "strouhal_definition": "f A / U",
+        "store_stride": store_stride,
         "odor_source": {"kind": "gaussian release behind the moving trailing edge",
                         "offset": offset, "width": width, "rate": odor_rate},
-    })
+    }
+    return _frames(x, y, period, frame_dt, out, lat, diag, t_wall,
+                   periods=cycles * motion.cycle_periods, frames_per_period=frames_per_period,
+                   reynolds=reynolds, peclet=peclet, trailing_edge=[pivot - 1.0, 0.0],
+                   specific=specific)

@@ -225,11 +225,11 @@ def wake() -> None:
 @wake.command("list")
 def wake_list() -> None:
     """The named wakes, and which are generated already (cached)."""
-    click.echo(f"{'default':18s} shipped   {DEFAULT_WAKE}")
+    click.echo(f"{'default':26s} shipped   {DEFAULT_WAKE}")
     for name, recipe in CATALOGUE.items():
         path = cached_path(name)
         state = "cached  " if path.exists() else "not yet "
-        click.echo(f"{name:18s} {state}  {recipe.description}"
+        click.echo(f"{name:26s} {state}  {recipe.description}"
                    + (f"  ({path})" if path.exists() else ""))
 
 
@@ -238,7 +238,8 @@ def wake_list() -> None:
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the wake here. [default: the cache, where NAME then loads from]")
 @click.option("--cells-per-length", type=click.IntRange(4), default=None,
-              help="Lattice cells per body length L. [default: the recipe's, 20]")
+              help="Lattice cells per body length L. [default: the recipe's: 20 for "
+                   "the cylinder, 50 for the foil]")
 def wake_generate(name: str, out: Path | None, cells_per_length: int | None) -> None:
     """Compute the named wake with the lattice-Boltzmann generator (pylbm) and store it."""
     import time
