@@ -1,1 +1,40 @@
-"""MJCF models of the swimmers (unicycle, three-link fish); filled by a later issue."""
+"""MJCF models of the swimmers, filled in for a task at load time (sensor sites, domain)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+MODELS_DIR = Path(__file__).parent
+
+
+def read_model(name: str) -> str:
+    """The MJCF text of ``models/<name>``."""
+    return (MODELS_DIR / name).read_text()
+
+
+def unicycle_model(sensor_offsets: tuple[float, ...], timestep: float,
+                   domain: tuple[float, float, float, float],
+                   source: tuple[float, float]) -> str:
+    """The unicycle's MJCF with one site per sensor (``sensor_0``, ...) at its body offset, the
+    decision step as timestep, the floor spanning the flow ``domain`` (xmin, xmax, ymin, ymax)
+    and the source marker at ``source``."""
+    root = ElementTree.fromstring(read_model("unicycle.xml"))
+    root.find("option").set("timestep", repr(float(timestep)))
+    _place_domain(root, domain, source)
+    body = root.find("./worldbody/body[@name='unicycle']")
+    for i, offset in enumerate(sensor_offsets):
+        ElementTree.SubElement(body, "site", name=f"sensor_{i}", pos=f"{offset!r} 0 0.06")
+    return ElementTree.tostring(root, encoding="unicode")
+
+
+def _place_domain(root: ElementTree.Element, domain, source) -> None:
+    xmin, xmax, ymin, ymax = (float(v) for v in domain)
+    cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
+    floor = root.find("./worldbody/geom[@name='floor']")
+    floor.set("pos", f"{cx!r} {cy!r} -0.05")
+    floor.set("size", f"{0.5 * (xmax - xmin)!r} {0.5 * (ymax - ymin)!r} 0.1")
+    root.find("./worldbody/site[@name='source']").set("pos", f"{source[0]!r} {source[1]!r} 0")
+    # the overview sees the whole domain: height for a 45-degree vertical field of view
+    height = 1.25 * max(0.5 * (ymax - ymin), 0.5 * (xmax - xmin) * 3 / 4) / 0.4142
+    root.find("./worldbody/camera[@name='overview']").set("pos", f"{cx!r} {cy!r} {height!r}")

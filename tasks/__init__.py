@@ -1,6 +1,21 @@
-"""Tasks for swimmers: the 76,500-trial evaluation protocol and its batched rollout."""
+"""Tasks for swimmers: the 76,500-trial evaluation protocol and its batched rollout, and the
+suite of MuJoCo tasks (``load``, ``ALL_TASKS``) with its Gymnasium adapter (``make_gym``),
+imported on first use (they bring in dm_control)."""
 
 from tasks.evaluation import OUTCOMES, Evaluation, evaluate
 from tasks.protocol import FULL_TRIALS, Trials, protocol_trials
 
-__all__ = ["FULL_TRIALS", "OUTCOMES", "Evaluation", "Trials", "evaluate", "protocol_trials"]
+__all__ = ["ALL_TASKS", "FULL_TRIALS", "OUTCOMES", "Evaluation", "Trials", "evaluate", "load",
+           "make_gym", "protocol_trials"]
+
+
+def __getattr__(name: str):
+    if name in ("load", "ALL_TASKS"):
+        from tasks import suite
+
+        return getattr(suite, name)
+    if name == "make_gym":
+        from tasks.gym import make_gym
+
+        return make_gym
+    raise AttributeError(f"module 'tasks' has no attribute {name!r}")

@@ -79,3 +79,16 @@ def protocol_trials(
             f"{ys.max():g}]) does not fit in the field's domain {bounds.as_tuple()}"
         )
     return Trials(x, y, heading, phase, np.arange(x.size, dtype=np.int64))
+
+
+def draw_starts(field: Field, n: int, random: np.random.RandomState | np.random.Generator,
+                length: float = 1.0) -> Trials:
+    """``n`` initial conditions drawn uniformly from the protocol's region: positions in the
+    rectangle the grid spans (``L`` to ``9.8 L`` downstream of the source, ``+-1.6 L`` across),
+    headings in ``[0, 2 pi)`` and wake phases in ``[0, T)``."""
+    sx, sy = field.source
+    x = sx - length * random.uniform(1.0, 9.8, size=n)
+    y = sy + length * random.uniform(-1.6, 1.6, size=n)
+    heading = random.uniform(0.0, 2.0 * np.pi, size=n)
+    phase = random.uniform(0.0, field.period, size=n)
+    return Trials(x, y, heading, phase, np.full(n, -1, dtype=np.int64))

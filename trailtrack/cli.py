@@ -9,12 +9,11 @@ from pathlib import Path
 import click
 import numpy as np
 
-from flows import QUANTITIES, Field, LaminarPlume, TravelingWave, TurbulentPlume, UniformFlow
-from flows.catalogue import CATALOGUE, DEFAULT_WAKE, cached_path, is_wake_name, open_wake
+from flows import QUANTITIES
+from flows.catalogue import CATALOGUE, DEFAULT_WAKE, cached_path, open_wake
+from flows.named import ANALYTIC_FLOWS, build_field
 from swimmer import READINGS, STRATEGIES, Sensor, make_swimmer
 from trailtrack.validation import ParameterError
-
-ANALYTIC_FLOWS = ("traveling-wave", "laminar-plume", "turbulent-plume", "uniform")
 
 
 class _Command(click.Command):
@@ -56,23 +55,6 @@ def _trials(ctx, param, value: str) -> int | None:
     if count < 1:
         raise click.BadParameter(f"must be 'full' or at least 1 (got {count})")
     return count
-
-
-def build_field(name: str, amplitude: float = 1.0, wavelength: float = 1.0,
-                frequency: float = 1.0, seed: int = 0, duration: float = 201.0) -> Field:
-    """The field a CLI name stands for (``duration``: the turbulent plume's simulated time)."""
-    if name == "traveling-wave":
-        return TravelingWave(amplitude=amplitude, wavelength=wavelength, frequency=frequency)
-    if name == "laminar-plume":
-        return LaminarPlume()
-    if name == "turbulent-plume":
-        return TurbulentPlume(seed=seed, duration=duration)
-    if name == "uniform":
-        return UniformFlow()
-    if is_wake_name(name):
-        return open_wake(name)
-    raise ParameterError(f"unknown flow {name!r}; choose one of: {', '.join(ANALYTIC_FLOWS)}, "
-                         f"default, {', '.join(CATALOGUE)}, or a wake file (.npz)")
 
 
 @main.command()

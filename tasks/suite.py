@@ -1,0 +1,90 @@
+"""The task suite, in dm_control's manner: ``load(domain_name, task_name)`` and ``ALL_TASKS``.
+
+Domains are bodies (``unicycle``); tasks are the fields to follow: ``traveling_wave``,
+``laminar_plume``, ``turbulent_plume``, ``wake`` (the shipped default) and every catalogued
+wake (``cylinder_re200``, ``foil_re500_st0_25``, ...; generated into the cache on first use,
+which takes minutes). Task kwargs choose the sensors and the swimmer:
+
+- ``quantity`` (default ``speed``; ``odor`` in the plumes), ``reading`` (``transverse``;
+  ``raw`` in the turbulent plume, whose gradients are ill-defined),
+- ``offsets`` (default ``(0.25, -0.25)``: head and tail) in ``offset_units`` (``L`` or
+  ``lambda``, the field's wavelength), ``threshold``, ``noise``, ``delay`` (for every sensor),
+- ``omega``, ``speed``, ``dt`` and ``time_limit`` (periods T), ``starts`` (fixed initial
+  conditions, a :class:`tasks.protocol.Trials`), ``noise_seed``, and ``random`` (a seed or a
+  ``numpy.random.RandomState``) as in dm_control.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+
+if not os.environ.get("DISPLAY"):
+    os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering on headless machines
+
+from dm_control.rl import control
+
+from flows.base import Field
+from flows.catalogue import CATALOGUE, cached_path
+from flows.named import build_field
+from swimmer.sensors import Sensor
+from tasks import unicycle
+from tasks.evaluation import DEFAULT_TIME_LIMIT
+from trailtrack.validation import ParameterError, choice
+
+FLOWS: dict[str, str] = {
+    "traveling_wave": "traveling-wave",
+    "laminar_plume": "laminar-plume",
+    "turbulent_plume": "turbulent-plume",
+    "wake": "default",
+    **{name.replace("-", "_").replace(".", "_"): name for name in CATALOGUE},
+}
+"""Task names and the field each follows (as ``flows.named.build_field`` names it)."""
+
+DOMAINS: dict[str, Callable[..., control.Environment]] = {
+    "unicycle": unicycle.make_environment,
+}
+
+ALL_TASKS: tuple[tuple[str, str], ...] = tuple(
+    (domain, task) for domain in DOMAINS for task in FLOWS)
+"""Every ``(domain_name, task_name)`` pair."""
+
+_PLUMES = ("laminar_plume", "turbulent_plume")
+
+
+def is_available(task_name: str) -> bool:
+    """Whether the task's field loads without running a CFD simulation first."""
+    flow = FLOWS.get(task_name)
+    return flow is not None and (flow not in CATALOGUE or cached_path(flow).exists())
+
+
+def make_sensors(field: Field, quantity: str, reading: str = "transverse",
+                 offsets: tuple[float, ...] = (0.25, -0.25), offset_units: str = "L",
+                 threshold: float = 0.0, noise: float = 0.0,
+                 delay: float = 0.0) -> tuple[Sensor, ...]:
+    """One sensor per offset, all reading ``quantity`` the same way."""
+    choice("offset units", offset_units, ("L", "lambda"))
+    scale = field.wavelength if offset_units == "lambda" else 1.0
+    if not offsets:
+        raise ParameterError("a task needs at least one sensor offset")
+    return tuple(Sensor(quantity, reading, float(o) * scale, threshold, noise, delay)
+                 for o in offsets)
+
+
+def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,
+         environment_kwargs: dict | None = None) -> control.Environment:
+    """The environment of ``task_name`` (a field) in ``domain_name`` (a body)."""
+    choice("domain", domain_name, tuple(DOMAINS))
+    choice("task", task_name, tuple(FLOWS))
+    kwargs = dict(task_kwargs or {})
+    time_limit = kwargs.pop("time_limit", DEFAULT_TIME_LIMIT)
+    seed = kwargs.pop("seed", 0)
+    field = build_field(FLOWS[task_name], seed=seed, duration=time_limit * 1.05 + 2.0)
+    sensor_options = {k: kwargs.pop(k) for k in ("reading", "offsets", "offset_units",
+                                                 "threshold", "noise", "delay") if k in kwargs}
+    quantity = kwargs.pop("quantity", "odor" if task_name in _PLUMES else "speed")
+    if task_name == "turbulent_plume":  # its gradients are ill-defined: sense the signal
+        sensor_options.setdefault("reading", "raw")
+    sensors = make_sensors(field, quantity, **sensor_options)
+    return DOMAINS[domain_name](field, sensors, time_limit=time_limit,
+                                environment_kwargs=environment_kwargs, **kwargs)

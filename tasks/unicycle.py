@@ -1,0 +1,83 @@
+"""The unicycle domain: the kinematic swimmer of SPEC section 3 following a trail in a field.
+
+The swimmer is not pushed by the flow and has no inertia, so MuJoCo integrates nothing here:
+each decision step the task moves the body along the exact arc of :mod:`swimmer.unicycle`
+(through :func:`tasks.evaluation.advance`, the evaluator's own step), and MuJoCo supplies the
+frames of the sensor sites, from which the sensors read, and the rendering.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from dm_control import mujoco
+from dm_control.rl import control
+
+from flows.base import Field
+from models import unicycle_model
+from swimmer.sensors import Sensor
+from swimmer.unicycle import arc_chord
+from tasks.evaluation import DEFAULT_DT, DEFAULT_TIME_LIMIT, advance
+from tasks.trail import TurnRateTask
+
+
+class Physics(mujoco.Physics):
+    """The unicycle's pose and the frames of its sensor sites."""
+
+    def pose(self) -> tuple[float, float, float]:
+        """``(x, y, heading)`` of the body centre."""
+        x, y, heading = self.data.qpos[:3]
+        return float(x), float(y), float(heading)
+
+    def set_pose(self, x: float, y: float, heading: float) -> None:
+        """Place the body and update the frames (kinematics only)."""
+        self.data.qpos[:3] = x, y, heading
+        self.data.qvel[:] = 0.0
+        self.forward()
+
+    def sensor_frames(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (n, 2) and body axes (n, 2: cos, sin) of the sites ``sensor_0...``."""
+        names = [f"sensor_{i}" for i in range(n)]
+        positions = self.named.data.site_xpos[names, :2].copy()
+        axes = self.named.data.site_xmat[names].reshape(n, 3, 3)[:, :2, 0].copy()
+        return positions, axes
+
+
+class FollowTrail(TurnRateTask):
+    """The unicycle's trail-following task: the action is the turn rate."""
+
+    def set_start(self, physics: Physics, x: float, y: float, heading: float) -> None:
+        physics.set_pose(x, y, heading)
+
+    def centre(self, physics: Physics) -> tuple[float, float]:
+        x, y, _ = physics.pose()
+        return x, y
+
+    def sensor_frames(self, physics: Physics) -> tuple[np.ndarray, np.ndarray]:
+        return physics.sensor_frames(len(self.sensors))
+
+    def before_step(self, action, physics: Physics) -> None:
+        a = self.turn_rate(action)
+        x, y, heading = physics.pose()
+        b = self.field.bounds
+        chord, cos_half, sin_half = arc_chord(a, self.speed, self.step_time)
+        x_new, y_new, heading_new, _, _, status, fraction = advance(
+            x, y, heading, math.cos(heading), math.sin(heading), a, self.step_time, chord,
+            cos_half, sin_half, self.field.source[0], b.xmin, b.xmax, b.ymin, b.ymax)
+        physics.set_pose(x_new, y_new, heading_new)
+        self.finish_step(x_new, y_new, status, fraction, x, y)
+
+
+def make_environment(field: Field, sensors: tuple[Sensor, ...], *, omega: float = 3.0,
+                     speed: float = 0.25, dt: float = DEFAULT_DT,
+                     time_limit: float = DEFAULT_TIME_LIMIT, starts=None, noise_seed: int = 0,
+                     random=None, environment_kwargs=None) -> control.Environment:
+    """A unicycle in ``field``: decision step ``dt`` and ``time_limit`` in periods T."""
+    xml = unicycle_model(tuple(s.offset for s in sensors), dt * field.period,
+                         field.bounds.as_tuple(), field.source)
+    physics = Physics.from_xml_string(xml)
+    task = FollowTrail(field, sensors, omega=omega, speed=speed, dt=dt, starts=starts,
+                       noise_seed=noise_seed, random=random)
+    return control.Environment(physics, task, time_limit=time_limit * field.period,
+                               **(environment_kwargs or {}))

@@ -1,0 +1,171 @@
+"""The task suite, checked in the manner of dm_control's own suite_test.py over every task
+whose field is available here (the analytic fields, the shipped wake, cached wakes)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("dm_control")
+
+import itertools
+
+import tasks
+from tasks import suite
+from tasks.evaluation import LEFT_DOMAIN, SUCCESS, evaluate
+from tasks.protocol import Trials, protocol_trials
+
+AVAILABLE = [pair for pair in tasks.ALL_TASKS if suite.is_available(pair[1])]
+SHORT = {"time_limit": 3.0}  # periods T; the turbulent plume is simulated for this long only
+
+
+def _load(domain, task, seed=0, **kwargs):
+    return suite.load(domain, task, task_kwargs={"random": seed, **SHORT, **kwargs})
+
+
+def _random_actions(env, n, seed):
+    spec = env.action_spec()
+    rng = np.random.default_rng(seed)
+    return [rng.uniform(spec.minimum, spec.maximum, spec.shape) for _ in range(n)]
+
+
+def _rollout(env, actions):
+    observations, rewards = [env.reset().observation], []
+    for action in actions:
+        step = env.step(action)
+        observations.append(step.observation)
+        rewards.append(step.reward)
+        if step.last():
+            break
+    return observations, rewards
+
+
+def test_registry_names_every_field():
+    names = {task for _, task in tasks.ALL_TASKS}
+    assert {"traveling_wave", "laminar_plume", "turbulent_plume", "wake", "cylinder_re200",
+            "foil_re5000_st0_25"} <= names
+    assert ("unicycle", "wake") in AVAILABLE  # the shipped wake needs no CFD run
+
+
+@pytest.mark.parametrize(("domain", "task"), AVAILABLE)
+def test_environment_is_deterministic(domain, task):
+    a, b = _load(domain, task, seed=7), _load(domain, task, seed=7)
+    actions = _random_actions(a, 30, seed=1)
+    obs_a, rew_a = _rollout(a, actions)
+    obs_b, rew_b = _rollout(b, actions)
+    np.testing.assert_array_equal(rew_a, rew_b)
+    for x, y in zip(obs_a, obs_b, strict=True):
+        np.testing.assert_array_equal(x["sensors"], y["sensors"])
+
+
+@pytest.mark.parametrize(("domain", "task"), AVAILABLE)
+def test_steps_conform_to_specs_and_observations_change(domain, task):
+    # start in the trail, 3 L behind the source (off it, the intermittent turbulent plume may
+    # leave the sensors dry for a whole short episode)
+    field = suite.build_field(suite.FLOWS[task], duration=5.0)
+    sx, sy = field.source
+    start = Trials(np.array([sx - 3.0]), np.array([sy + 0.05]), np.array([0.2]),
+                   np.array([0.0]), np.array([0]))
+    env = _load(domain, task, starts=start)
+    obs_spec = env.observation_spec()
+    observations, _ = _rollout(env, _random_actions(env, 30, seed=2))
+    for observation in observations:
+        for name, spec in obs_spec.items():
+            spec.validate(observation[name])
+    # arrays are fresh each step, and no observation stays constant along the way
+    for earlier, later in itertools.pairwise(observations):
+        for name in obs_spec:
+            assert not np.shares_memory(earlier[name], later[name]), name
+    for name in obs_spec:
+        stacked = np.stack([o[name] for o in observations])
+        assert np.ptp(stacked, axis=0).min() > 0.0, name
+
+
+@pytest.mark.parametrize(("domain", "task"), AVAILABLE)
+def test_initial_state_is_randomized_across_seeds(domain, task):
+    poses = []
+    for seed in range(3):
+        env = _load(domain, task, seed=seed)
+        env.reset()
+        poses.append((*env.physics.data.qpos[:3], env.task.phase))
+    assert len({tuple(np.round(p, 12)) for p in poses}) == 3
+
+
+def test_model_components_are_named_and_there_are_two_cameras():
+    env = _load("unicycle", "traveling_wave")
+    model = env.physics.model
+    for kind, count in (("body", model.nbody), ("joint", model.njnt), ("geom", model.ngeom),
+                        ("site", model.nsite), ("camera", model.ncam), ("light", model.nlight)):
+        for i in range(1 if kind == "body" else 0, count):  # body 0 is the world
+            assert model.id2name(i, kind), f"unnamed {kind} {i}"
+    assert {"tracking", "overview"} <= {model.id2name(i, "camera") for i in range(model.ncam)}
+
+
+@pytest.mark.parametrize("task", ["traveling_wave", "wake"])
+def test_unicycle_task_and_batched_evaluator_agree(task):
+    """The same starts and rule give the same trajectories, outcomes and arrival steps."""
+    from swimmer import make_swimmer
+
+    field = suite.build_field(suite.FLOWS[task])
+    sensors = suite.make_sensors(field, "speed", offsets=(-0.25,), offset_units="lambda")
+    swimmer = make_swimmer("inhibitory" if task == "traveling_wave" else "excitatory",
+                           sensors[0], omega=3.0, speed=0.25)
+    trials = protocol_trials(field).subset(12, seed=4)
+    reference = evaluate(field, swimmer, trials, time_limit=20.0, compiled=False,
+                         record_paths=True, progress=False)
+    env = suite.load("unicycle", task, task_kwargs={
+        "starts": trials, "time_limit": 20.0, "offsets": (-0.25,), "offset_units": "lambda"})
+    for i in range(len(trials)):
+        step = env.reset()
+        path = [env.physics.pose()[:2]]
+        while not step.last():
+            action = swimmer.controller(step.observation["sensors"][None, :])
+            step = env.step(action)
+            path.append(env.physics.pose()[:2])
+        n = reference.steps[i]
+        assert len(path) - 1 == n, i
+        np.testing.assert_allclose(np.array(path), reference.paths[:n + 1, i], atol=1e-9)
+        expected = reference.outcome[i]
+        assert env.task.status == (expected if expected != 2 else -1), i  # 2: time out
+
+
+def test_reward_is_progress_plus_the_bonus_and_episodes_end():
+    env = suite.load("unicycle", "traveling_wave",
+                     task_kwargs={"random": 0, "time_limit": 200.0, "offsets": (-0.25,)})
+    step = env.reset()
+    start = np.hypot(*env.physics.pose()[:2])
+    total = 0.0
+    while not step.last():
+        s = step.observation["sensors"][0]
+        step = env.step(np.array([-3.0 * np.sign(s)]))  # inhibitory, tail sensor: succeeds
+        total += step.reward
+    assert env.task.status == SUCCESS and step.discount == 0.0
+    # the crossing point is where the goal line x = 0 is met; distance there is |y|
+    y_end = env.task._distance
+    assert total == pytest.approx(start - y_end + 50.0 * np.exp(-y_end**2), rel=1e-9)
+
+
+def test_leaving_the_domain_terminates_and_the_time_limit_truncates():
+    env = suite.load("unicycle", "traveling_wave", task_kwargs={"random": 0, "time_limit": 2.0})
+    step = env.reset()
+    env.physics.set_pose(env.task.field.bounds.xmin + 0.01, 0.0, np.pi)  # facing out
+    step = env.step(np.zeros(1))
+    assert step.last() and step.discount == 0.0 and env.task.status == LEFT_DOMAIN
+    step = env.reset()
+    env.physics.set_pose(-5.0, 0.0, np.pi / 2)
+    steps = 0
+    while not step.last():
+        step = env.step(np.zeros(1))
+        steps += 1
+    assert steps == 40 and step.discount == 1.0  # 2 T at dt = 0.05 T: truncated, not failed
+
+
+def test_gymnasium_adapter_passes_the_checker():
+    from gymnasium.utils.env_checker import check_env
+
+    env = tasks.make_gym("unicycle", "traveling_wave", render_mode="rgb_array", **SHORT)
+    check_env(env, skip_render_check=True)
+    observation, info = env.reset(seed=5)
+    assert observation.shape == (2,) and info["success"] is False
+    frame = env.render()
+    assert frame.shape == (480, 640, 3) and frame.std() > 0
