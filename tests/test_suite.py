@@ -3,12 +3,10 @@ whose field is available here (the analytic fields, the shipped wake, cached wak
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
-
-pytest.importorskip("dm_control")
-
-import itertools
 
 import tasks
 from tasks import suite
