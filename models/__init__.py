@@ -32,9 +32,23 @@ def _place_domain(root: ElementTree.Element, domain, source) -> None:
     xmin, xmax, ymin, ymax = (float(v) for v in domain)
     cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
     floor = root.find("./worldbody/geom[@name='floor']")
-    floor.set("pos", f"{cx!r} {cy!r} -0.05")
+    floor.set("pos", f"{cx!r} {cy!r} {floor.get('pos').split()[2]}")
     floor.set("size", f"{0.5 * (xmax - xmin)!r} {0.5 * (ymax - ymin)!r} 0.1")
     root.find("./worldbody/site[@name='source']").set("pos", f"{source[0]!r} {source[1]!r} 0")
     # the overview sees the whole domain: height for a 45-degree vertical field of view
     height = 1.25 * max(0.5 * (ymax - ymin), 0.5 * (xmax - xmin) * 3 / 4) / 0.4142
     root.find("./worldbody/camera[@name='overview']").set("pos", f"{cx!r} {cy!r} {height!r}")
+
+
+def fish_model(sensor_offsets: tuple[float, ...], domain: tuple[float, float, float, float],
+               source: tuple[float, float], timestep: float | None = None) -> str:
+    """The three-link fish's MJCF with one site per sensor (``sensor_0``, ...) on the mid
+    link's axis at its body offset, the floor spanning ``domain`` and the source marker."""
+    root = ElementTree.fromstring(read_model("three_link_fish.xml"))
+    if timestep is not None:
+        root.find("option").set("timestep", repr(float(timestep)))
+    _place_domain(root, domain, source)
+    mid = root.find("./worldbody/body[@name='mid']")
+    for i, offset in enumerate(sensor_offsets):
+        ElementTree.SubElement(mid, "site", name=f"sensor_{i}", pos=f"{offset!r} 0 0.06")
+    return ElementTree.tostring(root, encoding="unicode")

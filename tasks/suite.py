@@ -1,6 +1,6 @@
 """The task suite, in dm_control's manner: ``load(domain_name, task_name)`` and ``ALL_TASKS``.
 
-Domains are bodies (``unicycle``); tasks are the fields to follow: ``traveling_wave``,
+Domains are bodies (``unicycle``, ``fish``); tasks are the fields to follow: ``traveling_wave``,
 ``laminar_plume``, ``turbulent_plume``, ``wake`` (the shipped default) and every catalogued
 wake (``cylinder_re200``, ``foil_re500_st0_25``, ...; generated into the cache on first use,
 which takes minutes). Task kwargs choose the sensors and the swimmer:
@@ -9,7 +9,9 @@ which takes minutes). Task kwargs choose the sensors and the swimmer:
   ``raw`` in the turbulent plume, whose gradients are ill-defined),
 - ``offsets`` (default ``(0.25, -0.25)``: head and tail) in ``offset_units`` (``L`` or
   ``lambda``, the field's wavelength), ``threshold``, ``noise``, ``delay`` (for every sensor),
-- ``omega``, ``speed``, ``dt`` and ``time_limit`` (periods T), ``starts`` (fixed initial
+- unicycle: ``omega``, ``speed``, ``dt``; fish: ``control_timestep`` (time units),
+  ``forcing`` (``disturbance`` or ``full``), ``heading_window``, ``density``, ``viscosity``;
+- ``time_limit`` (periods T), ``starts`` (fixed initial
   conditions, a :class:`tasks.protocol.Trials`), ``noise_seed``, and ``random`` (a seed or a
   ``numpy.random.RandomState``) as in dm_control.
 """
@@ -28,7 +30,7 @@ from flows.base import Field
 from flows.catalogue import CATALOGUE, cached_path
 from flows.named import build_field
 from swimmer.sensors import Sensor
-from tasks import unicycle
+from tasks import fish, unicycle
 from tasks.evaluation import DEFAULT_TIME_LIMIT
 from trailtrack.validation import ParameterError, choice
 
@@ -43,6 +45,7 @@ FLOWS: dict[str, str] = {
 
 DOMAINS: dict[str, Callable[..., control.Environment]] = {
     "unicycle": unicycle.make_environment,
+    "fish": fish.make_environment,
 }
 
 ALL_TASKS: tuple[tuple[str, str], ...] = tuple(

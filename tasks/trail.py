@@ -155,6 +155,10 @@ class TrailFollowing(base.Task):
         self._last_reward = float(reward)
         self._distance = float(distance_to_source(self.field, x, y))
 
+    def observation_spec(self, physics) -> collections.OrderedDict:
+        return collections.OrderedDict(
+            sensors=specs.Array((len(self.sensors),), np.float64, name="sensors"))
+
     def get_observation(self, physics) -> collections.OrderedDict:
         positions, headings = self.sensor_frames(physics)
         readings = self.readout.read(positions, headings, self.flow_time(physics))

@@ -1,0 +1,196 @@
+"""The fish domain: the three-link fish following a trail, pushed by the water it swims in.
+
+Before every physics step the water's forces on each link are computed from the link's
+velocity relative to the local water velocity (:class:`swimmer.fish.LinkForces`): by default
+the wake's disturbance velocity ``u - U`` (the water a swimmer feels when the source moves
+through still water), or the full velocity (``forcing="full"``). Fields without a flow (the
+traveling wave, the plumes' signal) are still water. The action is the two joint targets.
+
+The sensors sit on the mid link's axis; their left normal is the mid link's heading averaged
+over ``heading_window`` (one gait cycle by default): the head yaws about +-0.3 rad each beat,
+which would otherwise flip the reading's sign near alignment.
+"""
+
+from __future__ import annotations
+
+import collections
+
+import mujoco as mj
+import numpy as np
+from dm_control import mujoco
+from dm_control.rl import control
+from dm_env import specs
+
+from flows.base import Field
+from models import fish_model
+from swimmer.fish import LinkForces
+from swimmer.sensors import Sensor
+from tasks.evaluation import DEFAULT_TIME_LIMIT, LEFT_DOMAIN, RUNNING, SUCCESS
+from tasks.trail import TrailFollowing
+from trailtrack.validation import ParameterError, choice
+
+FORCINGS = ("disturbance", "full")
+_DIVERGENCE = (mj.mjtWarning.mjWARN_BADQACC, mj.mjtWarning.mjWARN_BADQPOS,
+               mj.mjtWarning.mjWARN_BADQVEL)
+
+
+class FishDiverged(control.PhysicsError):
+    """The simulation blew up (MuJoCo would silently reset it)."""
+
+
+class Physics(mujoco.Physics):
+    """The fish's links, joints and sensor sites, and the water's forces on its links."""
+
+    _field: Field | None = None
+    _forces: LinkForces | None = None
+
+    def couple(self, field: Field, forcing: str = "disturbance", density: float = 1.0,
+               viscosity: float = 0.0) -> None:
+        """Let the water of ``field`` push the links from now on."""
+        choice("forcing", forcing, FORCINGS)
+        self._field, self._forcing = field, forcing
+        self._forces = LinkForces(self.model.ptr, density, viscosity)
+        self.phase = 0.0
+
+    def water(self, points: np.ndarray, t: float) -> np.ndarray:
+        """Water velocity (n, 3) at ``points`` (n, 2) at flow time ``t``."""
+        out = np.zeros((points.shape[0], 3))
+        if self._field is None or not self._field.has_flow:
+            return out
+        out[:, :2] = self._field.flow(points, t).velocity
+        if self._forcing == "disturbance":
+            out[:, 0] += getattr(self._field, "free_stream", 1.0)  # the stream runs to -x
+        return out
+
+    def step(self, nstep: int = 1) -> None:
+        for _ in range(nstep):
+            if self._forces is not None:
+                centres = self._forces.centres(self.data.ptr)[:, :2]
+                water = self.water(centres, self.phase + float(self.data.time))
+                self._forces.apply(self.data.ptr, water)
+            try:
+                super().step(1)
+            except control.PhysicsError:  # dm_control's own check, on some of the warnings
+                self._raise_diverged()
+            warnings = self.data.ptr.warning
+            if (any(warnings[int(w)].number > 0 for w in _DIVERGENCE)
+                    or not np.isfinite(self.data.qpos).all()):
+                self._raise_diverged()
+
+    def _raise_diverged(self) -> None:
+        warnings = self.data.ptr.warning
+        what = ", ".join(w.name for w in _DIVERGENCE if warnings[int(w)].number > 0)
+        raise FishDiverged(
+                f"the fish simulation diverged at t = {self.data.time:.4g} "
+                f"({what or 'non-finite state'}); MuJoCo "
+                "would have reset it. Lower the timestep, the gait's frequency or the servo "
+                "gains, or check the flow field for NaN")
+
+    def centre(self) -> tuple[float, float]:
+        """The body centre: the mid link's origin."""
+        x, y = self.named.data.xpos["mid", :2]
+        return float(x), float(y)
+
+    def heading(self) -> float:
+        return float(self.data.qpos[2])
+
+    def joint_angles(self) -> np.ndarray:
+        return self.named.data.qpos[["neck", "waist"]].copy()
+
+    def joint_velocities(self) -> np.ndarray:
+        return self.named.data.qvel[["neck", "waist"]].copy()
+
+    def sensor_positions(self, n: int) -> np.ndarray:
+        return self.named.data.site_xpos[[f"sensor_{i}" for i in range(n)], :2].copy()
+
+    def set_pose(self, x: float, y: float, heading: float) -> None:
+        """Place the body straight and at rest."""
+        self.data.qpos[:] = 0.0
+        self.data.qpos[:3] = x, y, heading
+        self.data.qvel[:] = 0.0
+        self.data.ctrl[:] = 0.0
+        self.forward()
+
+
+class FishFollowTrail(TrailFollowing):
+    """The fish's trail-following task: the action is the joint targets; the observation
+    holds the sensor readings, the joint angles and the joint velocities."""
+
+    def __init__(self, field: Field, sensors, *, control_timestep: float,
+                 heading_window: float = 0.5, **kwargs):
+        super().__init__(field, sensors, dt=control_timestep / field.period, **kwargs)
+        self._window = max(1, round(heading_window / control_timestep))
+        self._headings: collections.deque = collections.deque(maxlen=self._window)
+        self._before = (0.0, 0.0)
+
+    def set_start(self, physics: Physics, x: float, y: float, heading: float) -> None:
+        physics.set_pose(x, y, heading)
+        physics.phase = self.phase
+        self._headings.clear()
+        self._headings.append(heading)
+
+    def centre(self, physics: Physics) -> tuple[float, float]:
+        return physics.centre()
+
+    def averaged_heading(self) -> float:
+        angles = np.asarray(self._headings)
+        return float(np.arctan2(np.sin(angles).mean(), np.cos(angles).mean()))
+
+    def sensor_frames(self, physics: Physics) -> tuple[np.ndarray, np.ndarray]:
+        n = len(self.sensors)
+        heading = self.averaged_heading()
+        axes = np.tile([np.cos(heading), np.sin(heading)], (n, 1))
+        return physics.sensor_positions(n), axes
+
+    def before_step(self, action, physics: Physics) -> None:
+        self._before = physics.centre()
+        super().before_step(action, physics)  # sets the controls
+
+    def after_step(self, physics: Physics) -> None:
+        self._headings.append(physics.heading())
+        x0, y0 = self._before
+        x, y = physics.centre()
+        b = self.field.bounds
+        status, fraction = RUNNING, 1.0
+        if not (b.xmin <= x <= b.xmax and b.ymin <= y <= b.ymax):
+            status = LEFT_DOMAIN
+        elif x >= self.field.source[0]:
+            status = SUCCESS
+            fraction = (self.field.source[0] - x0) / (x - x0) if x > x0 else 1.0
+        self.finish_step(x, y, status, fraction, x0, y0)
+
+    def observation_spec(self, physics: Physics) -> collections.OrderedDict:
+        spec = super().observation_spec(physics)
+        for name in ("joint_angles", "joint_velocities"):
+            spec[name] = specs.Array((2,), np.float64, name=name)
+        return spec
+
+    def get_observation(self, physics: Physics) -> collections.OrderedDict:
+        observation = super().get_observation(physics)
+        observation["joint_angles"] = physics.joint_angles()
+        observation["joint_velocities"] = physics.joint_velocities()
+        return observation
+
+
+def make_environment(field: Field, sensors: tuple[Sensor, ...], *,
+                     control_timestep: float = 0.02, time_limit: float = DEFAULT_TIME_LIMIT,
+                     forcing: str = "disturbance", heading_window: float = 0.5,
+                     density: float = 1.0, viscosity: float = 0.0, starts=None,
+                     noise_seed: int = 0, random=None,
+                     environment_kwargs=None) -> control.Environment:
+    """A three-link fish in ``field``; ``control_timestep`` in time units (a multiple of the
+    2 ms physics step), ``time_limit`` in periods T."""
+    xml = fish_model(tuple(s.offset for s in sensors), field.bounds.as_tuple(), field.source)
+    physics = Physics.from_xml_string(xml)
+    substeps = control_timestep / physics.model.opt.timestep
+    if abs(substeps - round(substeps)) > 1e-6 or round(substeps) < 1:
+        raise ParameterError(f"the fish's control timestep must be a whole multiple of the "
+                             f"{physics.model.opt.timestep:g} physics step (got "
+                             f"{control_timestep:g})")
+    physics.couple(field, forcing, density, viscosity)
+    task = FishFollowTrail(field, sensors, control_timestep=control_timestep,
+                           heading_window=heading_window, starts=starts,
+                           noise_seed=noise_seed, random=random)
+    return control.Environment(physics, task, time_limit=time_limit * field.period,
+                               control_timestep=control_timestep,
+                               **(environment_kwargs or {}))

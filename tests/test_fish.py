@@ -1,0 +1,127 @@
+"""The three-link fish: its water forces against MuJoCo's own model, swimming, drifting,
+turning, a clear error when it diverges, and a Braitenberg gait that follows the wave."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from flows import TravelingWave, UniformFlow
+from models import fish_model, read_model
+from swimmer.fish import BraitenbergGait, Gait, LinkForces
+from tasks import suite
+from tasks.fish import FishDiverged, Physics
+from tasks.protocol import Trials
+
+
+def _model():
+    return mujoco.MjModel.from_xml_string(read_model("three_link_fish.xml"))
+
+
+def _swim(model, data, gait: Gait, seconds: float, bias: float = 0.0, water=None):
+    forces = LinkForces(model)
+    water = np.zeros((forces.geoms.size, 3)) if water is None else water
+    mujoco.mj_forward(model, data)
+    path = []
+    for _ in range(round(seconds / model.opt.timestep)):
+        data.ctrl[:] = gait.targets(data.time, bias)
+        forces.apply(data, water)
+        mujoco.mj_step(model, data)
+        path.append(data.qpos[:3].copy())
+    return np.array(path)
+
+
+def test_link_forces_match_mujoco_fluid_model_in_a_uniform_wind():
+    model = _model()
+    model.geom_fluid[:, 6:12] = 0.0  # no added mass on either side (see swimmer/fish.py)
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(0)
+    data.qpos[:] = [0.3, -0.2, 0.7, 0.4, -0.5]
+    data.qvel[:] = rng.normal(0.0, 0.5, model.nv)
+    wind = np.array([-0.8, 0.3, 0.0])
+    model.opt.density, model.opt.wind[:] = 1.0, wind
+    mujoco.mj_forward(model, data)
+    builtin = data.qfrc_fluid.copy()
+    model.opt.density, model.opt.wind[:] = 0.0, 0.0
+    mujoco.mj_forward(model, data)
+    forces = LinkForces(model)
+    forces.apply(data, np.tile(wind, (forces.geoms.size, 1)))
+    ours = np.zeros(model.nv)
+    for body in range(model.nbody):
+        mujoco.mj_applyFT(model, data, data.xfrc_applied[body, :3].copy(),
+                          data.xfrc_applied[body, 3:].copy(), data.xipos[body].copy(), body, ours)
+    np.testing.assert_allclose(ours, builtin, rtol=0, atol=1e-14 * np.abs(builtin).max())
+
+
+def test_tail_lagging_gait_swims_head_first_in_still_water():
+    model = _model()
+    data = mujoco.MjData(model)
+    gait = Gait(amplitude=0.5, frequency=2.0)
+    path = _swim(model, data, gait, 12.0)
+    steady = path[round(4.0 / model.opt.timestep):]
+    shift = steady[-1, :2] - steady[0, :2]
+    per_period = np.linalg.norm(shift) / (8.0 * gait.frequency)
+    assert 0.08 < per_period < 0.2, per_period  # measured: 0.12 L per gait period
+    heading = np.arctan2(np.sin(steady[:, 2]).mean(), np.cos(steady[:, 2]).mean())
+    direction = np.arctan2(shift[1], shift[0])
+    assert abs(np.angle(np.exp(1j * (direction - heading)))) < 0.3  # forward, head first
+    # the reverse wave (head lagging) swims backward: the wave's direction sets the thrust's
+    back = _swim(model, mujoco.MjData(model), Gait(0.5, 2.0, lag=-np.pi / 2), 12.0)
+    assert np.dot(back[-1, :2] - back[round(4.0 / model.opt.timestep), :2],
+                  [np.cos(heading), np.sin(heading)]) < 0
+
+
+def test_passive_fish_drifts_with_a_uniform_current():
+    field = UniformFlow()
+    physics = Physics.from_xml_string(fish_model((), field.bounds.as_tuple(), field.source))
+    physics.couple(field, forcing="full")
+    physics.set_pose(0.0, 0.0, 0.5)
+    for _ in range(round(10.0 / physics.model.opt.timestep)):
+        physics.step()
+    # quadratic drag: the slip decays as 1 / t (measured: 3 % at t = 5, 1.7 % at t = 10)
+    velocity = physics.named.data.qvel[["x", "y"]]
+    np.testing.assert_allclose(velocity, field.flow(np.zeros((1, 2)), 0.0).velocity[0],
+                               atol=0.025)
+    # the disturbance of a uniform stream is still water: the fish stays put
+    physics.couple(field, forcing="disturbance")
+    physics.set_pose(0.0, 0.0, 0.5)
+    for _ in range(round(5.0 / physics.model.opt.timestep)):
+        physics.step()
+    assert np.abs(physics.data.qpos[:2]).max() < 1e-12
+
+
+@pytest.mark.parametrize("bias", [0.3, -0.3])
+def test_joint_bias_turns_the_fish(bias):
+    model = _model()
+    path = _swim(model, mujoco.MjData(model), Gait(0.5, 2.0), 10.0, bias=bias)
+    turned = np.unwrap(path[:, 2])[-1] - path[0, 2]
+    assert np.sign(turned) == np.sign(bias) and abs(turned) > 1.0, turned  # bent left: left
+
+
+def test_divergence_is_an_error_not_a_silent_reset():
+    env = suite.load("fish", "traveling_wave", task_kwargs={"random": 0, "time_limit": 5.0})
+    env.reset()
+    env.physics.data.qvel[3] = 1e12  # an impossible joint speed
+    with pytest.raises(FishDiverged, match="diverged"):
+        env.step(np.zeros(2))
+
+
+def test_braitenberg_gait_follows_the_wave_upstream():
+    wave = TravelingWave()
+    starts = Trials(np.array([-4.0, -5.0, -3.5, -6.0]), np.array([0.5, -1.0, 1.2, 0.0]),
+                    np.array([0.0, 2.5, -1.5, np.pi]), np.array([0.0, 0.3, 0.6, 0.9]),
+                    np.arange(4))
+    env = suite.load("fish", "traveling_wave", task_kwargs={
+        "starts": starts, "offsets": (-0.25,), "time_limit": 60.0})
+    assert env.task.field.wavelength == wave.wavelength
+    for sign in (-1, 1):
+        controller = BraitenbergGait(sign)
+        for _ in range(len(starts)):
+            step = env.reset()
+            controller.reset()
+            while not step.last():
+                action = controller(step.observation["sensors"][0], env.physics.data.time,
+                                    env.control_timestep())
+                step = env.step(action)
+            assert env.task.status == 0, (sign, env.physics.centre())
