@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
@@ -51,4 +52,33 @@ def fish_model(sensor_offsets: tuple[float, ...], domain: tuple[float, float, fl
     mid = root.find("./worldbody/body[@name='mid']")
     for i, offset in enumerate(sensor_offsets):
         ElementTree.SubElement(mid, "site", name=f"sensor_{i}", pos=f"{offset!r} 0 0.06")
+    return ElementTree.tostring(root, encoding="unicode")
+
+
+def school_model(n_fish: int, sensor_offsets: tuple[float, ...],
+                 domain: tuple[float, float, float, float], source: tuple[float, float]) -> str:
+    """``n_fish`` independent copies of the three-link fish in one model (names prefixed
+    ``fish<i>/``, in order, five joints and two actuators each), for batched rollouts; each
+    carries the sensor sites ``fish<i>/sensor_<j>``. Contacts are off, so they never meet."""
+    root = ElementTree.fromstring(fish_model(sensor_offsets, domain, source))
+    world = root.find("worldbody")
+    template = world.find("./body[@name='mid']")
+    world.remove(template)
+    for camera in template.findall("camera"):  # the overview camera shows them all
+        template.remove(camera)
+    actuators = root.find("actuator")
+    motors = list(actuators)
+    for motor in motors:
+        actuators.remove(motor)
+    for i in range(n_fish):
+        fish = copy.deepcopy(template)
+        for element in fish.iter():
+            if "name" in element.attrib:
+                element.set("name", f"fish{i}/{element.get('name')}")
+        world.append(fish)
+        for motor in motors:
+            clone = copy.deepcopy(motor)
+            clone.set("name", f"fish{i}/{motor.get('name')}")
+            clone.set("joint", f"fish{i}/{motor.get('joint')}")
+            actuators.append(clone)
     return ElementTree.tostring(root, encoding="unicode")

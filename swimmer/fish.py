@@ -159,9 +159,10 @@ class Gait:
                              f"{amplitude}, {frequency})")
         self.amplitude, self.frequency, self.lag = float(amplitude), float(frequency), float(lag)
 
-    def targets(self, t: float, bias: float = 0.0) -> np.ndarray:
+    def targets(self, t: float, bias: float | np.ndarray = 0.0) -> np.ndarray:
+        """Targets (2,) for a scalar bias, (n, 2) for n biases."""
         phase = 2.0 * np.pi * self.frequency * t - self.lag * np.arange(2)
-        return self.amplitude * np.sin(phase) + bias
+        return self.amplitude * np.sin(phase) + np.asarray(bias, dtype=np.float64)[..., None]
 
 
 class BraitenbergGait:
@@ -183,8 +184,26 @@ class BraitenbergGait:
     def reset(self) -> None:
         self.bias = 0.0
 
-    def __call__(self, reading: float, t: float, dt: float) -> np.ndarray:
-        """Joint targets at time ``t`` after a control step ``dt`` with sensor ``reading``."""
-        target = self.sign * self.gain * float(np.sign(reading))
+    def __call__(self, reading: float | np.ndarray, t: float, dt: float) -> np.ndarray:
+        """Joint targets at time ``t`` after a control step ``dt`` with sensor ``reading``
+        (one fish, or an array of fish: targets (n, 2))."""
+        target = self.sign * self.gain * np.sign(np.asarray(reading, dtype=np.float64))
         self.bias += (1.0 - np.exp(-dt / self.tau)) * (target - self.bias)
         return self.gait.targets(t, self.bias)
+
+
+FORCINGS = ("disturbance", "full")
+
+
+def water_velocity(field, points: np.ndarray, t: float | np.ndarray,
+                   forcing: str = "disturbance") -> np.ndarray:
+    """The water velocity (n, 3) that pushes a body at ``points`` (n, 2): the field's flow
+    minus its free stream (``disturbance``: the water felt when the source moves through still
+    water) or the flow itself (``full``); still water where the field has no flow."""
+    out = np.zeros((points.shape[0], 3))
+    if not field.has_flow:
+        return out
+    out[:, :2] = field.flow(points, t).velocity
+    if forcing == "disturbance":
+        out[:, 0] += getattr(field, "free_stream", 1.0)  # the stream runs toward -x
+    return out

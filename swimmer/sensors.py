@@ -133,3 +133,21 @@ def impair(value, threshold, noise, seed, trial, step, channel):
     if abs(value) < threshold:
         return 0.0
     return value
+
+
+@nb.njit(cache=True)
+def read_batch(value, gx, gy, cos_theta, sin_theta, reading):
+    """:func:`reading_of` over arrays of agents (one reading mode)."""
+    out = np.empty(value.size)
+    for i in range(value.size):
+        out[i] = reading_of(value[i], gx[i], gy[i], cos_theta[i], sin_theta[i], reading)
+    return out
+
+
+@nb.njit(cache=True)
+def impair_batch(value, threshold, noise, seed, trial, step, channel):
+    """:func:`impair` over arrays of agents (``trial`` their trial ids) at one step."""
+    out = np.empty(value.size)
+    for i in range(value.size):
+        out[i] = impair(value[i], threshold, noise, seed, trial[i], step, channel)
+    return out

@@ -23,13 +23,12 @@ from dm_env import specs
 
 from flows.base import Field
 from models import fish_model
-from swimmer.fish import LinkForces
+from swimmer.fish import FORCINGS, LinkForces, water_velocity
 from swimmer.sensors import Sensor
 from tasks.evaluation import DEFAULT_TIME_LIMIT, LEFT_DOMAIN, RUNNING, SUCCESS
 from tasks.trail import TrailFollowing
 from trailtrack.validation import ParameterError, choice
 
-FORCINGS = ("disturbance", "full")
 _DIVERGENCE = (mj.mjtWarning.mjWARN_BADQACC, mj.mjtWarning.mjWARN_BADQPOS,
                mj.mjtWarning.mjWARN_BADQVEL)
 
@@ -43,6 +42,7 @@ class Physics(mujoco.Physics):
 
     _field: Field | None = None
     _forces: LinkForces | None = None
+    _forcing = "disturbance"
 
     def couple(self, field: Field, forcing: str = "disturbance", density: float = 1.0,
                viscosity: float = 0.0) -> None:
@@ -52,21 +52,12 @@ class Physics(mujoco.Physics):
         self._forces = LinkForces(self.model.ptr, density, viscosity)
         self.phase = 0.0
 
-    def water(self, points: np.ndarray, t: float) -> np.ndarray:
-        """Water velocity (n, 3) at ``points`` (n, 2) at flow time ``t``."""
-        out = np.zeros((points.shape[0], 3))
-        if self._field is None or not self._field.has_flow:
-            return out
-        out[:, :2] = self._field.flow(points, t).velocity
-        if self._forcing == "disturbance":
-            out[:, 0] += getattr(self._field, "free_stream", 1.0)  # the stream runs to -x
-        return out
-
     def step(self, nstep: int = 1) -> None:
         for _ in range(nstep):
             if self._forces is not None:
                 centres = self._forces.centres(self.data.ptr)[:, :2]
-                water = self.water(centres, self.phase + float(self.data.time))
+                water = water_velocity(self._field, centres, self.phase + float(self.data.time),
+                                       self._forcing)
                 self._forces.apply(self.data.ptr, water)
             try:
                 super().step(1)

@@ -26,8 +26,9 @@ def _swim(model, data, gait: Gait, seconds: float, bias: float = 0.0, water=None
     path = []
     for _ in range(round(seconds / model.opt.timestep)):
         data.ctrl[:] = gait.targets(data.time, bias)
-        forces.apply(data, water)
-        mujoco.mj_step(model, data)
+        forces.apply(data, water)  # from the current kinematics (mj_step would leave them
+        mujoco.mj_step2(model, data)  # one step behind)
+        mujoco.mj_step1(model, data)
         path.append(data.qpos[:3].copy())
     return np.array(path)
 
@@ -125,3 +126,30 @@ def test_braitenberg_gait_follows_the_wave_upstream():
                                     env.control_timestep())
                 step = env.step(action)
             assert env.task.status == 0, (sign, env.physics.centre())
+
+
+def test_school_evaluation_agrees_with_the_fish_task():
+    """The batched school and the dm_control task give the same fish the same fate."""
+    from swimmer import Sensor
+    from tasks.school import evaluate_fish
+
+    wave = TravelingWave()
+    starts = Trials(np.array([-3.0, -4.5, -2.5]), np.array([0.4, -0.6, 0.0]),
+                    np.array([0.5, -2.0, 3.0]), np.array([0.0, 0.25, 0.5]), np.arange(3))
+    sensor = Sensor("speed", "transverse", -0.25)
+    school = evaluate_fish(wave, sensor, BraitenbergGait(1), starts, time_limit=40.0,
+                           batch=3, progress=False)
+    env = suite.load("fish", "traveling_wave", task_kwargs={
+        "starts": starts, "offsets": (-0.25,), "time_limit": 40.0})
+    controller = BraitenbergGait(1)
+    for i in range(len(starts)):
+        step = env.reset()
+        controller.reset()
+        n = 0
+        while not step.last():
+            step = env.step(controller(step.observation["sensors"][0], env.physics.data.time,
+                                       env.control_timestep()))
+            n += 1
+        assert env.task.status == school.outcome[i] == 0, i
+        assert n == school.steps[i], i
+        np.testing.assert_allclose(env.physics.centre()[1], school.terminal_y[i], atol=0.02)

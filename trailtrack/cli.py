@@ -77,6 +77,9 @@ def _trials(ctx, param, value: str) -> int | None:
                    "--offset-units.")
 @click.option("--offset-units", type=click.Choice(["L", "lambda"]), default="lambda",
               help="Units of --offset: body lengths L or the field's wavelength lambda.")
+@click.option("--agent", type=click.Choice(["unicycle", "fish"]), default="unicycle",
+              help="Body: the kinematic unicycle, or the three-link fish simulated in MuJoCo "
+                   "(Braitenberg rules on its joints; decides every 0.02 L/U).")
 @click.option("--omega", type=float, default=3.0, help="Maximum turn rate Omega, in U/L.")
 @click.option("--speed", type=float, default=0.25, help="Swimming speed V, in U.")
 @click.option("--dt", type=float, default=0.05, help="Decision step, in periods T (at most 1).")
@@ -110,7 +113,7 @@ def _trials(ctx, param, value: str) -> int | None:
 @click.option("--threads", type=click.IntRange(1), default=None,
               help="Worker threads of the compiled kernel. [default: all cores]")
 @click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
-def evaluate(flow, quantity, reading, strategy, offset, offset_units, omega, speed, dt,
+def evaluate(flow, quantity, reading, strategy, offset, offset_units, agent, omega, speed, dt,
              time_limit, threshold, noise, delay, tau, gain, trials, seed, amplitude,
              wavelength, frequency, json_path, plot_path, plot_trials, threads, progress):
     """Run the evaluation protocol (SPEC section 5) for one strategy in one field.
@@ -138,11 +141,16 @@ def evaluate(flow, quantity, reading, strategy, offset, offset_units, omega, spe
     field = build_field(flow, amplitude, wavelength, frequency, seed, duration=time_limit + 1.0)
     scale = field.wavelength if offset_units == "lambda" else 1.0
     period = field.period
+    grid = protocol_trials(field)
+    chosen = grid if trials is None else grid.subset(trials, seed)
+    if agent == "fish":
+        _evaluate_fish(field, flow, quantity, reading, strategy, offset, offset_units, scale,
+                       threshold, noise, delay, time_limit, chosen, trials, seed, json_path,
+                       progress)
+        return
     sensor = Sensor(quantity, reading, offset * scale, threshold, noise, delay * period)
     swimmer = make_swimmer(strategy, sensor, omega=omega, speed=speed, tau=tau * period,
                            gain=gain)
-    grid = protocol_trials(field)
-    chosen = grid if trials is None else grid.subset(trials, seed)
     result = run_protocol(field, swimmer, chosen, dt=dt, time_limit=time_limit, seed=seed,
                           progress=progress)
     record = result.record()
@@ -165,6 +173,36 @@ def evaluate(flow, quantity, reading, strategy, offset, offset_units, omega, spe
                  f"{shown.success_rate:.0%} of {len(sample)} shown reach the source")
         plot_trajectories(field, quantity, shown, plot_path, title)
         click.echo(f"wrote {plot_path}")
+
+
+def _evaluate_fish(field, flow, quantity, reading, strategy, offset, offset_units, scale,
+                   threshold, noise, delay, time_limit, chosen, trials, seed, json_path,
+                   progress) -> None:
+    """``trailtrack evaluate --agent fish``: the protocol for a school of MuJoCo fish."""
+    from swimmer.fish import BraitenbergGait
+    from tasks.school import evaluate_fish
+    from trailtrack.records import write_json
+
+    if strategy not in ("excitatory", "inhibitory"):
+        raise ParameterError(f"the fish runs the Braitenberg rules only (excitatory or "
+                             f"inhibitory), not {strategy}")
+    control_timestep = 0.02
+    if delay:
+        delay = round(delay * field.period / control_timestep) * control_timestep
+    sensor = Sensor(quantity, reading, offset * scale, threshold, noise, delay)
+    controller = BraitenbergGait(1 if strategy == "excitatory" else -1)
+    result = evaluate_fish(field, sensor, controller, chosen, time_limit=time_limit,
+                           control_timestep=control_timestep, seed=seed, progress=progress)
+    record = result.record()
+    record["parameters"]["command"] = {
+        "agent": "fish", "flow": flow, "sensor": quantity, "reading": reading,
+        "strategy": strategy, "offset": offset, "offset_units": offset_units,
+        "trials": "full" if trials is None else trials,
+    }
+    _print_summary(record)
+    if json_path is not None:
+        write_json(json_path, record)
+        click.echo(f"wrote {json_path}")
 
 
 @main.command("survey")
@@ -333,6 +371,15 @@ def wake_import(files, out, cycle, period, spacing, box, velocity, pressure, vor
                f"wavelength {result.wavelength:.3g} L")
 
 
+def _swimmer_line(swimmer: dict) -> str:
+    controller = swimmer["controller"]
+    if "omega" not in swimmer:  # the fish
+        return (f"swimmer     {controller['name']} on the {swimmer['body']}, sign "
+                f"{controller['sign']:+d}, gain {controller['gain']:g}")
+    return (f"swimmer     {controller['name']}, V = {swimmer['speed']:g}, Omega = "
+            f"{swimmer['omega']:g}, turning radius {swimmer['turning_radius']:.3g} L")
+
+
 def _print_summary(record: dict) -> None:
     s = record["summary"]
     p = record["parameters"]
@@ -341,8 +388,7 @@ def _print_summary(record: dict) -> None:
     lines = [
         f"field       {p['field']['name']}  (lambda = {p['field']['wavelength']:g} L, "
         f"T = {p['field']['period']:g})",
-        f"swimmer     {p['swimmer']['controller']['name']}, V = {p['swimmer']['speed']:g}, "
-        f"Omega = {p['swimmer']['omega']:g}, turning radius {p['swimmer']['turning_radius']:.3g} L",
+        _swimmer_line(p["swimmer"]),
         "sensors     " + "; ".join(
             f"{x['reading']} {x['quantity']} at l = {x['offset']:+.3g} L"
             + (f", delay {x['delay']:g}" if x["delay"] else "") for x in sensors),

@@ -1,0 +1,154 @@
+"""The evaluation protocol for the three-link fish: many fish in one MuJoCo model.
+
+Each batch of trials is a school of independent fish (contacts off, so they never meet) in one
+model, stepped together: one call to the field for the water at every link, one vectorized
+force computation (:class:`swimmer.fish.LinkForces`), one ``mj_step``. The physics, sensing
+and bookkeeping are those of the fish task (:mod:`tasks.fish`): the same force model and
+forcing, sensors on the mid link's axis read with the heading averaged over a gait cycle, the
+same success criterion as the unicycle (the body centre reaches the source streamwise).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict
+
+import mujoco
+import numpy as np
+from tqdm.auto import tqdm
+
+from flows.base import Field
+from models import school_model
+from swimmer.fish import BraitenbergGait, LinkForces, water_velocity
+from swimmer.sensors import READINGS, Sensor, impair_batch, read_batch
+from tasks.evaluation import LEFT_DOMAIN, SUCCESS, TIMEOUT, Evaluation
+from tasks.fish import FishDiverged
+from tasks.protocol import Trials
+from trailtrack.validation import ParameterError
+
+_DIVERGENCE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
+               mujoco.mjtWarning.mjWARN_BADQVEL)
+
+
+def evaluate_fish(field: Field, sensor: Sensor, controller: BraitenbergGait, trials: Trials, *,
+                  time_limit: float = 200.0, control_timestep: float = 0.02,
+                  forcing: str = "disturbance", heading_window: float = 0.5,
+                  batch: int = 64, seed: int = 0, progress: bool = True) -> Evaluation:
+    """Roll out a school of fish driven by ``controller`` from ``trials``; ``time_limit`` in
+    periods T, ``control_timestep`` in time units."""
+    if batch < 1:
+        raise ParameterError(f"batch must be at least 1 (got {batch})")
+    field.quantity_id(sensor.quantity)
+    n = len(trials)
+    outcome = np.full(n, TIMEOUT, np.int8)
+    steps = np.zeros(n, np.int64)
+    elapsed, x_end, y_end = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    max_steps = round(time_limit * field.period / control_timestep)
+    start = time.perf_counter()
+    with tqdm(total=n, unit="trial", desc="evaluate fish", disable=not progress) as bar:
+        for lo in range(0, n, batch):
+            part = slice(lo, min(lo + batch, n))
+            columns = _school_rollout(field, sensor, controller, trials.take(np.arange(n)[part]),
+                                      max_steps, control_timestep, forcing, heading_window,
+                                      seed)
+            outcome[part], steps[part], elapsed[part], x_end[part], y_end[part] = columns
+            bar.update(part.stop - part.start)
+    wall = time.perf_counter() - start
+    ok = outcome == SUCCESS
+    nan = np.full(n, np.nan)
+    parameters = {
+        "field": field.describe(),
+        "agent": "fish",
+        "swimmer": {
+            "body": "three-link fish (models/three_link_fish.xml)",
+            "controller": {"name": "BraitenbergGait", "sign": controller.sign,
+                           "gain": controller.gain, "tau": controller.tau,
+                           "gait_amplitude": controller.gait.amplitude,
+                           "gait_frequency": controller.gait.frequency,
+                           "gait_lag": controller.gait.lag},
+            "sensors": [asdict(sensor)],
+        },
+        "dt_periods": control_timestep / field.period,
+        "control_timestep": control_timestep, "forcing": forcing,
+        "heading_window": heading_window, "time_limit_periods": time_limit, "seed": seed,
+        "batch": batch,
+    }
+    return Evaluation(trials=trials, outcome=outcome, steps=steps,
+                      arrival_time=np.where(ok, elapsed, np.nan),
+                      terminal_y=np.where(ok, y_end, np.nan), final_x=x_end, final_y=y_end,
+                      flow_agreement=nan, thrust=nan.copy(), period=field.period,
+                      parameters=parameters, wall_time_s=wall)
+
+
+def _school_rollout(field, sensor, controller, trials, max_steps, control_timestep, forcing,
+                    heading_window, seed):
+    m = len(trials)
+    model = mujoco.MjModel.from_xml_string(
+        school_model(m, (sensor.offset,), field.bounds.as_tuple(), field.source))
+    data = mujoco.MjData(model)
+    substeps = round(control_timestep / model.opt.timestep)
+    if abs(substeps * model.opt.timestep - control_timestep) > 1e-9 or substeps < 1:
+        raise ParameterError(f"control timestep must be a whole multiple of "
+                             f"{model.opt.timestep:g} (got {control_timestep:g})")
+    forces = LinkForces(model)
+    fish_of_geom = np.array([int(model.geom(g).name.split("/")[0][4:]) for g in forces.geoms])
+    root = np.array([model.joint(f"fish{i}/x").qposadr[0] for i in range(m)])
+    mid = np.array([model.body(f"fish{i}/mid").id for i in range(m)])
+    sites = np.array([model.site(f"fish{i}/sensor_0").id for i in range(m)])
+    data.qpos[root], data.qpos[root + 1], data.qpos[root + 2] = trials.x, trials.y, trials.heading
+    mujoco.mj_forward(model, data)
+    window = max(1, round(heading_window / control_timestep))
+    headings = np.full((m, window), np.nan)  # the last cycle's headings, filling up
+    headings[:, 0] = trials.heading
+    delay = sensor.delay_steps(control_timestep)
+    history = np.zeros((m, delay + 1))
+    code = READINGS.index(sensor.reading)
+    goal = field.source[0]
+    b = field.bounds
+    controller.reset()
+    active = np.ones(m, bool)
+    outcome = np.full(m, TIMEOUT, np.int8)
+    steps = np.zeros(m, np.int64)
+    elapsed, x_end, y_end = np.full(m, np.nan), np.full(m, np.nan), np.full(m, np.nan)
+    for k in range(max_steps):
+        t = trials.phase + data.time
+        heading = np.arctan2(np.nansum(np.sin(headings), axis=1),
+                             np.nansum(np.cos(headings), axis=1))
+        cos_h, sin_h = np.cos(heading), np.sin(heading)
+        sample = field.sample(sensor.quantity, data.site_xpos[sites, :2], t)
+        raw = read_batch(sample.value, sample.gradient[:, 0], sample.gradient[:, 1], cos_h,
+                         sin_h, code)
+        history[:, k % (delay + 1)] = impair_batch(raw, sensor.threshold, sensor.noise, seed,
+                                                   trials.trial_id, k, 0)
+        reading = history[:, (k - delay) % (delay + 1)] if k >= delay else np.zeros(m)
+        data.ctrl[:] = controller(reading, data.time, control_timestep).ravel()
+        before = data.xpos[mid, :2].copy()
+        for _ in range(substeps):
+            water = water_velocity(field, forces.centres(data)[:, :2],
+                                   trials.phase[fish_of_geom] + data.time, forcing)
+            forces.apply(data, water)
+            # the kinematics stay current: finish this step, then start the next one
+            mujoco.mj_step2(model, data)
+            mujoco.mj_step1(model, data)
+            if any(data.warning[int(w)].number for w in _DIVERGENCE):
+                raise FishDiverged(f"a fish of the school diverged at t = {data.time:.4g}; "
+                                   "lower the gait's frequency or the servo gains")
+        headings[:, (k + 1) % window] = data.qpos[root + 2]
+        after = data.xpos[mid, :2]
+        steps[active] += 1
+        x, y = after[:, 0], after[:, 1]
+        out = active & ~((x >= b.xmin) & (x <= b.xmax) & (y >= b.ymin) & (y <= b.ymax))
+        won = active & ~out & (x >= goal)
+        fraction = np.where(won, (goal - before[:, 0]) / np.maximum(x - before[:, 0], 1e-300),
+                            1.0)
+        for mask, code_out in ((out, LEFT_DOMAIN), (won, SUCCESS)):
+            outcome[mask] = code_out
+            elapsed[mask] = (steps[mask] - 1 + fraction[mask]) * control_timestep
+            x_end[mask] = np.where(code_out == SUCCESS, goal, x[mask])
+            y_end[mask] = before[mask, 1] + fraction[mask] * (y[mask] - before[mask, 1])
+        active &= ~(out | won)
+        if not active.any():
+            break
+    elapsed[active] = steps[active] * control_timestep
+    x_end[active], y_end[active] = data.xpos[mid[active], 0], data.xpos[mid[active], 1]
+    return outcome, steps, elapsed, x_end, y_end
