@@ -20,13 +20,14 @@
   <visual>
     <global offwidth="640" offheight="480"/>
     <quality shadowsize="0" offsamples="0"/>
-    <headlight ambient="0.5 0.5 0.5" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.3 0.3 0.3" specular="0 0 0"/>
   </visual>
 
   <asset>
-    <texture name="water" type="2d" builtin="checker" width="256" height="256"
-             rgb1="0.10 0.20 0.30" rgb2="0.12 0.23 0.34" mark="edge" markrgb="0.2 0.3 0.4"/>
-    <material name="water" texture="water" texrepeat="1 1" texuniform="true" reflectance="0"/>
+    <!-- the floor spans the flow domain once; rollouts paint the field into this texture -->
+    <texture name="flow" type="2d" builtin="flat" width="512" height="256"
+             rgb1="0.10 0.20 0.30"/>
+    <material name="flow" texture="flow" texrepeat="1 1" texuniform="false" reflectance="0"/>
     <material name="skin" rgba="0.85 0.60 0.35 1"/>
     <material name="fin" rgba="0.75 0.45 0.25 1"/>
     <material name="sensor" rgba="0.95 0.20 0.20 1"/>
@@ -48,7 +49,7 @@
 
   <worldbody>
     <light name="sun" pos="0 0 30" dir="0 0 -1" directional="true" castshadow="false"/>
-    <geom name="floor" type="plane" pos="-8 0 -0.1" size="16 8 0.1" material="water" group="0"
+    <geom name="floor" type="plane" pos="-8 0 -0.1" size="16 8 0.1" material="flow" group="0"
           fluidshape="none" density="0"/>
     <site name="source" type="cylinder" pos="0 0 0" size="0.08 0.02" material="source"/>
     <camera name="overview" mode="fixed" pos="-8 0 24" xyaxes="1 0 0 0 1 0" fovy="45"/>
@@ -57,7 +58,7 @@
       <joint name="x" type="slide" axis="1 0 0"/>
       <joint name="y" type="slide" axis="0 1 0"/>
       <joint name="heading" type="hinge" axis="0 0 1"/>
-      <camera name="tracking" mode="trackcom" pos="0 0 5" xyaxes="1 0 0 0 1 0" fovy="45"/>
+      <camera name="tracking" mode="trackcom" pos="0 0 9" xyaxes="1 0 0 0 1 0" fovy="45"/>
       <geom name="mid" type="ellipsoid" size="0.1667 0.06 0.05"/>
       <body name="head" pos="0.1667 0 0">
         <joint name="neck" class="spine"/>

@@ -13,13 +13,14 @@
   <visual>
     <global offwidth="640" offheight="480"/>
     <quality shadowsize="0" offsamples="0"/>
-    <headlight ambient="0.5 0.5 0.5" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
+    <headlight ambient="0.35 0.35 0.35" diffuse="0.3 0.3 0.3" specular="0 0 0"/>
   </visual>
 
   <asset>
-    <texture name="water" type="2d" builtin="checker" width="256" height="256"
-             rgb1="0.10 0.20 0.30" rgb2="0.12 0.23 0.34" mark="edge" markrgb="0.2 0.3 0.4"/>
-    <material name="water" texture="water" texrepeat="1 1" texuniform="true" reflectance="0"/>
+    <!-- the floor spans the flow domain once; rollouts paint the field into this texture -->
+    <texture name="flow" type="2d" builtin="flat" width="512" height="256"
+             rgb1="0.10 0.20 0.30"/>
+    <material name="flow" texture="flow" texrepeat="1 1" texuniform="false" reflectance="0"/>
     <material name="body" rgba="0.85 0.60 0.35 1"/>
     <material name="sensor" rgba="0.95 0.20 0.20 1"/>
     <material name="source" rgba="0.20 0.90 0.30 1"/>
@@ -33,7 +34,7 @@
 
   <worldbody>
     <light name="sun" pos="0 0 30" dir="0 0 -1" directional="true" castshadow="false"/>
-    <geom name="floor" type="plane" pos="-8 0 -0.05" size="16 8 0.1" material="water" group="0"/>
+    <geom name="floor" type="plane" pos="-8 0 -0.05" size="16 8 0.1" material="flow" group="0"/>
     <site name="source" type="cylinder" pos="0 0 0" size="0.08 0.02" material="source"/>
     <camera name="overview" mode="fixed" pos="-8 0 24" xyaxes="1 0 0 0 1 0" fovy="45"/>
 
@@ -42,7 +43,7 @@
       <joint name="y" type="slide" axis="0 1 0"/>
       <joint name="heading" type="hinge" axis="0 0 1"/>
       <!-- a top-down view that follows the swimmer without turning with it -->
-      <camera name="tracking" mode="trackcom" pos="0 0 5" xyaxes="1 0 0 0 1 0" fovy="45"/>
+      <camera name="tracking" mode="trackcom" pos="0 0 9" xyaxes="1 0 0 0 1 0" fovy="45"/>
       <geom name="body" type="ellipsoid" size="0.5 0.1 0.05" mass="1" material="body"/>
       <geom name="nose" type="sphere" pos="0.45 0 0.03" size="0.04" mass="0.01" material="body"/>
     </body>

@@ -205,6 +205,63 @@ def _evaluate_fish(field, flow, quantity, reading, strategy, offset, offset_unit
         click.echo(f"wrote {json_path}")
 
 
+@main.command("render")
+@click.option("--domain", type=click.Choice(["unicycle", "fish"]), default="unicycle",
+              help="Body.")
+@click.option("--task", "task_name", default="wake",
+              help="Suite task (the field): traveling_wave, laminar_plume, turbulent_plume, "
+                   "wake (the shipped default), or a catalogued wake such as cylinder_re200.")
+@click.option("--controller", type=click.Choice(["excitatory", "inhibitory"]),
+              default="excitatory", help="Braitenberg rule driving the body.")
+@click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default=None,
+              help="Sensed quantity. [default: speed; odor in the plumes]")
+@click.option("--reading", type=click.Choice(READINGS), default=None,
+              help="Sensor reading. [default: transverse; raw in the turbulent plume]")
+@click.option("--offset", type=float, default=-0.25, help="Sensor offset l, in --offset-units.")
+@click.option("--offset-units", type=click.Choice(["L", "lambda"]), default="lambda",
+              help="Units of --offset.")
+@click.option("--show", type=click.Choice(QUANTITIES), default="vorticity",
+              help="Quantity painted on the floor (signed vorticity where there is a flow).")
+@click.option("--camera", type=click.Choice(["tracking", "overview"]), default="tracking",
+              help="Camera: following the swimmer, or the whole domain.")
+@click.option("--seconds", type=float, default=20.0, help="Simulated time to render.")
+@click.option("--seed", type=int, default=0, help="Seed of the episode's start.")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Output: .mp4, .gif, or .png (the final frame).")
+@click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
+def render_command(domain, task_name, controller, quantity, reading, offset, offset_units, show,
+                   camera, seconds, seed, out, progress) -> None:
+    """Render a rollout of a Braitenberg swimmer in a suite task offscreen (MuJoCo, EGL)."""
+    from tasks import suite
+    from tasks.render import render_rollout
+
+    kwargs = {"random": seed, "offsets": (offset,), "offset_units": offset_units,
+              "time_limit": 1e6}
+    if quantity:
+        kwargs["quantity"] = quantity
+    if reading:
+        kwargs["reading"] = reading
+    env = suite.load(domain, task_name, task_kwargs=kwargs)
+    sign = 1 if controller == "excitatory" else -1
+    if domain == "fish":
+        from swimmer.fish import BraitenbergGait
+
+        gait = BraitenbergGait(sign)
+
+        def act(timestep):
+            return gait(timestep.observation["sensors"][0], env.physics.data.time,
+                        env.control_timestep())
+    else:
+        def act(timestep):
+            return np.array([sign * env.task.omega * np.sign(timestep.observation["sensors"][0])])
+
+    figures = render_rollout(env, act, seconds, out, quantity=show, camera=camera,
+                             progress=progress)
+    status = {-1: "still swimming", 0: "reached the source", 1: "left the domain"}
+    click.echo(f"wrote {out}: {figures['frames']} frames, {figures['render_ms_per_frame']:.0f} "
+               f"ms per frame; the swimmer {status.get(figures['status'], '?')}")
+
+
 @main.command("survey")
 @click.option("--flow", default="default",
               help="Field: as for 'trailtrack evaluate --flow'.")

@@ -1,0 +1,132 @@
+"""Offscreen rollouts of a suite task as pictures: MP4, GIF, or the final frame as PNG.
+
+Each frame paints the field onto the floor (a texture spanning the flow domain, refreshed every
+frame: signed vorticity with a diverging colormap where the field has a flow, the sensed
+quantity otherwise), draws the swimmer's recent path and its sensor sites, and looks down with
+the tracking camera (or the fixed overview). Rendering is MuJoCo's, through EGL: on machines
+without a GPU that is Mesa's software renderer, so shadows, reflections and multisampling are
+off (about 20-30 ms per 640 x 480 frame here).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import matplotlib
+import mujoco
+import numpy as np
+from dm_control.rl import control
+from tqdm.auto import tqdm
+
+from trailtrack.records import atomic_path
+from trailtrack.validation import ParameterError
+
+FORMATS = (".mp4", ".gif", ".png")
+
+
+class FloorPainter:
+    """Writes a field's quantity at flow time ``t`` into the floor's ``flow`` texture."""
+
+    def __init__(self, model: mujoco.MjModel, field, quantity: str):
+        self.model, self.field, self.quantity = model, field, quantity
+        tex = model.texture("flow")
+        self.tex_id, self.adr = tex.id, int(model.tex_adr[tex.id])
+        self.width, self.height = int(model.tex_width[tex.id]), int(model.tex_height[tex.id])
+        self.channels = int(model.tex_nchannel[tex.id])
+        b = field.bounds
+        # texel centres over the domain; texture rows run from the plane's -y edge upward
+        xs = b.xmin + (np.arange(self.width) + 0.5) * (b.xmax - b.xmin) / self.width
+        ys = b.ymin + (np.arange(self.height) + 0.5) * (b.ymax - b.ymin) / self.height
+        gx, gy = np.meshgrid(xs, ys)
+        self.points = np.column_stack([gx.ravel(), gy.ravel()])
+        self.signed = quantity == "vorticity" and field.has_flow
+        self.colormap = matplotlib.colormaps["RdBu_r" if self.signed else "viridis"]
+        self.scale: float | None = None
+
+    def values(self, t: float) -> np.ndarray:
+        if self.signed:
+            return self.field.flow(self.points, t).vorticity
+        return self.field.sample(self.quantity, self.points, t).value
+
+    def paint(self, t: float) -> None:
+        values = np.nan_to_num(self.values(t))
+        if self.scale is None:  # fixed for the whole rollout, from its first frame
+            self.scale = float(np.percentile(np.abs(values), 99)) or 1.0
+        if self.signed:
+            unit = 0.5 + 0.5 * np.clip(values / self.scale, -1.0, 1.0)
+        else:
+            low = float(values.min()) if values.min() < 0 else 0.0
+            unit = np.clip((values - low) / (self.scale - low or 1.0), 0.0, 1.0)
+        rgb = (255 * self.colormap(unit)[:, :3]).astype(np.uint8)
+        image = rgb.reshape(self.height, self.width, 3)
+        if self.channels == 4:
+            image = np.concatenate([image, np.full((*image.shape[:2], 1), 255, np.uint8)], -1)
+        size = self.width * self.height * self.channels
+        self.model.tex_data[self.adr:self.adr + size] = image.ravel()
+
+
+def _add_path(scene: mujoco.MjvScene, path: list[tuple[float, float]]) -> None:
+    """Draw the recent path as small spheres just above the floor."""
+    for k, (x, y) in enumerate(path):
+        if scene.ngeom >= scene.maxgeom:
+            return
+        fade = (k + 1) / len(path)
+        mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE,
+                            np.array([0.02, 0, 0]), np.array([x, y, 0.02]), np.eye(3).ravel(),
+                            np.array([1.0, 0.95, 0.6, 0.3 + 0.7 * fade], np.float32))
+        scene.ngeom += 1
+
+
+def render_rollout(env: control.Environment, act: Callable[[object], np.ndarray],
+                   seconds: float, out: str | Path, *, quantity: str = "vorticity",
+                   camera: str = "tracking", width: int = 640, height: int = 480,
+                   fps: int = 20, progress: bool = True) -> dict:
+    """Run ``env`` for ``seconds`` of simulated time (or to the episode's end) with the action
+    ``act(timestep)`` and write the frames to ``out`` (``.mp4``, ``.gif`` or ``.png``: the
+    final frame), played at ``fps``: a frame every ``1 / fps`` of simulated time, or every
+    control step where that is longer (then the video runs faster than real time). Returns the
+    run's figures (frames, status, wall time per frame)."""
+    import time
+
+    import imageio.v2 as imageio
+
+    out = Path(out)
+    if out.suffix not in FORMATS:
+        raise ParameterError(f"--out must end in one of {', '.join(FORMATS)} (got {out.name})")
+    if seconds <= 0:
+        raise ParameterError(f"seconds must be positive (got {seconds})")
+    physics, task = env.physics, env.task
+    model = physics.model.ptr
+    painter = FloorPainter(model, task.field, quantity)
+    renderer = mujoco.Renderer(model, height, width)
+    option = mujoco.MjvOption()
+    option.sitegroup[:] = 1
+    every = max(1, round(1.0 / (fps * env.control_timestep())))
+    frames, path = [], []
+    timestep = env.reset()
+    steps = round(seconds / env.control_timestep())
+    render_s = 0.0
+    for k in tqdm(range(steps), desc="render", unit="step", disable=not progress):
+        if k % every == 0:
+            start = time.perf_counter()
+            painter.paint(task.flow_time(physics))
+            renderer.update_scene(physics.data.ptr, camera=camera, scene_option=option)
+            mujoco.mjr_uploadTexture(model, renderer._mjr_context, painter.tex_id)
+            _add_path(renderer.scene, path[-200:])
+            frames.append(renderer.render().copy())
+            render_s += time.perf_counter() - start
+        timestep = env.step(act(timestep))
+        path.append(task.centre(physics))
+        if timestep.last():
+            break
+    renderer.close()
+    with atomic_path(out, suffix=out.suffix) as tmp:
+        if out.suffix == ".png":
+            imageio.imwrite(tmp, frames[-1], format="png")
+        elif out.suffix == ".gif":
+            imageio.mimsave(tmp, frames, format="gif", duration=1.0 / fps, loop=0)
+        else:
+            imageio.mimsave(tmp, frames, format="mp4", fps=fps, macro_block_size=1)
+    return {"frames": len(frames), "status": int(task.status),
+            "render_ms_per_frame": 1e3 * render_s / max(len(frames), 1), "out": str(out)}
