@@ -186,7 +186,7 @@ class Field(ABC):
         q = self.quantity_id(quantity)
         x, y, times = _points_and_times(points, t)
         k = self.kernel
-        sample_points, _ = point_samplers(k.sample, k.flow)
+        sample_points, _ = point_samplers(k.sample, k.flow, x.size >= PARALLEL_POINTS)
         value, gradient = sample_points(k.params, k.data, x, y, times, q)
         return Sample(value, gradient)
 
@@ -196,7 +196,7 @@ class Field(ABC):
             raise MissingQuantityError(f"{type(self).__name__} carries no velocity field")
         x, y, times = _points_and_times(points, t)
         k = self.kernel
-        _, flow_points = point_samplers(k.sample, k.flow)
+        _, flow_points = point_samplers(k.sample, k.flow, x.size >= PARALLEL_POINTS)
         velocity, vorticity = flow_points(k.params, k.data, x, y, times)
         return Flow(velocity, vorticity)
 
@@ -235,16 +235,22 @@ def _points_and_times(points: np.ndarray, t: float | np.ndarray):
     return np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1]), times
 
 
+PARALLEL_POINTS = 4096
+"""Batches at least this large are sampled on all cores; smaller ones on one (starting the
+worker threads costs more than a few thousand samples, and far more on a busy machine)."""
+
+
 @functools.cache
-def point_samplers(sample, flow):
-    """Batched samplers of one field's compiled functions: ``(sample_points, flow_points)``.
+def point_samplers(sample, flow, parallel: bool = True):
+    """Batched samplers of one field's compiled functions: ``(sample_points, flow_points)``,
+    on all cores (``parallel``) or on one.
 
     Compiled code calls a field through functions made here around its kernel (closures), not
     through function arguments: numba then inlines the field into the loop, which saves the
     reference counting of its arrays at every call (tens of ns a sample).
     """
 
-    @nb.njit(parallel=True)
+    @nb.njit(parallel=parallel)
     def sample_points(params, data, x, y, t, q):
         n = x.size
         value = np.empty(n)
@@ -256,7 +262,7 @@ def point_samplers(sample, flow):
             gradient[i, 1] = gy
         return value, gradient
 
-    @nb.njit(parallel=True)
+    @nb.njit(parallel=parallel)
     def flow_points(params, data, x, y, t):
         n = x.size
         velocity = np.empty((n, 2))

@@ -94,41 +94,58 @@ class LinkForces:
                 self.angular_moment, self.density, self.viscosity)
 
 
+@nb.njit(cache=True, inline="always")
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
 @nb.njit(cache=True)
 def _wrench(xmat, xpos, cvel, subtree_com, geoms, bodies, roots, water, size, interaction,
             blunt, slender, kutta, magnus, volume, area_max, stokes_force, stokes_torque,
             angular_moment, rho, mu, torque, force):
-    """The ellipsoid model's torque and force on each geom, in its frame (see LinkForces)."""
+    """The ellipsoid model's torque and force on each geom, in its frame (see LinkForces);
+    scalar arithmetic throughout (no temporary arrays: this runs every physics step)."""
     for n in range(geoms.size):
         g, b, r = geoms[n], bodies[n], roots[n]
-        w_world = cvel[b, :3]
-        arm = xpos[g] - subtree_com[r]
-        v_world = np.empty(3)
-        v_world[0] = cvel[b, 3] + w_world[1] * arm[2] - w_world[2] * arm[1] - water[n, 0]
-        v_world[1] = cvel[b, 4] + w_world[2] * arm[0] - w_world[0] * arm[2] - water[n, 1]
-        v_world[2] = cvel[b, 5] + w_world[0] * arm[1] - w_world[1] * arm[0] - water[n, 2]
-        w, v = np.zeros(3), np.zeros(3)
-        for i in range(3):  # R^T: geom frame
-            for j in range(3):
-                w[i] += xmat[g, 3 * j + i] * w_world[j]
-                v[i] += xmat[g, 3 * j + i] * v_world[j]
-        s = size[n]
-        speed = math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
-        u = v / max(speed, _EPS)  # on the unit direction: scale-free, no clamp at low speed
-        yz, zx, xy = s[1] * s[2], s[2] * s[0], s[0] * s[1]
-        denom = yz**4 * u[0] ** 2 + zx**4 * u[1] ** 2 + xy**4 * u[2] ** 2
-        num = (yz * u[0]) ** 2 + (zx * u[1]) ** 2 + (xy * u[2]) ** 2
+        wx, wy, wz = cvel[b, 0], cvel[b, 1], cvel[b, 2]
+        ax, ay, az = xpos[g, 0] - subtree_com[r, 0], xpos[g, 1] - subtree_com[r, 1], \
+            xpos[g, 2] - subtree_com[r, 2]
+        cx, cy, cz = _cross(wx, wy, wz, ax, ay, az)
+        vx = cvel[b, 3] + cx - water[n, 0]
+        vy = cvel[b, 4] + cy - water[n, 1]
+        vz = cvel[b, 5] + cz - water[n, 2]
+        m = xmat[g]  # row-major 3x3: local = R^T world
+        w0 = m[0] * wx + m[3] * wy + m[6] * wz
+        w1 = m[1] * wx + m[4] * wy + m[7] * wz
+        w2 = m[2] * wx + m[5] * wy + m[8] * wz
+        v0 = m[0] * vx + m[3] * vy + m[6] * vz
+        v1 = m[1] * vx + m[4] * vy + m[7] * vz
+        v2 = m[2] * vx + m[5] * vy + m[8] * vz
+        s0, s1, s2 = size[n, 0], size[n, 1], size[n, 2]
+        speed = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        inv = 1.0 / max(speed, _EPS)  # on the unit direction: scale-free, no clamp
+        u0, u1, u2 = v0 * inv, v1 * inv, v2 * inv
+        yz, zx, xy = s1 * s2, s2 * s0, s0 * s1
+        denom = yz**4 * u0 * u0 + zx**4 * u1 * u1 + xy**4 * u2 * u2
+        num = (yz * u0) ** 2 + (zx * u1) ** 2 + (xy * u2) ** 2
         area = math.pi * math.sqrt(denom / max(num, _EPS))
-        normal = np.array([yz**2 * u[0], zx**2 * u[1], xy**2 * u[2]])
-        circ = np.cross(normal, u) * (kutta[n] * rho * num / max(denom, _EPS) * area)
-        lift = np.cross(circ, u) * speed**2 + np.cross(w, v) * (magnus[n] * rho * volume[n])
+        k = kutta[n] * rho * num / max(denom, _EPS) * area
+        c0, c1, c2 = _cross(yz * yz * u0, zx * zx * u1, xy * xy * u2, u0, u1, u2)
+        l0, l1, l2 = _cross(k * c0, k * c1, k * c2, u0, u1, u2)
+        mg = magnus[n] * rho * volume[n]
+        g0, g1, g2 = _cross(w0, w1, w2, v0, v1, v2)
         drag = mu * stokes_force[n] + rho * speed * (area * blunt[n]
                                                      + slender[n] * (area_max[n] - area))
-        moment = w * angular_moment[n]
-        angular = mu * stokes_torque[n] + rho * math.sqrt(moment @ moment)
-        for i in range(3):
-            torque[n, i] = -interaction[n] * angular * w[i]
-            force[n, i] = interaction[n] * (lift[i] - drag * v[i])
+        m0, m1, m2 = (w0 * angular_moment[n, 0], w1 * angular_moment[n, 1],
+                      w2 * angular_moment[n, 2])
+        angular = mu * stokes_torque[n] + rho * math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+        scale, speed2 = interaction[n], speed * speed
+        torque[n, 0] = -scale * angular * w0
+        torque[n, 1] = -scale * angular * w1
+        torque[n, 2] = -scale * angular * w2
+        force[n, 0] = scale * (l0 * speed2 + mg * g0 - drag * v0)
+        force[n, 1] = scale * (l1 * speed2 + mg * g1 - drag * v1)
+        force[n, 2] = scale * (l2 * speed2 + mg * g2 - drag * v2)
 
 
 @nb.njit(cache=True)
@@ -137,14 +154,21 @@ def _apply(xmat, xpos, xipos, geoms, bodies, torque, force, xfrc):
     xfrc[:] = 0.0
     for n in range(geoms.size):
         g, b = geoms[n], bodies[n]
-        f, t = np.zeros(3), np.zeros(3)
-        for i in range(3):
-            for j in range(3):
-                f[i] += xmat[g, 3 * i + j] * force[n, j]
-                t[i] += xmat[g, 3 * i + j] * torque[n, j]
-        t += np.cross(xpos[g] - xipos[b], f)
-        xfrc[b, :3] += f
-        xfrc[b, 3:] += t
+        m = xmat[g]
+        f0 = m[0] * force[n, 0] + m[1] * force[n, 1] + m[2] * force[n, 2]
+        f1 = m[3] * force[n, 0] + m[4] * force[n, 1] + m[5] * force[n, 2]
+        f2 = m[6] * force[n, 0] + m[7] * force[n, 1] + m[8] * force[n, 2]
+        t0 = m[0] * torque[n, 0] + m[1] * torque[n, 1] + m[2] * torque[n, 2]
+        t1 = m[3] * torque[n, 0] + m[4] * torque[n, 1] + m[5] * torque[n, 2]
+        t2 = m[6] * torque[n, 0] + m[7] * torque[n, 1] + m[8] * torque[n, 2]
+        a0, a1, a2 = _cross(xpos[g, 0] - xipos[b, 0], xpos[g, 1] - xipos[b, 1],
+                            xpos[g, 2] - xipos[b, 2], f0, f1, f2)
+        xfrc[b, 0] += f0
+        xfrc[b, 1] += f1
+        xfrc[b, 2] += f2
+        xfrc[b, 3] += t0 + a0
+        xfrc[b, 4] += t1 + a1
+        xfrc[b, 5] += t2 + a2
 
 
 class Gait:
