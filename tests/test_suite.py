@@ -158,12 +158,13 @@ def test_leaving_the_domain_terminates_and_the_time_limit_truncates():
     assert steps == 40 and step.discount == 1.0  # 2 T at dt = 0.05 T: truncated, not failed
 
 
-def test_gymnasium_adapter_passes_the_checker():
+@pytest.mark.parametrize(("domain", "size"), [("unicycle", 2), ("fish", 6)])
+def test_gymnasium_adapter_passes_the_checker(domain, size):
     from gymnasium.utils.env_checker import check_env
 
-    env = tasks.make_gym("unicycle", "traveling_wave", render_mode="rgb_array", **SHORT)
+    env = tasks.make_gym(domain, "traveling_wave", render_mode="rgb_array", **SHORT)
     check_env(env, skip_render_check=True)
     observation, info = env.reset(seed=5)
-    assert observation.shape == (2,) and info["success"] is False
+    assert observation.shape == (size,) and info["success"] is False
     frame = env.render()
     assert frame.shape == (480, 640, 3) and frame.std() > 0
