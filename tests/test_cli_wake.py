@@ -78,3 +78,45 @@ def test_wake_commands_report_bad_input_in_one_line(arguments, message):
     assert result.exit_code == 2, result.output
     errors = [line for line in result.output.splitlines() if line.startswith("Error:")]
     assert len(errors) == 1 and message in errors[0], result.output
+
+
+def test_wake_list_names_every_recipe(tmp_path, monkeypatch):
+    from flows.catalogue import CATALOGUE
+
+    monkeypatch.setenv("TRAILTRACK_CACHE", str(tmp_path))
+    result = CliRunner().invoke(main, ["wake", "list"])
+    assert result.exit_code == 0, result.output
+    for name in CATALOGUE:
+        line = next(line for line in result.output.splitlines() if line.startswith(name))
+        assert "not yet" in line
+    assert {"foil-re500-st0.25", "foil-re5000-st0.25", "foil-re500-st0.1",
+            "foil-re1000-intermittent", "foil-re1000-curved"} <= set(CATALOGUE)
+
+
+@pytest.mark.parametrize(("name", "expected"), [
+    ("foil-re5000-st0.25", {"reynolds": 5000.0, "frequency": 1.25, "amplitude": 0.2}),
+    ("foil-re500-st0.1", {"reynolds": 500.0, "frequency": 0.5, "amplitude": 0.2}),
+    ("foil-re1000-intermittent", {"reynolds": 1000.0, "duty": 0.6, "cycle_periods": 5}),
+    ("foil-re1000-curved", {"reynolds": 1000.0, "turn": 0.5, "cycle_periods": 8}),
+])
+def test_foil_recipes_pass_the_spec_parameters(name, expected, monkeypatch, wake_file):
+    """Each recipe runs the foil simulation with SPEC section 1's parameters (St = f A)."""
+    from flows import lbm
+    from flows.catalogue import CATALOGUE
+
+    seen = {}
+    street = GriddedWake.load(wake_file)
+
+    def simulate(**options):
+        seen.update(options)
+        return lbm.WakeFrames(x=street.x, y=street.y, t=street.t, period=street.period,
+                              **{k: np.asarray(a) for k, a in street.fields.items()},
+                              metadata={"trailing_edge": [-0.75, 0.0], "period": 1.0,
+                                        "cycle": 1.0, "wavelength": 2.0})
+
+    monkeypatch.setattr(lbm, "simulate_foil", simulate)
+    wake = CATALOGUE[name].generate(progress=False)
+    for key, value in expected.items():
+        assert seen[key] == pytest.approx(value), key
+    assert seen["cells_per_length"] == 50
+    assert wake.metadata["command"] == f"trailtrack wake generate {name}"
