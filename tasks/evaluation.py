@@ -166,7 +166,7 @@ def rollout_kernels(sample, flow):
         return outcome, steps, elapsed, x_end, y_end, agreement, thrust
 
     @nb.njit(parallel=True)
-    def sense_batch(params, data, x, y, cos_theta, sin_theta, t, trial_id, k,
+    def sense_batch(params, data, x, y, cos_theta, sin_theta, t, trial_id, step,
                     s_offset, s_quantity, s_reading, s_threshold, s_noise, seed):
         n, channels = x.size, s_offset.size
         raw = np.empty((n, channels))
@@ -176,7 +176,8 @@ def rollout_kernels(sample, flow):
                 s = sense(params, data, x[i], y[i], cos_theta[i], sin_theta[i], t[i],
                           s_offset[c], s_quantity[c], s_reading[c])
                 raw[i, c] = s
-                impaired[i, c] = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
+                impaired[i, c] = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i],
+                                        step[i], c)
         return raw, impaired
 
     @nb.njit(parallel=True)
@@ -471,8 +472,8 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
             a_cos, a_sin = cos_theta[active], sin_theta[active]
             raw, impaired = sense_batch(
                 k.params, k.data, a_x, a_y, a_cos, a_sin, a_t, trials.trial_id[active],
-                step_index, table.offset, table.quantity, table.reading, table.threshold,
-                table.noise, seed,
+                np.full(active.size, step_index), table.offset, table.quantity, table.reading,
+                table.threshold, table.noise, seed,
             )
             history[active, step_index % depth] = impaired
             delayed = history[active[:, None], (step_index - table.delay_steps) % depth,

@@ -1,0 +1,62 @@
+"""The batched training environment gives the suite task's episodes (same seeds, same actions)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import VecMonitor
+
+import tasks
+from tasks import suite
+from train.batched_env import BatchedTrailEnv
+
+KWARGS = {"offsets": (0.25, -0.25), "time_limit": 30.0}
+
+
+def _batched(task: str, n: int, **options) -> BatchedTrailEnv:
+    field = suite.build_field(suite.FLOWS[task])
+    sensors = suite.make_sensors(field, "speed", offsets=KWARGS["offsets"])
+    return BatchedTrailEnv(field, sensors, n, time_limit=KWARGS["time_limit"], **options)
+
+
+@pytest.mark.parametrize("task", ["traveling_wave", "wake"])
+def test_same_episodes_as_the_gymnasium_adapter(task):
+    n, seed = 3, 11
+    batched = _batched(task, n, normalize_actions=False)
+    batched.seed(seed)
+    gyms = [tasks.make_gym("unicycle", task, **KWARGS) for _ in range(n)]
+    obs_b = batched.reset()
+    obs_g = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(gyms)])
+    np.testing.assert_allclose(obs_b, obs_g, rtol=1e-5, atol=1e-7)
+    rng = np.random.default_rng(0)
+    ends = {"terminated": 0, "truncated": 0}
+    for step in range(1500):
+        # the inhibitory rule on the tail sensor, with some random turns: both endings occur
+        actions = -3.0 * np.sign(obs_b[:, 1]) if step % 7 else rng.uniform(-3, 3, n)
+        obs_b, rew_b, done_b, info_b = batched.step(actions[:, None])
+        for i, env in enumerate(gyms):
+            obs, reward, terminated, truncated, _ = env.step(actions[i:i + 1])
+            assert rew_b[i] == pytest.approx(reward, rel=1e-5, abs=1e-6), (step, i)
+            assert done_b[i] == (terminated or truncated), (step, i)
+            if terminated or truncated:
+                ends["terminated" if terminated else "truncated"] += 1
+                assert info_b[i]["TimeLimit.truncated"] == truncated
+                np.testing.assert_allclose(info_b[i]["terminal_observation"], obs,
+                                           rtol=1e-5, atol=1e-7)
+                obs = env.reset()[0]
+            np.testing.assert_allclose(obs_b[i], obs, rtol=1e-5, atol=1e-7)
+    assert ends["terminated"] > 0 and ends["truncated"] > 0, ends
+
+
+def test_actions_are_scaled_and_episodes_are_monitored():
+    env = VecMonitor(_batched("traveling_wave", 4))
+    env.seed(0)
+    observation = env.reset()
+    assert observation.shape == (4, 2) and observation.dtype == np.float32
+    assert env.action_space.low[0] == -1.0 and env.action_space.high[0] == 1.0
+    ends = []
+    for _ in range(700):
+        observation, _, _, infos = env.step(-np.sign(observation[:, 1:2]))
+        ends += [(info["episode"]["r"], info["success"]) for info in infos if "episode" in info]
+    successes = [r for r, success in ends if success]
+    assert successes and min(successes) > 40  # progress plus the bonus of 50 exp(-y^2)

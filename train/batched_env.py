@@ -1,0 +1,150 @@
+"""Many unicycles following a trail at once, as a stable-baselines3 ``VecEnv``.
+
+The training counterpart of the suite's unicycle task (:mod:`tasks.unicycle`): the same
+episodes, with every agent advanced by the evaluator's compiled batch functions
+(:func:`tasks.evaluation.rollout_kernels`: the sensors' reading and impairments, the exact arc,
+the goal line and the domain), the reward and its terminal bonus from :mod:`tasks.trail`, and the
+starts drawn as the task draws them (:func:`tasks.protocol.draw_starts`, one seeded random
+stream per agent). A test checks that it gives the Gymnasium adapter's episodes for the same
+seeds and actions. Episodes end as dm_control ends them: on reaching the source or leaving the
+domain (terminated), or at the time limit (truncated, which takes precedence on its step).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env import VecEnv
+
+from flows.base import Field
+from swimmer.sensors import Sensor, SensorTable
+from tasks.evaluation import DEFAULT_DT, DEFAULT_TIME_LIMIT, RUNNING, SUCCESS, rollout_kernels
+from tasks.protocol import draw_starts
+from tasks.trail import distance_to_source, step_reward
+from trailtrack.validation import ParameterError
+
+
+class BatchedTrailEnv(VecEnv):
+    """``num_envs`` unicycles in ``field``; observations are the sensor readings, the action
+    the turn rate, scaled to ``[-1, 1]`` (``normalize_actions``) or in ``[-Omega, Omega]``."""
+
+    def __init__(self, field: Field, sensors: tuple[Sensor, ...], num_envs: int, *,
+                 omega: float = 3.0, speed: float = 0.25, dt: float = DEFAULT_DT,
+                 time_limit: float = DEFAULT_TIME_LIMIT, normalize_actions: bool = True,
+                 noise_seed: int = 0):
+        if num_envs < 1:
+            raise ParameterError(f"num_envs must be at least 1 (got {num_envs})")
+        self.field, self.sensors = field, tuple(sensors)
+        self.omega, self.speed, self.normalize_actions = float(omega), float(speed), \
+            normalize_actions
+        self.step_time = dt * field.period
+        # dm_control's rule: the episode is truncated once steps >= limit / control step
+        self.step_limit = time_limit * field.period / self.step_time
+        self.noise_seed = noise_seed
+        quantities = [field.quantity_id(s.quantity) for s in self.sensors]
+        self.table = SensorTable.build(self.sensors, quantities, self.step_time)
+        if self.table.delay_steps.any():
+            raise ParameterError("the batched environment has no sensor delay; use the "
+                                 "suite's task for delayed sensors")
+        kernel = field.kernel
+        _, self._sense, self._advance = rollout_kernels(kernel.sample, kernel.flow)
+        high = 1.0 if normalize_actions else self.omega
+        action_space = spaces.Box(-high, high, (1,), np.float32)
+        limit = np.float32(np.finfo(np.float32).max)
+        observation_space = spaces.Box(-limit, limit, (len(self.sensors),), np.float32)
+        n = num_envs
+        self.render_mode = None
+        self._random = [np.random.RandomState() for _ in range(n)]
+        self.x, self.y, self.theta = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.phase, self.steps = np.zeros(n), np.zeros(n, np.int64)
+        self.reads, self.episodes = np.zeros(n, np.int64), np.full(n, -1, np.int64)
+        self.distance, self.returns = np.zeros(n), np.zeros(n)
+        self._actions = np.zeros(n)
+        super().__init__(n, observation_space, action_space)
+
+    # --- episodes ------------------------------------------------------------------------------
+
+    def _start(self, i: int) -> None:
+        start = draw_starts(self.field, 1, self._random[i])
+        self.x[i], self.y[i], self.theta[i] = start.x[0], start.y[0], start.heading[0]
+        self.phase[i] = start.phase[0]
+        self.steps[i] = self.reads[i] = 0
+        self.episodes[i] += 1
+        self.returns[i] = 0.0
+        self.distance[i] = distance_to_source(self.field, self.x[i], self.y[i])
+
+    def _observe(self, index: np.ndarray) -> np.ndarray:
+        t = self.phase[index] + self.steps[index] * self.step_time
+        k = self.field.kernel
+        _, impaired = self._sense(
+            k.params, k.data, self.x[index], self.y[index], np.cos(self.theta[index]),
+            np.sin(self.theta[index]), t, self.episodes[index], self.reads[index],
+            self.table.offset, self.table.quantity, self.table.reading, self.table.threshold,
+            self.table.noise, self.noise_seed)
+        self.reads[index] += 1
+        return impaired.astype(np.float32)
+
+    def reset(self) -> np.ndarray:
+        for i, seed in enumerate(self._seeds):
+            if seed is not None:
+                self._random[i].seed(seed)
+            self._start(i)
+        self._reset_seeds()
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._observe(np.arange(self.num_envs))
+
+    def step_async(self, actions: np.ndarray) -> None:
+        actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
+        self._actions = actions * self.omega if self.normalize_actions else actions
+
+    def step_wait(self):
+        n = self.num_envs
+        turn = np.clip(self._actions, -self.omega, self.omega)
+        k, b = self.field.kernel, self.field.bounds
+        t = self.phase + self.steps * self.step_time
+        x0, y0 = self.x.copy(), self.y.copy()
+        x, y, theta, _, _, status, fraction, _, _ = self._advance(
+            self.field.has_flow, k.params, k.data, x0, y0, self.theta, np.cos(self.theta),
+            np.sin(self.theta), t, turn, self.speed, self.omega, self.step_time,
+            self.field.source[0], b.xmin, b.xmax, b.ymin, b.ymax)
+        won = status == SUCCESS
+        xc = np.where(won, x0 + fraction * (x - x0), x)
+        yc = np.where(won, y0 + fraction * (y - y0), y)
+        reward = step_reward(self.field, self.distance, xc, yc, status)
+        self.distance = distance_to_source(self.field, xc, yc)
+        self.x, self.y, self.theta = x, y, theta
+        self.steps += 1
+        self.returns += reward
+        truncated = self.steps >= self.step_limit
+        done = truncated | (status != RUNNING)
+        observation = self._observe(np.arange(n))
+        infos: list[dict[str, Any]] = [{} for _ in range(n)]
+        for i in np.flatnonzero(done):
+            infos[i] = {"terminal_observation": observation[i].copy(),
+                        "TimeLimit.truncated": bool(truncated[i]),
+                        "success": bool(won[i]),
+                        "episode": {"r": float(self.returns[i]), "l": int(self.steps[i])}}
+            self._start(i)
+        if done.any():
+            index = np.flatnonzero(done)
+            observation[index] = self._observe(index)
+        return observation, reward.astype(np.float32), done, infos
+
+    # --- the VecEnv plumbing -------------------------------------------------------------------
+
+    def close(self) -> None:
+        return None
+
+    def get_attr(self, attr_name: str, indices=None) -> list[Any]:
+        return [getattr(self, attr_name) for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
+        setattr(self, attr_name, value)
+
+    def env_method(self, method_name: str, *args, indices=None, **kwargs) -> list[Any]:
+        raise NotImplementedError(f"the batched environment has no per-agent {method_name}()")
+
+    def env_is_wrapped(self, wrapper_class, indices=None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
