@@ -79,11 +79,13 @@ def flow_terms(v, vorticity, sin_theta, turn_rate, speed):
 
 
 @functools.cache
-def rollout_kernels(sample, flow):
+def rollout_kernels(sample, flow, parallel: bool = True):
     """The compiled rollout and the stepwise batch functions for one field's kernel.
 
     Made around the field's functions (closures) so that numba inlines them into the loops; see
-    :func:`flows.base.point_samplers`. Returns ``(rollout, sense_batch, advance_batch)``.
+    :func:`flows.base.point_samplers`. Returns ``(rollout, sense_batch, advance_batch)``; with
+    ``parallel`` false the batch functions run on one core (for batches of a few hundred
+    agents, as in training, starting the worker threads costs more than the work).
     """
 
     @nb.njit(inline="always")
@@ -165,7 +167,7 @@ def rollout_kernels(sample, flow):
             thrust[i] = push
         return outcome, steps, elapsed, x_end, y_end, agreement, thrust
 
-    @nb.njit(parallel=True)
+    @nb.njit(parallel=parallel)
     def sense_batch(params, data, x, y, cos_theta, sin_theta, t, trial_id, step,
                     s_offset, s_quantity, s_reading, s_threshold, s_noise, seed):
         n, channels = x.size, s_offset.size
@@ -180,7 +182,7 @@ def rollout_kernels(sample, flow):
                                         step[i], c)
         return raw, impaired
 
-    @nb.njit(parallel=True)
+    @nb.njit(parallel=parallel)
     def advance_batch(has_flow, params, data, x, y, theta, cos_theta, sin_theta, t,
                       turn_rate, speed, omega, dt, goal_x, xmin, xmax, ymin, ymax):
         n = x.size

@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
-from flows.base import Field
+from flows.base import PARALLEL_POINTS, Field
 from swimmer.sensors import Sensor, SensorTable
 from tasks.evaluation import DEFAULT_DT, DEFAULT_TIME_LIMIT, RUNNING, SUCCESS, rollout_kernels
 from tasks.protocol import draw_starts
@@ -49,7 +49,8 @@ class BatchedTrailEnv(VecEnv):
             raise ParameterError("the batched environment has no sensor delay; use the "
                                  "suite's task for delayed sensors")
         kernel = field.kernel
-        _, self._sense, self._advance = rollout_kernels(kernel.sample, kernel.flow)
+        _, self._sense, self._advance = rollout_kernels(kernel.sample, kernel.flow,
+                                                        num_envs >= PARALLEL_POINTS)
         high = 1.0 if normalize_actions else self.omega
         action_space = spaces.Box(-high, high, (1,), np.float32)
         limit = np.float32(np.finfo(np.float32).max)
