@@ -20,16 +20,22 @@ def unicycle_model(sensor_offsets: tuple[float, ...], timestep: float,
     """The unicycle's MJCF with one site per sensor (``sensor_0``, ...) at its body offset, the
     decision step as timestep, the floor spanning the flow ``domain`` (xmin, xmax, ymin, ymax)
     and the source marker at ``source``."""
-    root = ElementTree.fromstring(read_model("unicycle.xml"))
+    root = _completed("unicycle.xml", "unicycle", sensor_offsets, domain, source)
     root.find("option").set("timestep", repr(float(timestep)))
-    _place_domain(root, domain, source)
-    body = root.find("./worldbody/body[@name='unicycle']")
-    for i, offset in enumerate(sensor_offsets):
-        ElementTree.SubElement(body, "site", name=f"sensor_{i}", pos=f"{offset!r} 0 0.06")
     return ElementTree.tostring(root, encoding="unicode")
 
 
-def _place_domain(root: ElementTree.Element, domain, source) -> None:
+def fish_model(sensor_offsets: tuple[float, ...], domain: tuple[float, float, float, float],
+               source: tuple[float, float]) -> str:
+    """The three-link fish's MJCF with one site per sensor (``sensor_0``, ...) on the mid
+    link's axis at its body offset, the floor spanning ``domain`` and the source marker."""
+    root = _completed("three_link_fish.xml", "mid", sensor_offsets, domain, source)
+    return ElementTree.tostring(root, encoding="unicode")
+
+
+def _completed(name: str, sensor_body: str, sensor_offsets, domain, source) -> ElementTree.Element:
+    """The model ``name`` with its sensor sites on ``sensor_body`` and its domain placed."""
+    root = ElementTree.fromstring(read_model(name))
     xmin, xmax, ymin, ymax = (float(v) for v in domain)
     cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
     floor = root.find("./worldbody/geom[@name='floor']")
@@ -39,20 +45,10 @@ def _place_domain(root: ElementTree.Element, domain, source) -> None:
     # the overview sees the whole domain: height for a 45-degree vertical field of view
     height = 1.25 * max(0.5 * (ymax - ymin), 0.5 * (xmax - xmin) * 3 / 4) / 0.4142
     root.find("./worldbody/camera[@name='overview']").set("pos", f"{cx!r} {cy!r} {height!r}")
-
-
-def fish_model(sensor_offsets: tuple[float, ...], domain: tuple[float, float, float, float],
-               source: tuple[float, float], timestep: float | None = None) -> str:
-    """The three-link fish's MJCF with one site per sensor (``sensor_0``, ...) on the mid
-    link's axis at its body offset, the floor spanning ``domain`` and the source marker."""
-    root = ElementTree.fromstring(read_model("three_link_fish.xml"))
-    if timestep is not None:
-        root.find("option").set("timestep", repr(float(timestep)))
-    _place_domain(root, domain, source)
-    mid = root.find("./worldbody/body[@name='mid']")
+    body = root.find(f"./worldbody/body[@name='{sensor_body}']")
     for i, offset in enumerate(sensor_offsets):
-        ElementTree.SubElement(mid, "site", name=f"sensor_{i}", pos=f"{offset!r} 0 0.06")
-    return ElementTree.tostring(root, encoding="unicode")
+        ElementTree.SubElement(body, "site", name=f"sensor_{i}", pos=f"{offset!r} 0 0.06")
+    return root
 
 
 def school_model(n_fish: int, sensor_offsets: tuple[float, ...],
