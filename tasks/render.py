@@ -112,6 +112,7 @@ def render_rollout(env: control.Environment, act: Callable[[object], np.ndarray]
             start = time.perf_counter()
             painter.paint(task.flow_time(physics))
             renderer.update_scene(physics.data.ptr, camera=camera, scene_option=option)
+            # the Renderer keeps its GPU context private; the texture must be re-uploaded
             mujoco.mjr_uploadTexture(model, renderer._mjr_context, painter.tex_id)
             _add_path(renderer.scene, path[-200:])
             frames.append(renderer.render().copy())

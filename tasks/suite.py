@@ -12,8 +12,8 @@ which takes minutes). Task kwargs choose the sensors and the swimmer:
 - unicycle: ``omega``, ``speed``, ``dt``; fish: ``control_timestep`` (time units),
   ``forcing`` (``disturbance`` or ``full``), ``heading_window``, ``density``, ``viscosity``;
 - ``time_limit`` (periods T), ``starts`` (fixed initial
-  conditions, a :class:`tasks.protocol.Trials`), ``noise_seed``, and ``random`` (a seed or a
-  ``numpy.random.RandomState``) as in dm_control.
+  conditions, a :class:`tasks.protocol.Trials`), ``noise_seed``, ``seed`` (the turbulent
+  plume's), and ``random`` (a seed or a ``numpy.random.RandomState``) as in dm_control.
 """
 
 from __future__ import annotations
