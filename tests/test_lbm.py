@@ -148,6 +148,14 @@ def test_foil_sheds_at_the_pitching_frequency(foil):
     assert int(np.argmax(spectrum)) == 1  # one cycle per period of frames
 
 
+def test_foil_far_field_is_quiet_beside_its_wake(foil):
+    # speed and vorticity gradients beside the street are a few per cent of the street's (the
+    # pressure there carries the oscillating lift's near field, which is physical: not tested)
+    noise = far_field_noise(foil)
+    for name in ("speed", "vorticity"):
+        assert noise[name]["ratio"] < 0.1, (name, noise[name])
+
+
 def _upper_row_vorticity(frames: WakeFrames, x: float) -> float:
     rows = (frames.y > 0.05) & (frames.y < 0.4)
     col = int(np.argmin(np.abs(frames.x - x)))
