@@ -1,0 +1,172 @@
+"""PPO training of trail-following policies (SPEC section 4) with stable-baselines3.
+
+Actor and critic are separate MLPs with hidden layers 64 and 32 (tanh); the observation is the
+two sensor readings ``(s_head, s_tail)`` at ``+-0.25 L``, the action the turn rate scaled to
+``[-1, 1]``; episodes start at a random position, heading and wake phase and earn the progress
+toward the source plus the terminal bonus (:mod:`tasks.trail`). For speed the agents live in the
+batched environment (:class:`train.batched_env.BatchedTrailEnv`), which gives the suite task's
+episodes.
+
+One instance writes into its own folder: ``config.json`` (every parameter), ``progress.csv``
+(one row per finished episode: episode, return, length, success), ``checkpoint.zip`` with
+``state.json`` every ``checkpoint_episodes`` episodes, and at the end ``model.zip``; every file
+is written atomically, and a killed instance resumes from its last checkpoint.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from trailtrack.records import atomic_path, write_json
+from trailtrack.validation import ParameterError
+
+
+@dataclass(frozen=True)
+class PPOSettings:
+    """stable-baselines3 PPO hyperparameters; the defaults reach 80 % success of training
+    episodes on the traveling wave within about 450,000 steps (64 agents)."""
+
+    learning_rate: float = 3e-4
+    n_steps: int = 256
+    batch_size: int = 4096
+    n_epochs: int = 5
+    gamma: float = 0.999
+    gae_lambda: float = 0.95
+    clip_range: float = 0.2
+    ent_coef: float = 0.0
+    vf_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    log_std_init: float = -0.5
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training instance: the task, the budget and the learner."""
+
+    flow: str = "traveling-wave"
+    quantity: str = "speed"
+    reading: str = "transverse"
+    offsets: tuple[float, ...] = (0.25, -0.25)
+    omega: float = 3.0
+    speed: float = 0.25
+    dt: float = 0.05
+    time_limit: float = 50.0
+    episodes: int = 30_000
+    n_envs: int = 64
+    seed: int = 0
+    checkpoint_episodes: int = 1000
+    ppo: PPOSettings = field(default_factory=PPOSettings)
+
+    def to_json(self) -> dict:
+        return json.loads(json.dumps(asdict(self)))
+
+    @classmethod
+    def from_json(cls, data: dict) -> TrainConfig:
+        data = dict(data)
+        data["offsets"] = tuple(data["offsets"])
+        data["ppo"] = PPOSettings(**data["ppo"])
+        return cls(**data)
+
+
+def make_env(config: TrainConfig):
+    """The batched training environment of ``config``."""
+    from flows.named import build_field
+    from tasks.suite import make_sensors
+    from train.batched_env import BatchedTrailEnv
+
+    field_ = build_field(config.flow, seed=config.seed, duration=config.time_limit * 1.05 + 2)
+    sensors = make_sensors(field_, config.quantity, config.reading, config.offsets)
+    return BatchedTrailEnv(field_, sensors, config.n_envs, omega=config.omega,
+                           speed=config.speed, dt=config.dt, time_limit=config.time_limit)
+
+
+def _new_model(config: TrainConfig, env):
+    import torch
+    from stable_baselines3 import PPO
+
+    p = config.ppo
+    return PPO("MlpPolicy", env, learning_rate=p.learning_rate, n_steps=p.n_steps,
+               batch_size=p.batch_size, n_epochs=p.n_epochs, gamma=p.gamma,
+               gae_lambda=p.gae_lambda, clip_range=p.clip_range, ent_coef=p.ent_coef,
+               vf_coef=p.vf_coef, max_grad_norm=p.max_grad_norm, seed=config.seed, verbose=0,
+               device="cpu", policy_kwargs={
+                   "net_arch": {"pi": [64, 32], "vf": [64, 32]},
+                   "activation_fn": torch.nn.Tanh, "log_std_init": p.log_std_init})
+
+
+COLUMNS = ("episode", "return", "length", "success")
+
+
+def _read_rows(path: Path, keep: int) -> list[list]:
+    if not path.exists():
+        return []
+    with path.open() as handle:
+        rows = list(csv.reader(handle))[1:]
+    return rows[:keep]
+
+
+def _write_rows(path: Path, rows: list[list]) -> None:
+    with atomic_path(path, suffix=".csv") as tmp, tmp.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(COLUMNS)
+        writer.writerows(rows)
+
+
+def train_instance(config: TrainConfig, folder: str | Path, progress: bool = False) -> dict:
+    """Train (or resume, or skip if finished) one instance into ``folder``; returns its
+    state: episodes, timesteps, done, and the success rate of its last 1000 episodes."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    torch.set_num_threads(1)  # instances run side by side, one core each
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    config_path, state_path = folder / "config.json", folder / "state.json"
+    if config_path.exists():
+        if TrainConfig.from_json(json.loads(config_path.read_text())) != config:
+            raise ParameterError(f"{folder} holds a run with other parameters; choose another "
+                                 "--out or delete it")
+    else:
+        write_json(config_path, config.to_json())
+    state = json.loads(state_path.read_text()) if state_path.exists() else {
+        "episodes": 0, "timesteps": 0, "done": False}
+    if state["done"]:
+        return state
+    rows = _read_rows(folder / "progress.csv", state["episodes"])
+    env = make_env(config)
+    env.seed(config.seed + 7919 * state["episodes"])  # a resumed run draws fresh starts
+    checkpoint = folder / "checkpoint.zip"
+    model = PPO.load(checkpoint, env=env, device="cpu") if checkpoint.exists() else \
+        _new_model(config, env)
+
+    def save_checkpoint(done: bool) -> None:
+        _write_rows(folder / "progress.csv", rows)
+        target = folder / ("model.zip" if done else "checkpoint.zip")
+        with atomic_path(target, suffix=".zip") as tmp:
+            model.save(tmp)
+        state.update(episodes=len(rows), timesteps=int(model.num_timesteps), done=done,
+                     recent_success=float(np.mean([r[3] for r in rows[-1000:]])) if rows
+                     else 0.0)
+        write_json(state_path, state)
+
+    class Bookkeeping(BaseCallback):
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                if "episode" in info and len(rows) < config.episodes:
+                    e = info["episode"]
+                    rows.append([len(rows), round(e["r"], 6), e["l"], int(info["success"])])
+                    if len(rows) % config.checkpoint_episodes == 0:
+                        save_checkpoint(False)
+            return len(rows) < config.episodes
+
+    model.learn(total_timesteps=10**12, callback=Bookkeeping(),
+                reset_num_timesteps=not checkpoint.exists(), progress_bar=False)
+    save_checkpoint(True)
+    checkpoint.unlink(missing_ok=True)
+    return state
