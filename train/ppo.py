@@ -106,8 +106,8 @@ def _read_rows(path: Path, keep: int) -> list[list]:
     if not path.exists():
         return []
     with path.open() as handle:
-        rows = list(csv.reader(handle))[1:]
-    return rows[:keep]
+        rows = list(csv.reader(handle))[1:keep + 1]
+    return [[int(e), float(r), int(n), int(s)] for e, r, n, s in rows]
 
 
 def _write_rows(path: Path, rows: list[list]) -> None:
