@@ -262,6 +262,45 @@ def render_command(domain, task_name, controller, quantity, reading, offset, off
                f"ms per frame; the swimmer {status.get(figures['status'], '?')}")
 
 
+@main.command("train")
+@click.option("--flow", default="traveling-wave", help="Field to train in (as for evaluate).")
+@click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default="speed",
+              help="Sensed quantity of both sensors (at +-0.25 L).")
+@click.option("--reading", type=click.Choice(READINGS), default="transverse",
+              help="Sensor reading.")
+@click.option("--instances", type=click.IntRange(1), default=20,
+              help="Independent training instances, each with its own seed.")
+@click.option("--episodes", type=click.IntRange(1), default=30_000,
+              help="Episodes per instance.")
+@click.option("--agents", "n_envs", type=click.IntRange(1), default=64,
+              help="Agents stepped together in one instance's batched environment.")
+@click.option("--time-limit", type=float, default=50.0, help="Episode time limit, in T.")
+@click.option("--gamma", type=float, default=0.999, help="PPO discount.")
+@click.option("--learning-rate", type=float, default=3e-4, help="PPO learning rate.")
+@click.option("--seed", type=int, default=0, help="Seed of instance 0 (instance i: seed + i).")
+@click.option("--workers", type=click.IntRange(1), default=None,
+              help="Worker processes. [default: one per core]")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Folder of the run: one instance-NN folder per instance.")
+@click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
+def train_command(flow, quantity, reading, instances, episodes, n_envs, time_limit, gamma,
+                  learning_rate, seed, workers, out, progress) -> None:
+    """Train PPO policies (actor and critic 64 x 32) on the unicycle task; a killed run
+    resumes from its checkpoints, finished instances are kept."""
+    from dataclasses import replace
+
+    from train.ppo import PPOSettings, TrainConfig, train_instances
+
+    build_field(flow)  # a clear error for an unknown field, before any worker starts
+    config = TrainConfig(flow=flow, quantity=quantity, reading=reading, episodes=episodes,
+                         n_envs=n_envs, time_limit=time_limit, seed=seed,
+                         ppo=replace(PPOSettings(), gamma=gamma, learning_rate=learning_rate))
+    states = train_instances(config, instances, out, workers, progress)
+    success = [s["recent_success"] for s in states]
+    click.echo(f"trained {len(states)} instances into {out}: success over each one's last "
+               f"(up to) 1000 episodes {min(success):.0%} to {max(success):.0%}")
+
+
 @main.command("survey")
 @click.option("--flow", default="default",
               help="Field: as for 'trailtrack evaluate --flow'.")

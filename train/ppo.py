@@ -170,3 +170,33 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
     save_checkpoint(True)
     checkpoint.unlink(missing_ok=True)
     return state
+
+
+def train_instances(config: TrainConfig, instances: int, out: str | Path,
+                    workers: int | None = None, progress: bool = True) -> list[dict]:
+    """Train ``instances`` independent instances (seeds ``config.seed + i``) into
+    ``out/instance-NN`` in parallel worker processes (default: one per core); finished
+    instances are kept, interrupted ones resume."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from dataclasses import replace
+    from multiprocessing import get_context
+
+    from tqdm.auto import tqdm
+
+    if instances < 1:
+        raise ParameterError(f"instances must be at least 1 (got {instances})")
+    out = Path(out)
+    jobs = {i: replace(config, seed=config.seed + i) for i in range(instances)}
+    folders = {i: out / f"instance-{i:02d}" for i in jobs}
+    write_json(out / "run.json", {"config": config.to_json(), "instances": instances,
+                                  "seeds": [c.seed for c in jobs.values()]})
+    states: dict[int, dict] = {}
+    workers = min(workers or os.cpu_count() or 1, instances)
+    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool, \
+            tqdm(total=instances, desc="train", unit="instance", disable=not progress) as bar:
+        futures = {pool.submit(train_instance, jobs[i], folders[i]): i for i in jobs}
+        for future in as_completed(futures):
+            states[futures[future]] = future.result()
+            bar.update()
+    return [states[i] for i in sorted(states)]
