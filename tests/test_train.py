@@ -7,6 +7,9 @@ import json
 import multiprocessing
 import time
 
+import numpy as np
+import pytest
+
 from train.ppo import TrainConfig, train_instance
 
 TINY = TrainConfig(episodes=60, checkpoint_episodes=20, n_envs=16, time_limit=20.0)
@@ -40,3 +43,28 @@ def test_a_killed_instance_resumes_without_losing_or_repeating_episodes(tmp_path
     # a finished instance is not trained again
     again = train_instance(TINY, folder)
     assert again == final
+
+
+class _Rule:
+    """A hand-made policy with stable-baselines3's predict: a = sign * sgn(s_tail)."""
+
+    def __init__(self, sign: float, noise: float = 0.0):
+        self.sign, self.noise = sign, noise
+
+    def predict(self, observation, deterministic=True):
+        tail = observation[:, 1]
+        return (self.sign * np.sign(tail) + self.noise * observation[:, 0])[:, None], None
+
+
+def test_classification_of_hand_made_rules():
+    from train.classify import classify, policy_map
+
+    excitatory = policy_map(_Rule(+1.0), scale=6.3)
+    inhibitory = policy_map(_Rule(-1.0), scale=6.3)
+    assert excitatory.tail_response == pytest.approx(40 / 41, rel=1e-9)  # s_tail = 0 row: 0
+    assert classify(excitatory.tail_response, converged=True) == "excitatory"
+    assert classify(inhibitory.tail_response, converged=True) == "inhibitory"
+    # a head-only policy does not respond to the tail; an unconverged one is not classed
+    head_only = policy_map(_Rule(0.0, noise=0.1), scale=6.3)
+    assert classify(head_only.tail_response, converged=True) == "neither"
+    assert classify(excitatory.tail_response, converged=False) == "unconverged"
