@@ -68,3 +68,30 @@ def test_classification_of_hand_made_rules():
     head_only = policy_map(_Rule(0.0, noise=0.1), scale=6.3)
     assert classify(head_only.tail_response, converged=True) == "neither"
     assert classify(excitatory.tail_response, converged=False) == "unconverged"
+
+
+def test_a_saved_policy_reloads_to_the_same_actions_and_evaluates(tmp_path):
+    from click.testing import CliRunner
+    from stable_baselines3 import PPO
+
+    from trailtrack.cli import main
+    from train.policy import policy_swimmer
+    from train.ppo import make_env
+
+    config = TrainConfig(episodes=20, checkpoint_episodes=10, n_envs=8, time_limit=10.0)
+    folder = tmp_path / "instance-00"
+    train_instance(config, folder)
+    model = PPO.load(folder / "model.zip", env=make_env(config), device="cpu")
+    _, swimmer = policy_swimmer(folder)
+    readings = np.random.default_rng(1).normal(0.0, 3.0, (500, 2)).astype(np.float32)
+    expected, _ = model.predict(readings, deterministic=True)
+    np.testing.assert_allclose(swimmer.controller(readings),
+                               3.0 * np.clip(expected[:, 0], -1, 1), atol=1e-5)
+    out = tmp_path / "policy.json"
+    result = CliRunner().invoke(main, ["evaluate", "--policy", str(folder), "--trials", "200",
+                                       "--time-limit", "20", "--json", str(out),
+                                       "--no-progress"])
+    assert result.exit_code == 0, result.output
+    record = json.loads(out.read_text())
+    assert record["n_trials"] == 200 and 0.0 <= record["success_rate"] <= 1.0
+    assert record["parameters"]["field"]["name"] == "traveling-wave"  # its training field

@@ -58,10 +58,15 @@ def _trials(ctx, param, value: str) -> int | None:
 
 
 @main.command()
-@click.option("--flow", default="default",
+@click.option("--flow", default=None,
               help=f"Signal field to swim in: {', '.join(ANALYTIC_FLOWS)}; 'default' (the "
                    "shipped cylinder wake); a named wake ('trailtrack wake list', generated on "
-                   "first use); or a wake file (.npz).")
+                   "first use); or a wake file (.npz). [default: 'default'; with --policy, the "
+                   "field it was trained in]")
+@click.option("--policy", type=click.Path(file_okay=False, exists=True, path_type=Path),
+              default=None,
+              help="A training instance folder ('trailtrack train'): evaluate its policy "
+                   "(deterministic actions, its own sensors and speed) instead of a rule.")
 @click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default=None,
               help="Sensed quantity. [default: speed; odor in the plumes]")
 @click.option("--reading", type=click.Choice(READINGS), default=None,
@@ -113,7 +118,8 @@ def _trials(ctx, param, value: str) -> int | None:
 @click.option("--threads", type=click.IntRange(1), default=None,
               help="Worker threads of the compiled kernel. [default: all cores]")
 @click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
-def evaluate(flow, quantity, reading, strategy, offset, offset_units, agent, omega, speed, dt,
+def evaluate(flow, policy, quantity, reading, strategy, offset, offset_units, agent, omega,
+             speed, dt,
              time_limit, threshold, noise, delay, tau, gain, trials, seed, amplitude,
              wavelength, frequency, json_path, plot_path, plot_trials, threads, progress):
     """Run the evaluation protocol (SPEC section 5) for one strategy in one field.
@@ -131,6 +137,13 @@ def evaluate(flow, quantity, reading, strategy, offset, offset_units, agent, ome
 
     if threads is not None:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    trained = None
+    if policy is not None:
+        from train.policy import policy_swimmer
+
+        trained, learned = policy_swimmer(policy)
+        flow = flow or trained.flow
+    flow = flow or "default"
     temporal = strategy.startswith("temporal-difference")
     quantity = quantity or ("odor" if flow.endswith("plume") else "speed")
     reading = reading or ("raw" if temporal else "transverse")
@@ -149,8 +162,11 @@ def evaluate(flow, quantity, reading, strategy, offset, offset_units, agent, ome
                        progress)
         return
     sensor = Sensor(quantity, reading, offset * scale, threshold, noise, delay * period)
-    swimmer = make_swimmer(strategy, sensor, omega=omega, speed=speed, tau=tau * period,
-                           gain=gain)
+    if trained is not None:
+        swimmer, dt, strategy = learned, trained.dt, f"policy {policy}"
+    else:
+        swimmer = make_swimmer(strategy, sensor, omega=omega, speed=speed, tau=tau * period,
+                               gain=gain)
     result = run_protocol(field, swimmer, chosen, dt=dt, time_limit=time_limit, seed=seed,
                           progress=progress)
     record = result.record()

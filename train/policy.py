@@ -1,0 +1,75 @@
+"""A trained instance as a controller of the evaluator: its deterministic (mean) action."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from swimmer import Sensor, Swimmer
+from trailtrack.validation import ParameterError
+from train.ppo import TrainConfig
+
+
+class PolicyController:
+    """Readings ``(N, n_inputs)`` to turn rates ``(N,)``: the policy's mean action times
+    Omega (the network acts in ``[-1, 1]``). The actor's layers are evaluated with numpy, which
+    for tens of thousands of agents a step is several times faster than calling torch."""
+
+    def __init__(self, model, omega: float, n_inputs: int):
+        import torch
+
+        self.model, self.omega, self.n_inputs = model, float(omega), n_inputs
+        layers = [*model.policy.mlp_extractor.policy_net, model.policy.action_net]
+        self._layers = []
+        for layer in layers:
+            if isinstance(layer, torch.nn.Linear):
+                self._layers.append((layer.weight.detach().double().numpy().T.copy(),
+                                     layer.bias.detach().double().numpy().copy()))
+            elif isinstance(layer, torch.nn.Tanh):
+                self._layers.append(None)
+            else:
+                raise ParameterError(f"unsupported layer in the policy: {layer}")
+
+    def mean_action(self, readings: np.ndarray) -> np.ndarray:
+        """The actor's mean action, ``(N, 1)``, in the network's units."""
+        h = np.asarray(readings, dtype=np.float32).astype(np.float64)
+        for layer in self._layers:
+            h = np.tanh(h) if layer is None else h @ layer[0] + layer[1]
+        return h
+
+    def __call__(self, readings: np.ndarray) -> np.ndarray:
+        return self.omega * np.clip(self.mean_action(readings).reshape(-1), -1.0, 1.0)
+
+    def describe(self) -> dict:
+        return {"name": "PPO policy", "omega": self.omega}
+
+
+def model_path(folder: Path) -> Path:
+    """The instance's final model, or its last checkpoint while it trains."""
+    for name in ("model.zip", "checkpoint.zip"):
+        if (folder / name).exists():
+            return folder / name
+    raise ParameterError(f"{folder} holds no trained policy (model.zip or checkpoint.zip); "
+                         "point --policy at an instance folder of 'trailtrack train'")
+
+
+def load_instance(folder: str | Path):
+    """``(config, model)`` of a training instance folder."""
+    from stable_baselines3 import PPO
+
+    folder = Path(folder)
+    config_path = folder / "config.json"
+    if not config_path.exists():
+        raise ParameterError(f"{folder} is not a training instance (no config.json)")
+    config = TrainConfig.from_json(json.loads(config_path.read_text()))
+    return config, PPO.load(model_path(folder), device="cpu")
+
+
+def policy_swimmer(folder: str | Path) -> tuple[TrainConfig, Swimmer]:
+    """The swimmer a training instance learned: its sensors, speed and policy."""
+    config, model = load_instance(folder)
+    sensors = tuple(Sensor(config.quantity, config.reading, o) for o in config.offsets)
+    controller = PolicyController(model, config.omega, len(sensors))
+    return config, Swimmer(controller, sensors, config.speed)
