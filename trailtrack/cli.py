@@ -317,6 +317,30 @@ def train_command(flow, quantity, reading, instances, episodes, n_envs, time_lim
                f"(up to) 1000 episodes {min(success):.0%} to {max(success):.0%}")
 
 
+@main.command("train-report")
+@click.argument("runs", nargs=-1, required=True,
+                type=click.Path(file_okay=False, exists=True, path_type=Path))
+@click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
+              default=None, help="Write the report (one run: its keys at the top) here.")
+@click.option("--converged", type=click.FloatRange(0, 1), default=0.8,
+              help="Success over an instance's last 1000 episodes that counts as converged.")
+def train_report_command(runs, json_path, converged) -> None:
+    """Classify the policies of training runs (one run per sensory cue): a table, and per run
+    a figure of learning curves and policy maps (RUN/report.png)."""
+    from train.report import markdown, plot, report, write
+
+    reports = []
+    for run in runs:
+        result = report(run, converged)
+        plot(run, result, run / "report.png")
+        click.echo(f"wrote {run / 'report.png'}")
+        reports.append(result)
+    click.echo(markdown(reports))
+    if json_path is not None:
+        write(reports, json_path)
+        click.echo(f"wrote {json_path}")
+
+
 @main.command("survey")
 @click.option("--flow", default="default",
               help="Field: as for 'trailtrack evaluate --flow'.")

@@ -90,8 +90,9 @@ def _new_model(config: TrainConfig, env):
     from stable_baselines3 import PPO
 
     p = config.ppo
+    batch = min(p.batch_size, p.n_steps * config.n_envs)  # at most one rollout's samples
     return PPO("MlpPolicy", env, learning_rate=p.learning_rate, n_steps=p.n_steps,
-               batch_size=p.batch_size, n_epochs=p.n_epochs, gamma=p.gamma,
+               batch_size=batch, n_epochs=p.n_epochs, gamma=p.gamma,
                gae_lambda=p.gae_lambda, clip_range=p.clip_range, ent_coef=p.ent_coef,
                vf_coef=p.vf_coef, max_grad_norm=p.max_grad_norm, seed=config.seed, verbose=0,
                device="cpu", policy_kwargs={

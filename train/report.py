@@ -1,0 +1,116 @@
+"""The report of a training run: which instances converged and to which rule, as a table
+(JSON and Markdown), the learning curves and the policy maps (PNG)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from flows.named import build_field
+from trailtrack.validation import ParameterError
+from train.classify import classify, policy_map
+from train.policy import load_instance
+
+CONVERGED = 0.8
+"""Success over an instance's last 1000 training episodes that counts as converged."""
+
+COLOURS = {"excitatory": "tab:red", "inhibitory": "tab:blue", "neither": "tab:green",
+           "unconverged": "tab:gray"}
+
+
+def _progress(folder: Path) -> np.ndarray:
+    with (folder / "progress.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    return np.array([[float(r["return"]), float(r["success"])] for r in rows]).reshape(-1, 2)
+
+
+def report(run: str | Path, converged: float = CONVERGED) -> dict:
+    """Classify every instance of ``run`` (a folder of ``instance-NN`` folders)."""
+    run = Path(run)
+    folders = sorted(p for p in run.glob("instance-*") if p.is_dir())
+    if not folders:
+        raise ParameterError(f"{run} holds no instance-NN folders of 'trailtrack train'")
+    instances = []
+    for folder in folders:
+        config, model = load_instance(folder)
+        progress = _progress(folder)
+        recent = float(progress[-1000:, 1].mean()) if progress.size else 0.0
+        scale = build_field(config.flow, seed=config.seed, duration=10.0).gradient_scale(
+            config.quantity)
+        mapped = policy_map(model, scale)
+        label = classify(mapped.tail_response, recent >= converged)
+        instances.append({"name": folder.name, "seed": config.seed,
+                          "episodes": int(progress.shape[0]), "recent_success": recent,
+                          "tail_response": mapped.tail_response, "class": label,
+                          "quantity": config.quantity, "flow": config.flow,
+                          "signal_scale": scale})
+    n = len(instances)
+    done = [i for i in instances if i["class"] != "unconverged"]
+    return {
+        "run": str(run),
+        "converged_threshold": converged,
+        "convergence_fraction": len(done) / n,
+        "excitatory_fraction": sum(i["class"] == "excitatory" for i in done) / max(len(done), 1),
+        "inhibitory_fraction": sum(i["class"] == "inhibitory" for i in done) / max(len(done), 1),
+        "instances": instances,
+    }
+
+
+def markdown(reports: list[dict]) -> str:
+    """One row per run (per sensory cue): instances, convergence and class fractions."""
+    lines = ["| cue | flow | instances | converged | excitatory | inhibitory |",
+             "|---|---|---|---|---|---|"]
+    for r in reports:
+        first = r["instances"][0]
+        lines.append(f"| {first['quantity']} | {first['flow']} | {len(r['instances'])} | "
+                     f"{r['convergence_fraction']:.0%} | {r['excitatory_fraction']:.0%} | "
+                     f"{r['inhibitory_fraction']:.0%} |")
+    return "\n".join(lines)
+
+
+def plot(run: str | Path, result: dict, out: str | Path, window: int = 200) -> None:
+    """Learning curves (moving success, coloured by class) and policy maps, one PNG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    run = Path(run)
+    n = len(result["instances"])
+    cols = min(n, 5)
+    rows = -(-n // cols)
+    fig = plt.figure(figsize=(3.2 * cols, 3.6 + 2.8 * rows), constrained_layout=True)
+    grid = fig.add_gridspec(rows + 1, cols)
+    curves = fig.add_subplot(grid[0, :])
+    for entry in result["instances"]:
+        success = _progress(run / entry["name"])[:, 1]
+        span = max(1, min(window, success.size // 5))  # short runs get a shorter window
+        moving = np.convolve(success, np.ones(span) / span, mode="valid")
+        curves.plot(np.arange(moving.size) + span, moving, lw=1, color=COLOURS[entry["class"]])
+    for label, colour in COLOURS.items():
+        curves.plot([], [], color=colour, label=label)
+    curves.set(xlabel="episode", ylabel="success (moving mean)", ylim=(0, 1))
+    curves.legend(loc="lower right", fontsize=8)
+    for k, entry in enumerate(result["instances"]):
+        ax = fig.add_subplot(grid[1 + k // cols, k % cols])
+        _, model = load_instance(run / entry["name"])
+        mapped = policy_map(model, entry["signal_scale"])
+        image = ax.imshow(mapped.action.T, origin="lower", extent=(-1, 1, -1, 1),
+                          cmap="RdBu_r", vmin=-1, vmax=1)
+        ax.set(title=f"{entry['name']}: {entry['class']}", xlabel="s_tail / max",
+               ylabel="s_head / max")
+    fig.colorbar(image, ax=fig.axes[1:], shrink=0.6, label="action / Omega")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
+def write(reports: list[dict], path: str | Path) -> None:
+    """One run's report at the top level, several under ``runs``, with the Markdown table."""
+    from trailtrack.records import write_json
+
+    data = dict(reports[0]) if len(reports) == 1 else {"runs": reports}
+    data["table"] = markdown(reports)
+    write_json(path, json.loads(json.dumps(data)))
