@@ -23,6 +23,8 @@ import math
 import numba as nb
 import numpy as np
 
+from flows.base import PARALLEL_POINTS, point_samplers
+
 _EPS = 1e-15  # MuJoCo's mjMINVAL
 
 
@@ -227,7 +229,14 @@ def water_velocity(field, points: np.ndarray, t: float | np.ndarray,
     out = np.zeros((points.shape[0], 3))
     if not field.has_flow:
         return out
-    out[:, :2] = field.flow(points, t).velocity
+    # the field's compiled sampler on one core, without the public API's input checks: this
+    # runs every physics step on the few points of the links
+    k = field.kernel
+    _, flow_points = point_samplers(k.sample, k.flow, points.shape[0] >= PARALLEL_POINTS)
+    times = np.broadcast_to(np.asarray(t, dtype=np.float64), points.shape[:1])
+    velocity, _ = flow_points(k.params, k.data, np.ascontiguousarray(points[:, 0]),
+                              np.ascontiguousarray(points[:, 1]), np.ascontiguousarray(times))
+    out[:, :2] = velocity
     if forcing == "disturbance":
         out[:, 0] += getattr(field, "free_stream", 1.0)  # the stream runs toward -x
     return out
