@@ -540,8 +540,10 @@ def _print_summary(record: dict) -> None:
     if s["flow_agreement_mean"] is not None:
         lines.append(f"flow        agreement {s['flow_agreement_mean']:+.3f}, "
                      f"thrust {s['thrust_mean']:.3f}")
+    rate = record["agent_steps_per_s"]
+    rate_text = f"{rate / 1e6:.1f} M/s" if rate >= 1e5 else f"{rate / 1e3:.1f} k/s"
     lines.append(f"speed       {record['agent_steps']:,} agent-steps in "
-                 f"{record['wall_time_s']:.2f} s ({record['agent_steps_per_s'] / 1e6:.1f} M/s)")
+                 f"{record['wall_time_s']:.2f} s ({rate_text})")
     click.echo("\n".join(lines))
 
 
