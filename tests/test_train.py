@@ -95,3 +95,10 @@ def test_a_saved_policy_reloads_to_the_same_actions_and_evaluates(tmp_path):
     record = json.loads(out.read_text())
     assert record["n_trials"] == 200 and 0.0 <= record["success_rate"] <= 1.0
     assert record["parameters"]["field"]["name"] == "traveling-wave"  # its training field
+    # and trailtrack render plays it
+    picture = tmp_path / "policy.png"
+    result = CliRunner().invoke(main, ["render", "--task", "traveling_wave", "--policy",
+                                       str(folder), "--seconds", "1", "--out", str(picture),
+                                       "--no-progress"])
+    assert result.exit_code == 0, result.output
+    assert picture.stat().st_size > 1000

@@ -229,6 +229,10 @@ def _evaluate_fish(field, flow, quantity, reading, strategy, offset, offset_unit
                    "wake (the shipped default), or a catalogued wake such as cylinder_re200.")
 @click.option("--controller", type=click.Choice(["excitatory", "inhibitory"]),
               default="excitatory", help="Braitenberg rule driving the body.")
+@click.option("--policy", type=click.Path(file_okay=False, exists=True, path_type=Path),
+              default=None,
+              help="A training instance folder ('trailtrack train'): play its policy (the "
+                   "unicycle, with the sensors it was trained with) instead of a rule.")
 @click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default=None,
               help="Sensed quantity. [default: speed; odor in the plumes]")
 @click.option("--reading", type=click.Choice(READINGS), default=None,
@@ -245,9 +249,10 @@ def _evaluate_fish(field, flow, quantity, reading, strategy, offset, offset_unit
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="Output: .mp4, .gif, or .png (the final frame).")
 @click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
-def render_command(domain, task_name, controller, quantity, reading, offset, offset_units, show,
-                   camera, seconds, seed, out, progress) -> None:
-    """Render a rollout of a Braitenberg swimmer in a suite task offscreen (MuJoCo, EGL)."""
+def render_command(domain, task_name, controller, policy, quantity, reading, offset,
+                   offset_units, show, camera, seconds, seed, out, progress) -> None:
+    """Render a rollout of a Braitenberg swimmer (or a trained policy) in a suite task
+    offscreen (MuJoCo, EGL)."""
     from tasks import suite
     from tasks.render import render_rollout
 
@@ -257,9 +262,22 @@ def render_command(domain, task_name, controller, quantity, reading, offset, off
         kwargs["quantity"] = quantity
     if reading:
         kwargs["reading"] = reading
+    learned = None
+    if policy is not None:
+        from train.policy import policy_swimmer
+
+        trained, learned = policy_swimmer(policy)
+        if domain != "unicycle":
+            raise ParameterError("trained policies drive the unicycle; use --domain unicycle")
+        kwargs.update(quantity=trained.quantity, reading=trained.reading,
+                      offsets=trained.offsets, offset_units="L", omega=trained.omega,
+                      speed=trained.speed, dt=trained.dt)
     env = suite.load(domain, task_name, task_kwargs=kwargs)
     sign = 1 if controller == "excitatory" else -1
-    if domain == "fish":
+    if learned is not None:
+        def act(timestep):
+            return learned.controller(timestep.observation["sensors"][None, :])
+    elif domain == "fish":
         from swimmer.fish import BraitenbergGait
 
         gait = BraitenbergGait(sign)
