@@ -1,0 +1,120 @@
+"""Benchmark: training speed. Environment steps per second of the batched environment against
+the suite's Gymnasium environment (same task, random actions, same run), and the wall time and
+environment steps one PPO instance takes to reach 80 % success on a reduced protocol grid
+(evaluated every ``--every`` steps, deterministic actions).
+
+    python benchmarks/train.py [--flow traveling-wave] [--agents 64] [--trials 1000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+# this script's own name would shadow the ``train`` package: drop its folder from the path
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
+
+
+def gym_rate(flow_task: str, steps: int) -> float:
+    import tasks
+
+    env = tasks.make_gym("unicycle", flow_task, time_limit=50.0)
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(rng.uniform(-3, 3, 1))
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def batched_rate(config, steps: int) -> float:
+    from train.ppo import make_env
+
+    env = make_env(config)
+    env.seed(0)
+    env.reset()
+    rng = np.random.default_rng(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        env.step(rng.uniform(-1, 1, (config.n_envs, 1)))
+    return steps * config.n_envs / (time.perf_counter() - start)
+
+
+def time_to_success(config, trials: int, every: int, target: float, budget: int) -> dict:
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from flows.named import build_field
+    from swimmer import Swimmer
+    from tasks.evaluation import evaluate
+    from tasks.protocol import protocol_trials
+    from tasks.suite import make_sensors
+    from train.policy import PolicyController
+    from train.ppo import _new_model, make_env
+
+    torch.set_num_threads(1)
+    field = build_field(config.flow)
+    sensors = make_sensors(field, config.quantity, config.reading, config.offsets)
+    grid = protocol_trials(field).subset(trials, seed=0)
+    env = make_env(config)
+    model = _new_model(config, env)
+    history: list[dict] = []
+    start = time.perf_counter()
+    evaluation_s = 0.0
+
+    class Check(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps < (len(history) + 1) * every:
+                return True
+            nonlocal evaluation_s
+            tick = time.perf_counter()
+            swimmer = Swimmer(PolicyController(model, config.omega, len(sensors)), sensors,
+                              config.speed)
+            rate = evaluate(field, swimmer, grid, time_limit=config.time_limit,
+                            compiled=False, progress=False).success_rate
+            evaluation_s += time.perf_counter() - tick
+            history.append({"steps": int(self.num_timesteps), "success": rate,
+                            "training_s": time.perf_counter() - start - evaluation_s})
+            print(json.dumps(history[-1]), flush=True)
+            return rate < target
+
+    model.learn(budget, callback=Check())
+    reached = [h for h in history if h["success"] >= target]
+    return {"target": target, "reached": bool(reached),
+            "steps": reached[0]["steps"] if reached else None,
+            "training_wall_s": reached[0]["training_s"] if reached else None,
+            "evaluation_wall_s": evaluation_s, "history": history}
+
+
+def main() -> None:
+    from train.ppo import TrainConfig
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--flow", default="traveling-wave")
+    parser.add_argument("--agents", type=int, default=64)
+    parser.add_argument("--trials", type=int, default=1000, help="reduced protocol grid")
+    parser.add_argument("--every", type=int, default=50_000, help="steps between checks")
+    parser.add_argument("--budget", type=int, default=3_000_000, help="most steps to train")
+    args = parser.parse_args()
+    config = TrainConfig(flow=args.flow, n_envs=args.agents)
+    task = args.flow.replace("-", "_") if args.flow != "default" else "wake"
+    gym = gym_rate(task, 3000)
+    batched = batched_rate(config, 2000)
+    print(json.dumps({"gym_steps_per_s": gym, "batched_steps_per_s": batched,
+                      "speedup": batched / gym}), flush=True)
+    result = time_to_success(config, args.trials, args.every, 0.8, args.budget)
+    print(json.dumps({"flow": args.flow, "agents": args.agents, "gym_steps_per_s": gym,
+                      "batched_steps_per_s": batched, "speedup": batched / gym,
+                      "time_to_80_percent": {k: v for k, v in result.items()
+                                             if k != "history"}}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
