@@ -102,3 +102,24 @@ def test_a_saved_policy_reloads_to_the_same_actions_and_evaluates(tmp_path):
                                        "--no-progress"])
     assert result.exit_code == 0, result.output
     assert picture.stat().st_size > 1000
+
+
+def test_a_short_training_run_learns_to_follow_the_wave(tmp_path):
+    """A few hundred thousand steps take the policy from chance to nearly every start."""
+    from flows import TravelingWave
+    from swimmer import Swimmer
+    from tasks.evaluation import evaluate
+    from tasks.protocol import protocol_trials
+    from train.policy import PolicyController, policy_swimmer
+    from train.ppo import _new_model, make_env
+
+    config = TrainConfig(episodes=600, checkpoint_episodes=300)
+    train_instance(config, tmp_path / "run")
+    _, trained = policy_swimmer(tmp_path / "run")
+    untrained = Swimmer(PolicyController(_new_model(config, make_env(config)), config.omega, 2),
+                        trained.sensors, config.speed)
+    wave = TravelingWave()
+    trials = protocol_trials(wave).subset(300, seed=3)
+    before, after = (evaluate(wave, swimmer, trials, time_limit=50.0, compiled=False,
+                              progress=False).success_rate for swimmer in (untrained, trained))
+    assert after >= 0.8 and after > before + 0.3, (before, after)
