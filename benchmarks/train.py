@@ -57,14 +57,14 @@ def time_to_success(config, trials: int, every: int, target: float, budget: int)
     from tasks.protocol import protocol_trials
     from tasks.suite import make_sensors
     from train.policy import PolicyController
-    from train.ppo import _new_model, make_env
+    from train.ppo import make_env, new_model
 
     torch.set_num_threads(1)
     field = build_field(config.flow)
     sensors = make_sensors(field, config.quantity, config.reading, config.offsets)
     grid = protocol_trials(field).subset(trials, seed=0)
     env = make_env(config)
-    model = _new_model(config, env)
+    model = new_model(config, env)
     history: list[dict] = []
     start = time.perf_counter()
     evaluation_s = 0.0

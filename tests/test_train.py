@@ -111,12 +111,12 @@ def test_a_short_training_run_learns_to_follow_the_wave(tmp_path):
     from tasks.evaluation import evaluate
     from tasks.protocol import protocol_trials
     from train.policy import PolicyController, policy_swimmer
-    from train.ppo import _new_model, make_env
+    from train.ppo import make_env, new_model
 
     config = TrainConfig(episodes=600, checkpoint_episodes=300)
     train_instance(config, tmp_path / "run")
     _, trained = policy_swimmer(tmp_path / "run")
-    untrained = Swimmer(PolicyController(_new_model(config, make_env(config)), config.omega, 2),
+    untrained = Swimmer(PolicyController(new_model(config, make_env(config)), config.omega, 2),
                         trained.sensors, config.speed)
     wave = TravelingWave()
     trials = protocol_trials(wave).subset(300, seed=3)

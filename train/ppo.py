@@ -85,7 +85,8 @@ def make_env(config: TrainConfig):
                            speed=config.speed, dt=config.dt, time_limit=config.time_limit)
 
 
-def _new_model(config: TrainConfig, env):
+def new_model(config: TrainConfig, env):
+    """An untrained PPO learner of ``config`` on ``env`` (actor and critic 64 x 32, tanh)."""
     import torch
     from stable_baselines3 import PPO
 
@@ -144,7 +145,7 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
     env.seed(config.seed + 7919 * state["episodes"])  # a resumed run draws fresh starts
     checkpoint = folder / "checkpoint.zip"
     model = PPO.load(checkpoint, env=env, device="cpu") if checkpoint.exists() else \
-        _new_model(config, env)
+        new_model(config, env)
 
     def save_checkpoint(done: bool) -> None:
         _write_rows(folder / "progress.csv", rows)
