@@ -25,8 +25,8 @@ from flows.base import Field
 from models import fish_model
 from swimmer.fish import FORCINGS, LinkForces, water_velocity
 from swimmer.sensors import Sensor
-from tasks.evaluation import DEFAULT_TIME_LIMIT, LEFT_DOMAIN, RUNNING, SUCCESS
-from tasks.trail import TrailFollowing
+from tasks.evaluation import DEFAULT_TIME_LIMIT
+from tasks.trail import TrailFollowing, step_outcome
 from trailtrack.validation import ParameterError, choice
 
 _DIVERGENCE = (mj.mjtWarning.mjWARN_BADQACC, mj.mjtWarning.mjWARN_BADQPOS,
@@ -141,14 +141,8 @@ class FishFollowTrail(TrailFollowing):
         self._headings.append(physics.heading())
         x0, y0 = self._before
         x, y = physics.centre()
-        b = self.field.bounds
-        status, fraction = RUNNING, 1.0
-        if not (b.xmin <= x <= b.xmax and b.ymin <= y <= b.ymax):
-            status = LEFT_DOMAIN
-        elif x >= self.field.source[0]:
-            status = SUCCESS
-            fraction = (self.field.source[0] - x0) / (x - x0) if x > x0 else 1.0
-        self.finish_step(x, y, status, fraction, x0, y0)
+        status, fraction = step_outcome(self.field, x0, x, y)
+        self.finish_step(x, y, int(status), float(fraction), x0, y0)
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
         spec = super().observation_spec(physics)

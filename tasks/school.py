@@ -24,6 +24,7 @@ from swimmer.sensors import READINGS, Sensor, impair_batch, read_batch
 from tasks.evaluation import LEFT_DOMAIN, SUCCESS, TIMEOUT, Evaluation
 from tasks.fish import FishDiverged
 from tasks.protocol import Trials
+from tasks.trail import step_outcome
 from trailtrack.validation import ParameterError
 
 _DIVERGENCE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
@@ -104,7 +105,6 @@ def _school_rollout(field, sensor, controller, trials, max_steps, control_timest
     history = np.zeros((m, delay + 1))
     code = READINGS.index(sensor.reading)
     goal = field.source[0]
-    b = field.bounds
     controller.reset()
     active = np.ones(m, bool)
     outcome = np.full(m, TIMEOUT, np.int8)
@@ -137,10 +137,8 @@ def _school_rollout(field, sensor, controller, trials, max_steps, control_timest
         after = data.xpos[mid, :2]
         steps[active] += 1
         x, y = after[:, 0], after[:, 1]
-        out = active & ~((x >= b.xmin) & (x <= b.xmax) & (y >= b.ymin) & (y <= b.ymax))
-        won = active & ~out & (x >= goal)
-        fraction = np.where(won, (goal - before[:, 0]) / np.maximum(x - before[:, 0], 1e-300),
-                            1.0)
+        status, fraction = step_outcome(field, before[:, 0], x, y)
+        out, won = active & (status == LEFT_DOMAIN), active & (status == SUCCESS)
         for mask, code_out in ((out, LEFT_DOMAIN), (won, SUCCESS)):
             outcome[mask] = code_out
             elapsed[mask] = (steps[mask] - 1 + fraction[mask]) * control_timestep

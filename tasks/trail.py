@@ -33,6 +33,21 @@ def distance_to_source(field: Field, x: np.ndarray, y: np.ndarray) -> np.ndarray
     return np.hypot(np.asarray(x) - sx, np.asarray(y) - sy)
 
 
+def step_outcome(field: Field, x_previous, x, y) -> tuple[np.ndarray, np.ndarray]:
+    """How a step from ``x_previous`` to ``(x, y)`` ended, for bodies that MuJoCo moves (the
+    unicycle's compiled step, :func:`tasks.evaluation.advance`, applies the same rule):
+    ``LEFT_DOMAIN`` outside the domain, else ``SUCCESS`` on or past the goal line ``x =
+    source x``, with the fraction of the step at the crossing, else ``RUNNING``."""
+    x_previous, x, y = (np.asarray(a, dtype=np.float64) for a in (x_previous, x, y))
+    b, goal = field.bounds, field.source[0]
+    inside = (x >= b.xmin) & (x <= b.xmax) & (y >= b.ymin) & (y <= b.ymax)
+    won = inside & (x >= goal)
+    status = np.where(inside, np.where(won, SUCCESS, RUNNING), LEFT_DOMAIN)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fraction = np.where(won & (x > x_previous), (goal - x_previous) / (x - x_previous), 1.0)
+    return status, fraction
+
+
 def step_reward(field: Field, previous_distance: np.ndarray, x: np.ndarray, y: np.ndarray,
                 status: np.ndarray) -> np.ndarray:
     """Reward of one decision step ending at ``(x, y)`` (the crossing point on success) with
