@@ -43,3 +43,18 @@ def test_relative_thresholds_scale_with_each_quantitys_largest_gradient():
                     relative_threshold=True, progress=False)
     for cell in record["cells"]:
         assert cell["threshold"] == pytest.approx(0.5 * 8 * np.pi, rel=1e-3)
+
+
+def test_atomic_files_get_the_usual_permissions(tmp_path):
+    import os
+    import stat
+
+    from trailtrack.records import write_json
+
+    umask = os.umask(0o022)
+    try:
+        write_json(tmp_path / "result.json", {"a": 1})
+    finally:
+        os.umask(umask)
+    mode = stat.S_IMODE((tmp_path / "result.json").stat().st_mode)
+    assert mode == 0o644
