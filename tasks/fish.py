@@ -37,6 +37,18 @@ class FishDiverged(control.PhysicsError):
     """The simulation blew up (MuJoCo would silently reset it)."""
 
 
+def check_divergence(data, force: bool = False) -> None:
+    """Raise :class:`FishDiverged` if MuJoCo flagged the state as diverging (or ``force``),
+    rather than let it reset the simulation silently."""
+    warnings = data.warning
+    bad = [w.name for w in _DIVERGENCE if warnings[int(w)].number > 0]
+    if force or bad or not np.isfinite(data.qpos).all():
+        raise FishDiverged(
+            f"the fish simulation diverged at t = {data.time:.4g} "
+            f"({', '.join(bad) or 'non-finite state'}); MuJoCo would have reset it. Lower the "
+            "timestep, the gait's frequency or the servo gains, or check the flow field for NaN")
+
+
 class Physics(mujoco.Physics):
     """The fish's links, joints and sensor sites, and the water's forces on its links."""
 
@@ -62,20 +74,8 @@ class Physics(mujoco.Physics):
             try:
                 super().step(1)
             except control.PhysicsError:  # dm_control's own check, on some of the warnings
-                self._raise_diverged()
-            warnings = self.data.ptr.warning
-            if (any(warnings[int(w)].number > 0 for w in _DIVERGENCE)
-                    or not np.isfinite(self.data.qpos).all()):
-                self._raise_diverged()
-
-    def _raise_diverged(self) -> None:
-        warnings = self.data.ptr.warning
-        what = ", ".join(w.name for w in _DIVERGENCE if warnings[int(w)].number > 0)
-        raise FishDiverged(
-                f"the fish simulation diverged at t = {self.data.time:.4g} "
-                f"({what or 'non-finite state'}); MuJoCo "
-                "would have reset it. Lower the timestep, the gait's frequency or the servo "
-                "gains, or check the flow field for NaN")
+                check_divergence(self.data.ptr, force=True)
+            check_divergence(self.data.ptr)
 
     def centre(self) -> tuple[float, float]:
         """The body centre: the mid link's origin."""

@@ -19,16 +19,13 @@ from tqdm.auto import tqdm
 
 from flows.base import Field
 from models import school_model
-from swimmer.fish import BraitenbergGait, LinkForces, water_velocity
+from swimmer.fish import FORCINGS, BraitenbergGait, LinkForces, water_velocity
 from swimmer.sensors import READINGS, Sensor, impair_batch, read_batch
 from tasks.evaluation import LEFT_DOMAIN, SUCCESS, TIMEOUT, Evaluation
-from tasks.fish import FishDiverged
+from tasks.fish import check_divergence
 from tasks.protocol import Trials
 from tasks.trail import step_outcome
-from trailtrack.validation import ParameterError
-
-_DIVERGENCE = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQPOS,
-               mujoco.mjtWarning.mjWARN_BADQVEL)
+from trailtrack.validation import ParameterError, choice
 
 
 def evaluate_fish(field: Field, sensor: Sensor, controller: BraitenbergGait, trials: Trials, *,
@@ -39,6 +36,7 @@ def evaluate_fish(field: Field, sensor: Sensor, controller: BraitenbergGait, tri
     periods T, ``control_timestep`` in time units."""
     if batch < 1:
         raise ParameterError(f"batch must be at least 1 (got {batch})")
+    choice("forcing", forcing, FORCINGS)
     field.quantity_id(sensor.quantity)
     n = len(trials)
     outcome = np.full(n, TIMEOUT, np.int8)
@@ -130,9 +128,7 @@ def _school_rollout(field, sensor, controller, trials, max_steps, control_timest
             # the kinematics stay current: finish this step, then start the next one
             mujoco.mj_step2(model, data)
             mujoco.mj_step1(model, data)
-            if any(data.warning[int(w)].number for w in _DIVERGENCE):
-                raise FishDiverged(f"a fish of the school diverged at t = {data.time:.4g}; "
-                                   "lower the gait's frequency or the servo gains")
+            check_divergence(data)
         headings[:, (k + 1) % window] = data.qpos[root + 2]
         after = data.xpos[mid, :2]
         steps[active] += 1
