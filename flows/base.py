@@ -119,6 +119,12 @@ class Field(ABC):
         """Characteristic period ``T`` (time units of L/U)."""
 
     @property
+    def repeat_time(self) -> float | None:
+        """Time after which the field repeats exactly: 0 for a steady field, None (the
+        default) for one that never repeats. Lets pictures reuse what they computed."""
+        return None
+
+    @property
     def source(self) -> tuple[float, float]:
         """Position of the source's trailing edge, the swimmers' goal."""
         return self._source

@@ -288,6 +288,10 @@ class GriddedWake(Field):
         """Time the frames span before they repeat."""
         return float(self.metadata["cycle"])
 
+    @property
+    def repeat_time(self) -> float:
+        return self.cycle
+
     def parameters(self) -> dict[str, Any]:
         grid = {"nx": self.x.size, "ny": self.y.size, "nt": self.t.size,
                 "dx": float(self.x[1] - self.x[0]), "dy": float(self.y[1] - self.y[0]),

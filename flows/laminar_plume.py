@@ -71,6 +71,10 @@ class LaminarPlume(ConvectiveField):
         """Peclet number ``U L / D``."""
         return self.free_stream / self.diffusivity
 
+    @property
+    def repeat_time(self) -> float:
+        return 0.0  # steady
+
     def parameters(self) -> dict:
         return {"release_rate": self.release_rate, "free_stream": self.free_stream,
                 "diffusivity": self.diffusivity}

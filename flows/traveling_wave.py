@@ -53,6 +53,10 @@ class TravelingWave(Field):
     def period(self) -> float:
         return 1.0 / self.frequency
 
+    @property
+    def repeat_time(self) -> float:
+        return self.period
+
     def parameters(self) -> dict:
         return {"amplitude": self.amplitude, "wavelength": self._wavelength,
                 "frequency": self.frequency}

@@ -43,5 +43,9 @@ class UniformFlow(ConvectiveField):
         params = np.array([self.free_stream])
         super().__init__(FieldKernel(_sample, _flow, params, EMPTY_DATA), source, bounds)
 
+    @property
+    def repeat_time(self) -> float:
+        return 0.0  # steady
+
     def parameters(self) -> dict:
         return {"free_stream": self.free_stream}

@@ -26,10 +26,23 @@ FORMATS = (".mp4", ".gif", ".png")
 
 
 class FloorPainter:
-    """Writes a field's quantity at flow time ``t`` into the floor's ``flow`` texture."""
+    """Writes a field's quantity at flow time ``t`` into the floor's ``flow`` texture.
 
-    def __init__(self, model: mujoco.MjModel, field, quantity: str):
+    A field that repeats (``field.repeat_time``) is painted once per phase and the texture
+    reused: with ``phase_step`` given, flow times are rounded to the nearest multiple of it
+    within the repeat, so a long rollout samples the field only over its first repeat.
+    """
+
+    def __init__(self, model: mujoco.MjModel, field, quantity: str,
+                 phase_step: float | None = None):
         self.model, self.field, self.quantity = model, field, quantity
+        repeat = field.repeat_time
+        self.phases: int | None = None  # texture phases per repeat; None: paint every time
+        if repeat == 0.0:
+            self.phases = 1
+        elif repeat is not None and phase_step is not None:
+            self.phases = max(1, round(repeat / phase_step))
+        self._textures: dict[int, np.ndarray] = {}
         tex = model.texture("flow")
         self.tex_id, self.adr = tex.id, int(model.tex_adr[tex.id])
         self.width, self.height = int(model.tex_width[tex.id]), int(model.tex_height[tex.id])
@@ -41,7 +54,10 @@ class FloorPainter:
         gx, gy = np.meshgrid(xs, ys)
         self.points = np.column_stack([gx.ravel(), gy.ravel()])
         self.signed = quantity == "vorticity" and field.has_flow
-        self.colormap = matplotlib.colormaps["RdBu_r" if self.signed else "viridis"]
+        colormap = matplotlib.colormaps["RdBu_r" if self.signed else "viridis"]
+        # a 256-entry lookup table: indexing it is ~5x faster than calling the colormap
+        self.palette = (255 * colormap(np.linspace(0.0, 1.0, 256))).astype(np.uint8)
+        self.palette = np.ascontiguousarray(self.palette[:, :self.channels])
         self.scale: float | None = None
 
     def values(self, t: float) -> np.ndarray:
@@ -50,6 +66,18 @@ class FloorPainter:
         return self.field.sample(self.quantity, self.points, t).value
 
     def paint(self, t: float) -> None:
+        if self.phases is None:
+            texels = self.texels(t)
+        else:
+            repeat = self.field.repeat_time
+            phase = round(t % repeat / repeat * self.phases) % self.phases if repeat else 0
+            texels = self._textures.get(phase)
+            if texels is None:
+                texels = self._textures[phase] = self.texels(phase * repeat / self.phases)
+        self.model.tex_data[self.adr:self.adr + texels.size] = texels.ravel()
+
+    def texels(self, t: float) -> np.ndarray:
+        """The texture at flow time ``t``: (height, width, channels) bytes."""
         values = np.nan_to_num(self.values(t))
         if self.scale is None:  # fixed for the whole rollout, from its first frame
             self.scale = float(np.percentile(np.abs(values), 99)) or 1.0
@@ -58,23 +86,22 @@ class FloorPainter:
         else:
             low = float(values.min()) if values.min() < 0 else 0.0
             unit = np.clip((values - low) / (self.scale - low or 1.0), 0.0, 1.0)
-        rgb = (255 * self.colormap(unit)[:, :3]).astype(np.uint8)
-        image = rgb.reshape(self.height, self.width, 3)
-        if self.channels == 4:
-            image = np.concatenate([image, np.full((*image.shape[:2], 1), 255, np.uint8)], -1)
-        size = self.width * self.height * self.channels
-        self.model.tex_data[self.adr:self.adr + size] = image.ravel()
+        texels = self.palette[(255 * unit).astype(np.uint8)]
+        return texels.reshape(self.height, self.width, self.channels)
 
 
 def _add_path(scene: mujoco.MjvScene, path: list[tuple[float, float]]) -> None:
-    """Draw the recent path as small spheres just above the floor."""
-    for k, (x, y) in enumerate(path):
+    """Draw the recent path as a line just above the floor, fading into the past (lines, not
+    spheres: a software renderer draws a sphere's mesh at the cost of a whole frame's floor)."""
+    points = [np.array([x, y, 0.02]) for x, y in path]
+    for k in range(1, len(points)):
         if scene.ngeom >= scene.maxgeom:
             return
-        fade = (k + 1) / len(path)
-        mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE,
-                            np.array([0.02, 0, 0]), np.array([x, y, 0.02]), np.eye(3).ravel(),
-                            np.array([1.0, 0.95, 0.6, 0.3 + 0.7 * fade], np.float32))
+        geom = scene.geoms[scene.ngeom]
+        fade = k / len(points)
+        mujoco.mjv_initGeom(geom, mujoco.mjtGeom.mjGEOM_LINE, np.zeros(3), np.zeros(3),
+                            np.zeros(9), np.array([1.0, 0.95, 0.6, 0.3 + 0.7 * fade], np.float32))
+        mujoco.mjv_connector(geom, mujoco.mjtGeom.mjGEOM_LINE, 3.0, points[k - 1], points[k])
         scene.ngeom += 1
 
 
@@ -98,11 +125,16 @@ def render_rollout(env: control.Environment, act: Callable[[object], np.ndarray]
         raise ParameterError(f"seconds must be positive (got {seconds})")
     physics, task = env.physics, env.task
     model = physics.model.ptr
-    painter = FloorPainter(model, task.field, quantity)
+    every = max(1, round(1.0 / (fps * env.control_timestep())))
+    frame_interval = every * env.control_timestep()
+    repeat = task.field.repeat_time
+    # reuse floor textures once the rollout shows the field's repeat at least twice, at phases
+    # half a frame apart (the field is shown at most a quarter frame early or late)
+    reuse = repeat is not None and 2 * repeat <= seconds
+    painter = FloorPainter(model, task.field, quantity, frame_interval / 2 if reuse else None)
     renderer = mujoco.Renderer(model, height, width)
     option = mujoco.MjvOption()
     option.sitegroup[:] = 1
-    every = max(1, round(1.0 / (fps * env.control_timestep())))
     frames, path = [], []
     timestep = env.reset()
     steps = round(seconds / env.control_timestep())

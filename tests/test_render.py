@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tasks import suite
-from tasks.render import render_rollout
+from tasks.render import FloorPainter, render_rollout
 
 
 @pytest.mark.parametrize(("domain", "task"), [("unicycle", "wake"), ("fish", "traveling_wave")])
@@ -28,3 +28,31 @@ def test_rollout_frames_show_the_field_and_move(domain, task, tmp_path):
     png = tmp_path / "final.png"
     render_rollout(env, act, 0.2, png, progress=False)
     assert imageio.imread(png).shape == (480, 640, 3)
+
+
+def test_floor_reuses_a_repeating_field_exactly_at_its_phases():
+    env = suite.load("unicycle", "traveling_wave", task_kwargs={"random": 0})
+    model, field = env.physics.model.ptr, env.task.field
+    period = field.repeat_time
+    reusing = FloorPainter(model, field, "speed", phase_step=period / 10)
+    direct = FloorPainter(model, field, "speed")
+    tex = model.texture("flow")
+    size = int(model.tex_width[tex.id] * model.tex_height[tex.id] * model.tex_nchannel[tex.id])
+
+    def texture() -> np.ndarray:
+        return model.tex_data[reusing.adr:reusing.adr + size].copy()
+
+    direct.paint(0.0)  # fixes the colour scale from the same first frame as ``reusing``
+    reusing.paint(0.0)
+    reusing.paint(0.3 * period)
+    at_phase = texture()
+    direct.paint(0.3 * period)
+    assert np.array_equal(at_phase, texture())
+    reusing.paint(3.3 * period)  # three repeats later: the stored texture
+    assert np.array_equal(at_phase, texture())
+    assert len(reusing._textures) == 2
+    direct.paint(0.35 * period)  # between phases the field moves on
+    assert not np.array_equal(at_phase, texture())
+    plume = suite.load("unicycle", "turbulent_plume", task_kwargs={"random": 0}).task.field
+    assert plume.repeat_time is None
+    assert FloorPainter(model, plume, "odor", phase_step=0.1).phases is None
