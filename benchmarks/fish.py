@@ -19,7 +19,7 @@ import numpy as np
 
 from flows.named import build_field
 from models import school_model
-from swimmer.fish import Gait, LinkForces, water_velocity
+from swimmer.fish import FlowForcing, Gait, LinkForces
 
 
 def run(field, n_fish: int, seconds: float, forced: bool) -> float:
@@ -32,15 +32,14 @@ def run(field, n_fish: int, seconds: float, forced: bool) -> float:
         adr = model.joint(f"fish{i}/x").qposadr[0]
         data.qpos[adr:adr + 3] = -8.0 + 6.0 * rng.random(), -1.5 + 3.0 * rng.random(), 0.0
     mujoco.mj_forward(model, data)
-    forces = LinkForces(model)
+    forcing = FlowForcing(LinkForces(model), field)
     gait = Gait()
     steps = round(seconds / model.opt.timestep)
     start = time.perf_counter()
     for _ in range(steps):
         data.ctrl[:] = np.tile(gait.targets(data.time), n_fish)
         if forced:
-            water = water_velocity(field, forces.centres(data)[:, :2], data.time)
-            forces.apply(data, water)
+            forcing.apply(data, data.time)
         mujoco.mj_step2(model, data)
         mujoco.mj_step1(model, data)
     return 1e6 * (time.perf_counter() - start) / (steps * n_fish)

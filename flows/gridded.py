@@ -284,6 +284,11 @@ class GriddedWake(Field):
         return float(self.metadata["period"])
 
     @property
+    def free_stream(self) -> float:
+        """The stream speed U (toward -x) in which the wake was computed."""
+        return float(self.metadata.get("U", 1.0))
+
+    @property
     def cycle(self) -> float:
         """Time the frames span before they repeat."""
         return float(self.metadata["cycle"])

@@ -18,12 +18,11 @@ so it is left out (the body's own inertia is that of water, density 1).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numba as nb
 import numpy as np
-
-from flows.base import PARALLEL_POINTS, point_samplers
 
 _EPS = 1e-15  # MuJoCo's mjMINVAL
 
@@ -45,27 +44,26 @@ class LinkForces:
         self.geoms = np.flatnonzero(fluid[:, 0] > 0)
         if not self.geoms.size:
             raise ValueError("no geom interacts with the fluid (set fluidshape='ellipsoid')")
-        self.bodies = np.asarray(model.geom_bodyid)[self.geoms]
-        self.roots = np.asarray(model.body_rootid)[self.bodies]
+        bodies = np.asarray(model.geom_bodyid)[self.geoms]
+        # per geom: its id, its body and the body's root (compiled code takes one array)
+        self.index = np.column_stack([self.geoms, bodies, np.asarray(model.body_rootid)[bodies]])
         coef = fluid[self.geoms]
-        self.interaction = coef[:, 0]
-        self.blunt, self.slender, self.angular = coef[:, 1], coef[:, 2], coef[:, 3]
-        self.kutta, self.magnus = coef[:, 4], coef[:, 5]
+        interaction, blunt, slender, angular, kutta, magnus = coef[:, :6].T
         s = np.asarray(model.geom_size)[self.geoms].astype(np.float64)
-        self.size = s
-        self.volume = 4.0 / 3.0 * np.pi * s.prod(axis=1)
+        volume = 4.0 / 3.0 * np.pi * s.prod(axis=1)
         d_max, d_min = s.max(axis=1), s.min(axis=1)
         d_mid = s.sum(axis=1) - d_max - d_min
-        self.area_max = np.pi * d_max * d_mid
+        area_max = np.pi * d_max * d_mid
         sphere = 2.0 / 3.0 * s.sum(axis=1)
-        self.stokes_force = 3.0 * np.pi * sphere
-        self.stokes_torque = np.pi * sphere**3
         i_max = 8.0 / 15.0 * np.pi * d_mid * d_max**4
         moments = np.stack([8.0 / 15.0 * np.pi * s[:, k]
                             * np.maximum(s[:, (k + 1) % 3], s[:, (k + 2) % 3]) ** 4
                             for k in range(3)], axis=1)
-        self.angular_moment = self.angular[:, None] * moments + self.slender[:, None] * (
-            i_max[:, None] - moments)
+        angular_moment = angular[:, None] * moments + slender[:, None] * (i_max[:, None] - moments)
+        # the columns _geom_wrench reads, in its order
+        self.coefficients = np.column_stack([
+            s, interaction, blunt, slender, kutta, magnus, volume, area_max,
+            3.0 * np.pi * sphere, np.pi * sphere**3, angular_moment])
 
     def centres(self, data) -> np.ndarray:
         """World positions (n, 3) of the links' centres, where the water is sampled."""
@@ -76,24 +74,61 @@ class LinkForces:
         ``water`` (n, 3) at the geom centres."""
         torque, force = np.empty((self.geoms.size, 3)), np.empty((self.geoms.size, 3))
         _wrench(*self._state(data), np.ascontiguousarray(water, dtype=np.float64),
-                *self._coefficients(), torque, force)
+                self.density, self.viscosity, torque, force)
         return torque, force
 
     def apply(self, data, water: np.ndarray) -> None:
         """Write the forces for ``water`` (n, 3) into ``data.xfrc_applied`` (replacing it)."""
-        torque, force = self.local_wrench(data, water)
-        _apply(np.asarray(data.geom_xmat), np.asarray(data.geom_xpos),
-               np.asarray(data.xipos), self.geoms, self.bodies, torque, force,
+        _apply(*self._state(data), np.asarray(data.xipos),
+               np.ascontiguousarray(water, dtype=np.float64), self.density, self.viscosity,
                data.xfrc_applied)
 
     def _state(self, data):
         return (np.asarray(data.geom_xmat), np.asarray(data.geom_xpos), np.asarray(data.cvel),
-                np.asarray(data.subtree_com), self.geoms, self.bodies, self.roots)
+                np.asarray(data.subtree_com), self.index, self.coefficients)
 
-    def _coefficients(self):
-        return (self.size, self.interaction, self.blunt, self.slender, self.kutta, self.magnus,
-                self.volume, self.area_max, self.stokes_force, self.stokes_torque,
-                self.angular_moment, self.density, self.viscosity)
+
+FORCINGS = ("disturbance", "full")
+
+
+class FlowForcing:
+    """The water of a field pushing the links: samples the flow at every link's centre and
+    applies :class:`LinkForces` for it, in one compiled call per physics step.
+
+    ``forcing`` picks the water: the field's flow minus its free stream (``disturbance``: the
+    water felt when the source moves through still water) or the flow itself (``full``).
+    Fields without a flow are still water.
+    """
+
+    def __init__(self, forces: LinkForces, field, forcing: str = "disturbance"):
+        if forcing not in FORCINGS:
+            raise ValueError(f"forcing must be one of {', '.join(FORCINGS)} (got {forcing!r})")
+        self.forces, self.field, self.forcing = forces, field, forcing
+        self.stream = getattr(field, "free_stream", 1.0) if forcing == "disturbance" else 0.0
+        self._still = np.zeros((forces.geoms.size, 3))
+        self._times = np.zeros(forces.geoms.size)
+        self._kernels = _forcing_kernels(field.kernel.flow) if field.has_flow else None
+
+    def water(self, data, t: float | np.ndarray) -> np.ndarray:
+        """The water velocity (n, 3) at the link centres at flow time(s) ``t``."""
+        if self._kernels is None:
+            return self._still.copy()
+        self._times[:] = t
+        k, water = self.field.kernel, np.zeros((self.forces.geoms.size, 3))
+        self._kernels[0](k.params, k.data, self.stream, self._times, np.asarray(data.geom_xpos),
+                         self.forces.index, water)
+        return water
+
+    def apply(self, data, t: float | np.ndarray) -> None:
+        """Write the forces of the water at flow time(s) ``t`` (scalar, or one per link) into
+        ``data.xfrc_applied``, from the current kinematics."""
+        if self._kernels is None:
+            self.forces.apply(data, self._still)
+            return
+        self._times[:] = t
+        k, f = self.field.kernel, self.forces
+        self._kernels[1](k.params, k.data, self.stream, self._times, *f._state(data),
+                   np.asarray(data.xipos), f.density, f.viscosity, data.xfrc_applied)
 
 
 @nb.njit(cache=True, inline="always")
@@ -101,76 +136,116 @@ def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@nb.njit(cache=True)
-def _wrench(xmat, xpos, cvel, subtree_com, geoms, bodies, roots, water, size, interaction,
-            blunt, slender, kutta, magnus, volume, area_max, stokes_force, stokes_torque,
-            angular_moment, rho, mu, torque, force):
-    """The ellipsoid model's torque and force on each geom, in its frame (see LinkForces);
+@nb.njit(cache=True, inline="always")
+def _geom_wrench(n, xmat, xpos, cvel, subtree_com, index, coef, water_x, water_y, water_z,
+                 rho, mu):
+    """The ellipsoid model's torque and force on geom ``n``, in its frame (see LinkForces);
     scalar arithmetic throughout (no temporary arrays: this runs every physics step)."""
-    for n in range(geoms.size):
-        g, b, r = geoms[n], bodies[n], roots[n]
-        wx, wy, wz = cvel[b, 0], cvel[b, 1], cvel[b, 2]
-        ax, ay, az = xpos[g, 0] - subtree_com[r, 0], xpos[g, 1] - subtree_com[r, 1], \
-            xpos[g, 2] - subtree_com[r, 2]
-        cx, cy, cz = _cross(wx, wy, wz, ax, ay, az)
-        vx = cvel[b, 3] + cx - water[n, 0]
-        vy = cvel[b, 4] + cy - water[n, 1]
-        vz = cvel[b, 5] + cz - water[n, 2]
-        m = xmat[g]  # row-major 3x3: local = R^T world
-        w0 = m[0] * wx + m[3] * wy + m[6] * wz
-        w1 = m[1] * wx + m[4] * wy + m[7] * wz
-        w2 = m[2] * wx + m[5] * wy + m[8] * wz
-        v0 = m[0] * vx + m[3] * vy + m[6] * vz
-        v1 = m[1] * vx + m[4] * vy + m[7] * vz
-        v2 = m[2] * vx + m[5] * vy + m[8] * vz
-        s0, s1, s2 = size[n, 0], size[n, 1], size[n, 2]
-        speed = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-        inv = 1.0 / max(speed, _EPS)  # on the unit direction: scale-free, no clamp
-        u0, u1, u2 = v0 * inv, v1 * inv, v2 * inv
-        yz, zx, xy = s1 * s2, s2 * s0, s0 * s1
-        denom = yz**4 * u0 * u0 + zx**4 * u1 * u1 + xy**4 * u2 * u2
-        num = (yz * u0) ** 2 + (zx * u1) ** 2 + (xy * u2) ** 2
-        area = math.pi * math.sqrt(denom / max(num, _EPS))
-        k = kutta[n] * rho * num / max(denom, _EPS) * area
-        c0, c1, c2 = _cross(yz * yz * u0, zx * zx * u1, xy * xy * u2, u0, u1, u2)
-        l0, l1, l2 = _cross(k * c0, k * c1, k * c2, u0, u1, u2)
-        mg = magnus[n] * rho * volume[n]
-        g0, g1, g2 = _cross(w0, w1, w2, v0, v1, v2)
-        drag = mu * stokes_force[n] + rho * speed * (area * blunt[n]
-                                                     + slender[n] * (area_max[n] - area))
-        m0, m1, m2 = (w0 * angular_moment[n, 0], w1 * angular_moment[n, 1],
-                      w2 * angular_moment[n, 2])
-        angular = mu * stokes_torque[n] + rho * math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
-        scale, speed2 = interaction[n], speed * speed
-        torque[n, 0] = -scale * angular * w0
-        torque[n, 1] = -scale * angular * w1
-        torque[n, 2] = -scale * angular * w2
-        force[n, 0] = scale * (l0 * speed2 + mg * g0 - drag * v0)
-        force[n, 1] = scale * (l1 * speed2 + mg * g1 - drag * v1)
-        force[n, 2] = scale * (l2 * speed2 + mg * g2 - drag * v2)
+    g, b, r = index[n, 0], index[n, 1], index[n, 2]
+    wx, wy, wz = cvel[b, 0], cvel[b, 1], cvel[b, 2]
+    ax, ay, az = xpos[g, 0] - subtree_com[r, 0], xpos[g, 1] - subtree_com[r, 1], \
+        xpos[g, 2] - subtree_com[r, 2]
+    cx, cy, cz = _cross(wx, wy, wz, ax, ay, az)
+    vx = cvel[b, 3] + cx - water_x
+    vy = cvel[b, 4] + cy - water_y
+    vz = cvel[b, 5] + cz - water_z
+    m = xmat[g]  # row-major 3x3: local = R^T world
+    w0 = m[0] * wx + m[3] * wy + m[6] * wz
+    w1 = m[1] * wx + m[4] * wy + m[7] * wz
+    w2 = m[2] * wx + m[5] * wy + m[8] * wz
+    v0 = m[0] * vx + m[3] * vy + m[6] * vz
+    v1 = m[1] * vx + m[4] * vy + m[7] * vz
+    v2 = m[2] * vx + m[5] * vy + m[8] * vz
+    c = coef[n]
+    s0, s1, s2 = c[0], c[1], c[2]
+    interaction, blunt, slender, kutta, magnus = c[3], c[4], c[5], c[6], c[7]
+    volume, area_max, stokes_force, stokes_torque = c[8], c[9], c[10], c[11]
+    speed = math.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+    inv = 1.0 / max(speed, _EPS)  # on the unit direction: scale-free, no clamp
+    u0, u1, u2 = v0 * inv, v1 * inv, v2 * inv
+    yz, zx, xy = s1 * s2, s2 * s0, s0 * s1
+    denom = yz**4 * u0 * u0 + zx**4 * u1 * u1 + xy**4 * u2 * u2
+    num = (yz * u0) ** 2 + (zx * u1) ** 2 + (xy * u2) ** 2
+    area = math.pi * math.sqrt(denom / max(num, _EPS))
+    k = kutta * rho * num / max(denom, _EPS) * area
+    c0, c1, c2 = _cross(yz * yz * u0, zx * zx * u1, xy * xy * u2, u0, u1, u2)
+    l0, l1, l2 = _cross(k * c0, k * c1, k * c2, u0, u1, u2)
+    mg = magnus * rho * volume
+    g0, g1, g2 = _cross(w0, w1, w2, v0, v1, v2)
+    drag = mu * stokes_force + rho * speed * (area * blunt + slender * (area_max - area))
+    m0, m1, m2 = w0 * c[12], w1 * c[13], w2 * c[14]
+    angular = mu * stokes_torque + rho * math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+    speed2 = speed * speed
+    return (-interaction * angular * w0, -interaction * angular * w1,
+            -interaction * angular * w2,
+            interaction * (l0 * speed2 + mg * g0 - drag * v0),
+            interaction * (l1 * speed2 + mg * g1 - drag * v1),
+            interaction * (l2 * speed2 + mg * g2 - drag * v2))
+
+
+@nb.njit(cache=True, inline="always")
+def _add_to_body(n, xmat, xpos, xipos, index, t0, t1, t2, f0, f1, f2, xfrc):
+    """Rotate geom ``n``'s wrench to the world and add it at its body's centre of mass."""
+    g, b = index[n, 0], index[n, 1]
+    m = xmat[g]
+    wf0 = m[0] * f0 + m[1] * f1 + m[2] * f2
+    wf1 = m[3] * f0 + m[4] * f1 + m[5] * f2
+    wf2 = m[6] * f0 + m[7] * f1 + m[8] * f2
+    wt0 = m[0] * t0 + m[1] * t1 + m[2] * t2
+    wt1 = m[3] * t0 + m[4] * t1 + m[5] * t2
+    wt2 = m[6] * t0 + m[7] * t1 + m[8] * t2
+    a0, a1, a2 = _cross(xpos[g, 0] - xipos[b, 0], xpos[g, 1] - xipos[b, 1],
+                        xpos[g, 2] - xipos[b, 2], wf0, wf1, wf2)
+    xfrc[b, 0] += wf0
+    xfrc[b, 1] += wf1
+    xfrc[b, 2] += wf2
+    xfrc[b, 3] += wt0 + a0
+    xfrc[b, 4] += wt1 + a1
+    xfrc[b, 5] += wt2 + a2
 
 
 @nb.njit(cache=True)
-def _apply(xmat, xpos, xipos, geoms, bodies, torque, force, xfrc):
-    """Rotate each geom's wrench to the world and move it to its body's centre of mass."""
+def _wrench(xmat, xpos, cvel, subtree_com, index, coef, water, rho, mu, torque, force):
+    for n in range(index.shape[0]):
+        t0, t1, t2, f0, f1, f2 = _geom_wrench(n, xmat, xpos, cvel, subtree_com, index, coef,
+                                              water[n, 0], water[n, 1], water[n, 2], rho, mu)
+        torque[n, 0], torque[n, 1], torque[n, 2] = t0, t1, t2
+        force[n, 0], force[n, 1], force[n, 2] = f0, f1, f2
+
+
+@nb.njit(cache=True)
+def _apply(xmat, xpos, cvel, subtree_com, index, coef, xipos, water, rho, mu, xfrc):
     xfrc[:] = 0.0
-    for n in range(geoms.size):
-        g, b = geoms[n], bodies[n]
-        m = xmat[g]
-        f0 = m[0] * force[n, 0] + m[1] * force[n, 1] + m[2] * force[n, 2]
-        f1 = m[3] * force[n, 0] + m[4] * force[n, 1] + m[5] * force[n, 2]
-        f2 = m[6] * force[n, 0] + m[7] * force[n, 1] + m[8] * force[n, 2]
-        t0 = m[0] * torque[n, 0] + m[1] * torque[n, 1] + m[2] * torque[n, 2]
-        t1 = m[3] * torque[n, 0] + m[4] * torque[n, 1] + m[5] * torque[n, 2]
-        t2 = m[6] * torque[n, 0] + m[7] * torque[n, 1] + m[8] * torque[n, 2]
-        a0, a1, a2 = _cross(xpos[g, 0] - xipos[b, 0], xpos[g, 1] - xipos[b, 1],
-                            xpos[g, 2] - xipos[b, 2], f0, f1, f2)
-        xfrc[b, 0] += f0
-        xfrc[b, 1] += f1
-        xfrc[b, 2] += f2
-        xfrc[b, 3] += t0 + a0
-        xfrc[b, 4] += t1 + a1
-        xfrc[b, 5] += t2 + a2
+    for n in range(index.shape[0]):
+        t0, t1, t2, f0, f1, f2 = _geom_wrench(n, xmat, xpos, cvel, subtree_com, index, coef,
+                                              water[n, 0], water[n, 1], water[n, 2], rho, mu)
+        _add_to_body(n, xmat, xpos, xipos, index, t0, t1, t2, f0, f1, f2, xfrc)
+
+
+@functools.cache
+def _forcing_kernels(flow):
+    """Compiled around one field's flow function (closures, so numba inlines the field):
+    ``water``, the water at every link centre, and ``step``, its forces into ``xfrc``."""
+
+    @nb.njit
+    def water(params, data, stream, times, xpos, index, out):
+        for n in range(index.shape[0]):
+            g = index[n, 0]
+            u, v, _ = flow(params, data, xpos[g, 0], xpos[g, 1], times[n])
+            out[n, 0], out[n, 1] = u + stream, v
+
+    @nb.njit
+    def step(params, data, stream, times, xmat, xpos, cvel, subtree_com, index, coef, xipos,
+             rho, mu, xfrc):
+        xfrc[:] = 0.0
+        for n in range(index.shape[0]):
+            g = index[n, 0]
+            u, v, _ = flow(params, data, xpos[g, 0], xpos[g, 1], times[n])
+            t0, t1, t2, f0, f1, f2 = _geom_wrench(n, xmat, xpos, cvel, subtree_com, index,
+                                                  coef, u + stream, v, 0.0, rho, mu)
+            _add_to_body(n, xmat, xpos, xipos, index, t0, t1, t2, f0, f1, f2, xfrc)
+
+    return water, step
 
 
 class Gait:
@@ -217,26 +292,3 @@ class BraitenbergGait:
         self.bias += (1.0 - np.exp(-dt / self.tau)) * (target - self.bias)
         return self.gait.targets(t, self.bias)
 
-
-FORCINGS = ("disturbance", "full")
-
-
-def water_velocity(field, points: np.ndarray, t: float | np.ndarray,
-                   forcing: str = "disturbance") -> np.ndarray:
-    """The water velocity (n, 3) that pushes a body at ``points`` (n, 2): the field's flow
-    minus its free stream (``disturbance``: the water felt when the source moves through still
-    water) or the flow itself (``full``); still water where the field has no flow."""
-    out = np.zeros((points.shape[0], 3))
-    if not field.has_flow:
-        return out
-    # the field's compiled sampler on one core, without the public API's input checks: this
-    # runs every physics step on the few points of the links
-    k = field.kernel
-    _, flow_points = point_samplers(k.sample, k.flow, points.shape[0] >= PARALLEL_POINTS)
-    times = np.broadcast_to(np.asarray(t, dtype=np.float64), points.shape[:1])
-    velocity, _ = flow_points(k.params, k.data, np.ascontiguousarray(points[:, 0]),
-                              np.ascontiguousarray(points[:, 1]), np.ascontiguousarray(times))
-    out[:, :2] = velocity
-    if forcing == "disturbance":
-        out[:, 0] += getattr(field, "free_stream", 1.0)  # the stream runs toward -x
-    return out

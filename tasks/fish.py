@@ -23,7 +23,7 @@ from dm_env import specs
 
 from flows.base import Field
 from models import fish_model
-from swimmer.fish import FORCINGS, LinkForces, water_velocity
+from swimmer.fish import FORCINGS, FlowForcing, LinkForces
 from swimmer.sensors import Sensor
 from tasks.evaluation import DEFAULT_TIME_LIMIT
 from tasks.trail import TrailFollowing, step_outcome
@@ -52,25 +52,20 @@ def check_divergence(data, force: bool = False) -> None:
 class Physics(mujoco.Physics):
     """The fish's links, joints and sensor sites, and the water's forces on its links."""
 
-    _field: Field | None = None
-    _forces: LinkForces | None = None
-    _forcing = "disturbance"
+    _forcing: FlowForcing | None = None
 
     def couple(self, field: Field, forcing: str = "disturbance", density: float = 1.0,
                viscosity: float = 0.0) -> None:
         """Let the water of ``field`` push the links from now on."""
         choice("forcing", forcing, FORCINGS)
-        self._field, self._forcing = field, forcing
-        self._forces = LinkForces(self.model.ptr, density, viscosity)
+        self._forcing = FlowForcing(LinkForces(self.model.ptr, density, viscosity), field,
+                                    forcing)
         self.phase = 0.0
 
     def step(self, nstep: int = 1) -> None:
         for _ in range(nstep):
-            if self._forces is not None:
-                centres = self._forces.centres(self.data.ptr)[:, :2]
-                water = water_velocity(self._field, centres, self.phase + float(self.data.time),
-                                       self._forcing)
-                self._forces.apply(self.data.ptr, water)
+            if self._forcing is not None:
+                self._forcing.apply(self.data.ptr, self.phase + float(self.data.time))
             try:
                 super().step(1)
             except control.PhysicsError:  # dm_control's own check, on some of the warnings

@@ -5,7 +5,7 @@ frame: signed vorticity with a diverging colormap where the field has a flow, th
 quantity otherwise), draws the swimmer's recent path and its sensor sites, and looks down with
 the tracking camera (or the fixed overview). Rendering is MuJoCo's, through EGL: on machines
 without a GPU that is Mesa's software renderer, so shadows, reflections and multisampling are
-off (about 20-30 ms per 640 x 480 frame here).
+off (25-30 ms per 640 x 480 frame here, with both cores busy).
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ from tqdm.auto import tqdm
 
 from flows.base import Field
 from models import school_model
-from swimmer.fish import FORCINGS, BraitenbergGait, LinkForces, water_velocity
+from swimmer.fish import FORCINGS, BraitenbergGait, FlowForcing, LinkForces
 from swimmer.sensors import READINGS, Sensor, impair_batch, read_batch
 from tasks.evaluation import LEFT_DOMAIN, SUCCESS, TIMEOUT, Evaluation
 from tasks.fish import check_divergence
@@ -90,6 +90,7 @@ def _school_rollout(field, sensor, controller, trials, max_steps, control_timest
         raise ParameterError(f"control timestep must be a whole multiple of "
                              f"{model.opt.timestep:g} (got {control_timestep:g})")
     forces = LinkForces(model)
+    water = FlowForcing(forces, field, forcing)
     fish_of_geom = np.array([int(model.geom(g).name.split("/")[0][4:]) for g in forces.geoms])
     root = np.array([model.joint(f"fish{i}/x").qposadr[0] for i in range(m)])
     mid = np.array([model.body(f"fish{i}/mid").id for i in range(m)])
@@ -122,9 +123,7 @@ def _school_rollout(field, sensor, controller, trials, max_steps, control_timest
         data.ctrl[:] = controller(reading, data.time, control_timestep).ravel()
         before = data.xpos[mid, :2].copy()
         for _ in range(substeps):
-            water = water_velocity(field, forces.centres(data)[:, :2],
-                                   trials.phase[fish_of_geom] + data.time, forcing)
-            forces.apply(data, water)
+            water.apply(data, trials.phase[fish_of_geom] + data.time)
             # the kinematics stay current: finish this step, then start the next one
             mujoco.mj_step2(model, data)
             mujoco.mj_step1(model, data)

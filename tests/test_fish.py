@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from flows import TravelingWave, UniformFlow
+from flows.named import build_field
 from models import fish_model, read_model
-from swimmer.fish import BraitenbergGait, Gait, LinkForces
+from swimmer.fish import BraitenbergGait, FlowForcing, Gait, LinkForces
 from tasks import suite
 from tasks.fish import FishDiverged, Physics
 from tasks.protocol import Trials
@@ -90,6 +91,31 @@ def test_passive_fish_drifts_with_a_uniform_current():
     for _ in range(round(5.0 / physics.model.opt.timestep)):
         physics.step()
     assert np.abs(physics.data.qpos[:2]).max() < 1e-12
+
+
+@pytest.mark.parametrize("forcing", ["disturbance", "full"])
+def test_flow_forcing_applies_the_wakes_water_at_each_link(forcing):
+    field = build_field("default")
+    model = mujoco.MjModel.from_xml_string(fish_model((), field.bounds.as_tuple(), field.source))
+    data = mujoco.MjData(model)
+    data.qpos[:] = [-2.0, 0.4, 0.7, 0.4, -0.5]
+    data.qvel[:] = np.random.default_rng(1).normal(0.0, 0.5, model.nv)
+    mujoco.mj_forward(model, data)
+    forces = LinkForces(model)
+    forcing_ = FlowForcing(forces, field, forcing)
+    t = 1.3
+    expected = np.zeros((forces.geoms.size, 3))
+    expected[:, :2] = field.flow(forces.centres(data)[:, :2], t).velocity
+    if forcing == "disturbance":
+        expected[:, 0] += field.free_stream
+    water = forcing_.water(data, t)
+    np.testing.assert_allclose(water, expected, rtol=0, atol=1e-12)
+    assert np.ptp(water[:, 1]) > 1e-3  # the links feel different water
+    forcing_.apply(data, t)
+    fused = data.xfrc_applied.copy()
+    forces.apply(data, expected)
+    np.testing.assert_allclose(fused, data.xfrc_applied, rtol=0, atol=1e-12)
+    assert np.abs(fused).max() > 1e-3
 
 
 @pytest.mark.parametrize("bias", [0.3, -0.3])
