@@ -8,6 +8,9 @@ from pathlib import Path
 
 MODELS_DIR = Path(__file__).parent
 
+PAIR_HALF_WIDTH = 0.06
+"""Half the spacing of the fish's left/right site pairs: the mid link's half width."""
+
 
 def read_model(name: str) -> str:
     """The MJCF text of ``models/<name>``."""
@@ -28,8 +31,16 @@ def unicycle_model(sensor_offsets: tuple[float, ...], timestep: float,
 def fish_model(sensor_offsets: tuple[float, ...], domain: tuple[float, float, float, float],
                source: tuple[float, float]) -> str:
     """The three-link fish's MJCF with one site per sensor (``sensor_0``, ...) on the mid
-    link's axis at its body offset, the floor spanning ``domain`` and the source marker."""
+    link's axis at its body offset, beside each a left/right pair across the body
+    (``sensor_0_left``, ``sensor_0_right``, :data:`PAIR_HALF_WIDTH` off the axis: where a
+    transverse gradient is sensed as a difference across the body), the floor spanning
+    ``domain`` and the source marker."""
     root = _completed("three_link_fish.xml", "mid", sensor_offsets, domain, source)
+    body = root.find("./worldbody/body[@name='mid']")
+    for i, offset in enumerate(sensor_offsets):
+        for side, y in (("left", PAIR_HALF_WIDTH), ("right", -PAIR_HALF_WIDTH)):
+            ElementTree.SubElement(body, "site", name=f"sensor_{i}_{side}", size="0.015",
+                                   pos=f"{offset!r} {y!r} 0.06")
     return ElementTree.tostring(root, encoding="unicode")
 
 

@@ -89,6 +89,10 @@ class Physics(mujoco.Physics):
     def sensor_positions(self, n: int) -> np.ndarray:
         return self.named.data.site_xpos[[f"sensor_{i}" for i in range(n)], :2].copy()
 
+    def sensor_pair_positions(self, i: int) -> np.ndarray:
+        """The left and right sites (2, 2) across the body at sensor ``i``."""
+        return self.named.data.site_xpos[[f"sensor_{i}_left", f"sensor_{i}_right"], :2].copy()
+
     def set_pose(self, x: float, y: float, heading: float) -> None:
         """Place the body straight and at rest."""
         self.data.qpos[:] = 0.0

@@ -118,6 +118,25 @@ def test_flow_forcing_applies_the_wakes_water_at_each_link(forcing):
     assert np.abs(fused).max() > 1e-3
 
 
+def test_site_pair_across_the_body_senses_the_transverse_gradient():
+    field = TravelingWave()
+    physics = Physics.from_xml_string(fish_model((-0.25, 0.25), field.bounds.as_tuple(),
+                                                 field.source))
+    physics.set_pose(-3.0, 0.4, 0.9)
+    physics.named.data.qpos[["neck", "waist"]] = 0.3, -0.4
+    physics.forward()
+    for i in range(2):
+        left, right = physics.sensor_pair_positions(i)
+        centre = physics.sensor_positions(i + 1)[i]
+        np.testing.assert_allclose(0.5 * (left + right), centre, atol=1e-12)
+        values = field.sample("speed", np.array([left, right]), 0.7).value
+        across = (values[0] - values[1]) / np.linalg.norm(left - right)
+        normal = physics.named.data.xmat["mid"].reshape(3, 3)[:2, 1]  # the mid link's left
+        gradient = field.sample("speed", centre[None], 0.7).gradient[0]
+        # a central difference over 0.12 L of a wave of wavelength 1: within (k h)^2 / 6
+        assert abs(across - gradient @ normal) < 0.03 * np.abs(gradient).max()
+
+
 @pytest.mark.parametrize("bias", [0.3, -0.3])
 def test_joint_bias_turns_the_fish(bias):
     model = _model()
