@@ -20,6 +20,12 @@ from tasks.suite import load
 _NUMERIC_LIMIT = np.float32(np.finfo(np.float32).max)
 
 
+def flatten_observation(observation) -> np.ndarray:
+    """A task's observation (an OrderedDict of arrays) as one float32 vector, in order."""
+    return np.concatenate([np.asarray(v, dtype=np.float32).ravel()
+                           for v in observation.values()])
+
+
 class DmControlEnv(gym.Env):
     """A dm_control environment seen through the Gymnasium API."""
 
@@ -40,23 +46,18 @@ class DmControlEnv(gym.Env):
                                                 np.float32)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / env.control_timestep())}
 
-    @staticmethod
-    def _flatten(observation) -> np.ndarray:
-        return np.concatenate([np.asarray(v, dtype=np.float32).ravel()
-                               for v in observation.values()])
-
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         if seed is not None:
             self.env.task.random.seed(seed)
         timestep = self.env.reset()
-        return self._flatten(timestep.observation), self._info()
+        return flatten_observation(timestep.observation), self._info()
 
     def step(self, action):
         timestep = self.env.step(np.asarray(action, dtype=np.float64))
         terminated = bool(timestep.last() and timestep.discount == 0.0)
         truncated = bool(timestep.last() and not terminated)
-        return (self._flatten(timestep.observation), float(timestep.reward), terminated,
+        return (flatten_observation(timestep.observation), float(timestep.reward), terminated,
                 truncated, self._info())
 
     def _info(self) -> dict[str, Any]:

@@ -84,7 +84,9 @@ def test_a_saved_policy_reloads_to_the_same_actions_and_evaluates(tmp_path):
     model = PPO.load(folder / "model.zip", env=make_env(config), device="cpu")
     _, swimmer = policy_swimmer(folder)
     readings = np.random.default_rng(1).normal(0.0, 3.0, (500, 2)).astype(np.float32)
-    expected, _ = model.predict(readings, deterministic=True)
+    scale = json.loads((folder / "observation.json").read_text())["scale"]
+    assert scale == pytest.approx(0.444, rel=0.02)  # a tenth of the median gradient A k / sqrt 2
+    expected, _ = model.predict(np.arcsinh(readings / scale), deterministic=True)
     np.testing.assert_allclose(swimmer.controller(readings),
                                3.0 * np.clip(expected[:, 0], -1, 1), atol=1e-5)
     out = tmp_path / "policy.json"
@@ -116,10 +118,49 @@ def test_a_short_training_run_learns_to_follow_the_wave(tmp_path):
     config = TrainConfig(episodes=600, checkpoint_episodes=300)
     train_instance(config, tmp_path / "run")
     _, trained = policy_swimmer(tmp_path / "run")
-    untrained = Swimmer(PolicyController(new_model(config, make_env(config)), config.omega, 2),
+    env = make_env(config)
+    untrained = Swimmer(PolicyController(new_model(config, env), config.omega, 2, env.scale),
                         trained.sensors, config.speed)
     wave = TravelingWave()
     trials = protocol_trials(wave).subset(300, seed=3)
     before, after = (evaluate(wave, swimmer, trials, time_limit=50.0, compiled=False,
                               progress=False).success_rate for swimmer in (untrained, trained))
     assert after >= 0.8 and after > before + 0.3, (before, after)
+
+
+def test_fish_training_runs_end_to_end_and_render_plays_its_policy(tmp_path):
+    from click.testing import CliRunner
+
+    from tasks import suite
+    from tasks.gym import flatten_observation
+    from trailtrack.cli import main
+    from train.observation import compress
+    from train.policy import fish_actor, load_instance
+
+    run = tmp_path / "fish"
+    result = CliRunner().invoke(main, ["train", "--agent", "fish", "--instances", "1",
+                                       "--episodes", "4", "--agents", "2", "--time-limit", "3",
+                                       "--workers", "1", "--out", str(run), "--no-progress"])
+    assert result.exit_code == 0, result.output
+    folder = run / "instance-00"
+    assert len(_rows(folder)) == 4 and (folder / "model.zip").exists()
+    config, act = fish_actor(folder)
+    assert config.agent == "fish"
+    _, model = load_instance(folder)
+    assert model.observation_space.shape == (6,)  # two readings, two angles, two velocities
+    env = suite.load("fish", "traveling_wave", task_kwargs={"offsets": config.offsets,
+                                                            "random": 1})
+    observation = flatten_observation(env.reset().observation)
+    scale = json.loads((folder / "observation.json").read_text())["scale"]
+    seen = observation.copy()
+    seen[:2] = compress(seen[:2], scale)
+    expected, _ = model.predict(seen, deterministic=True)
+    np.testing.assert_allclose(act(observation), expected, atol=1e-6)
+    picture = tmp_path / "fish.png"
+    result = CliRunner().invoke(main, ["render", "--domain", "fish", "--task", "traveling_wave",
+                                       "--policy", str(folder), "--seconds", "0.5", "--out",
+                                       str(picture), "--no-progress"])
+    assert result.exit_code == 0, result.output
+    assert picture.stat().st_size > 1000
+    result = CliRunner().invoke(main, ["train-report", str(run)])
+    assert result.exit_code != 0 and "trained the fish" in result.output

@@ -264,17 +264,32 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
         kwargs["reading"] = reading
     learned = None
     if policy is not None:
-        from train.policy import policy_swimmer
+        from train.ppo import TrainConfig
 
-        trained, learned = policy_swimmer(policy)
-        if domain != "unicycle":
-            raise ParameterError("trained policies drive the unicycle; use --domain unicycle")
+        trained = TrainConfig.from_json(json.loads((policy / "config.json").read_text())) \
+            if (policy / "config.json").exists() else None
+        if trained is not None and trained.agent != domain:
+            raise ParameterError(f"{policy} trained the {trained.agent}; use --domain "
+                                 f"{trained.agent}")
+        if domain == "fish":
+            from train.policy import fish_actor
+
+            trained, learned = fish_actor(policy)
+        else:
+            from train.policy import policy_swimmer
+
+            trained, learned = policy_swimmer(policy)
+            kwargs.update(omega=trained.omega, speed=trained.speed, dt=trained.dt)
         kwargs.update(quantity=trained.quantity, reading=trained.reading,
-                      offsets=trained.offsets, offset_units="L", omega=trained.omega,
-                      speed=trained.speed, dt=trained.dt)
+                      offsets=trained.offsets, offset_units="L")
     env = suite.load(domain, task_name, task_kwargs=kwargs)
     sign = 1 if controller == "excitatory" else -1
-    if learned is not None:
+    if learned is not None and domain == "fish":
+        from tasks.gym import flatten_observation
+
+        def act(timestep):
+            return learned(flatten_observation(timestep.observation))
+    elif learned is not None:
         def act(timestep):
             return learned.controller(timestep.observation["sensors"][None, :])
     elif domain == "fish":
@@ -297,6 +312,10 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
 
 
 @main.command("train")
+@click.option("--agent", type=click.Choice(["unicycle", "fish"]), default="unicycle",
+              help="Body: the unicycle (batched environment), or the three-link fish (the "
+                   "suite's fish task; observations add the joint angles and velocities, "
+                   "actions are the joint targets).")
 @click.option("--flow", default="traveling-wave", help="Field to train in (as for evaluate).")
 @click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default="speed",
               help="Sensed quantity of both sensors (at +-0.25 L).")
@@ -306,9 +325,12 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
               help="Independent training instances, each with its own seed.")
 @click.option("--episodes", type=click.IntRange(1), default=30_000,
               help="Episodes per instance.")
-@click.option("--agents", "n_envs", type=click.IntRange(1), default=64,
-              help="Agents stepped together in one instance's batched environment.")
+@click.option("--agents", "n_envs", type=click.IntRange(1), default=None,
+              help="Agents stepped together in one instance. [default: 64 unicycles, 8 fish]")
 @click.option("--time-limit", type=float, default=50.0, help="Episode time limit, in T.")
+@click.option("--observation", type=click.Choice(["asinh", "raw"]), default="asinh",
+              help="What the networks see: the readings compressed as asinh(s / s0), s0 a "
+                   "tenth of the median reading over the start region, or the raw readings.")
 @click.option("--gamma", type=float, default=0.999, help="PPO discount.")
 @click.option("--learning-rate", type=float, default=3e-4, help="PPO learning rate.")
 @click.option("--seed", type=int, default=0, help="Seed of instance 0 (instance i: seed + i).")
@@ -317,17 +339,19 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
 @click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Folder of the run: one instance-NN folder per instance.")
 @click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
-def train_command(flow, quantity, reading, instances, episodes, n_envs, time_limit, gamma,
-                  learning_rate, seed, workers, out, progress) -> None:
-    """Train PPO policies (actor and critic 64 x 32) on the unicycle task; a killed run
+def train_command(agent, flow, quantity, reading, instances, episodes, n_envs, time_limit,
+                  observation, gamma, learning_rate, seed, workers, out, progress) -> None:
+    """Train PPO policies (actor and critic 64 x 32) on the unicycle or the fish task; a killed run
     resumes from its checkpoints, finished instances are kept."""
     from dataclasses import replace
 
     from train.ppo import PPOSettings, TrainConfig, train_instances
 
     build_field(flow)  # a clear error for an unknown field, before any worker starts
-    config = TrainConfig(flow=flow, quantity=quantity, reading=reading, episodes=episodes,
-                         n_envs=n_envs, time_limit=time_limit, seed=seed,
+    config = TrainConfig(agent=agent, flow=flow, quantity=quantity, reading=reading,
+                         episodes=episodes, n_envs=n_envs or (8 if agent == "fish" else 64),
+                         time_limit=time_limit, seed=seed,
+                         observation=observation,
                          ppo=replace(PPOSettings(), gamma=gamma, learning_rate=learning_rate))
     states = train_instances(config, instances, out, workers, progress)
     success = [s["recent_success"] for s in states]

@@ -9,18 +9,20 @@ import numpy as np
 
 from swimmer import Sensor, Swimmer
 from trailtrack.validation import ParameterError
+from train.observation import compress, compress_observation
 from train.ppo import TrainConfig
 
 
 class PolicyController:
     """Readings ``(N, n_inputs)`` to turn rates ``(N,)``: the policy's mean action times
-    Omega (the network acts in ``[-1, 1]``). The actor's layers are evaluated with numpy, which
-    for tens of thousands of agents a step is several times faster than calling torch."""
+    Omega (the network acts in ``[-1, 1]``) on the readings compressed as in training
+    (``scale``, see :mod:`train.observation`; None: raw). The actor's layers are evaluated with
+    numpy, which for tens of thousands of agents a step is several times faster than torch."""
 
-    def __init__(self, model, omega: float, n_inputs: int):
+    def __init__(self, model, omega: float, n_inputs: int, scale: float | None = None):
         import torch
 
-        self.model, self.omega, self.n_inputs = model, float(omega), n_inputs
+        self.model, self.omega, self.n_inputs, self.scale = model, float(omega), n_inputs, scale
         layers = [*model.policy.mlp_extractor.policy_net, model.policy.action_net]
         self._layers = []
         for layer in layers:
@@ -34,7 +36,7 @@ class PolicyController:
 
     def mean_action(self, readings: np.ndarray) -> np.ndarray:
         """The actor's mean action, ``(N, 1)``, in the network's units."""
-        h = np.asarray(readings, dtype=np.float32).astype(np.float64)
+        h = compress(np.asarray(readings, dtype=np.float32), self.scale).astype(np.float64)
         for layer in self._layers:
             h = np.tanh(h) if layer is None else h @ layer[0] + layer[1]
         return h
@@ -42,8 +44,13 @@ class PolicyController:
     def __call__(self, readings: np.ndarray) -> np.ndarray:
         return self.omega * np.clip(self.mean_action(readings).reshape(-1), -1.0, 1.0)
 
+    def predict(self, readings: np.ndarray, deterministic: bool = True):
+        """stable-baselines3's ``predict`` on raw readings: the deterministic action in
+        ``[-1, 1]`` (what :func:`train.classify.policy_map` reads)."""
+        return np.clip(self.mean_action(readings), -1.0, 1.0), None
+
     def describe(self) -> dict:
-        return {"name": "PPO policy", "omega": self.omega}
+        return {"name": "PPO policy", "omega": self.omega, "observation_scale": self.scale}
 
 
 def model_path(folder: Path) -> Path:
@@ -67,9 +74,38 @@ def load_instance(folder: str | Path):
     return config, PPO.load(model_path(folder), device="cpu")
 
 
+def load_controller(folder: str | Path) -> tuple[TrainConfig, PolicyController]:
+    """``(config, controller)`` of a training instance folder: its policy on raw readings."""
+    config, model = load_instance(folder)
+    record = Path(folder) / "observation.json"
+    scale = json.loads(record.read_text())["scale"] if record.exists() else None
+    return config, PolicyController(model, config.omega, len(config.offsets), scale)
+
+
+def fish_actor(folder: str | Path):
+    """``(config, act)`` of a fish training instance: ``act(observation)`` maps the fish task's
+    flat observation (readings, joint angles and velocities) to the policy's deterministic
+    joint targets, the readings compressed as in training."""
+    config, model = load_instance(folder)
+    if config.agent != "fish":
+        raise ParameterError(f"{folder} trained the {config.agent}, not the fish")
+    record = Path(folder) / "observation.json"
+    scale = json.loads(record.read_text())["scale"] if record.exists() else None
+
+    def act(observation: np.ndarray) -> np.ndarray:
+        seen = compress_observation(np.asarray(observation, np.float32), scale,
+                                    len(config.offsets))
+        action, _ = model.predict(seen, deterministic=True)
+        return np.asarray(action, dtype=np.float64)
+
+    return config, act
+
+
 def policy_swimmer(folder: str | Path) -> tuple[TrainConfig, Swimmer]:
     """The swimmer a training instance learned: its sensors, speed and policy."""
-    config, model = load_instance(folder)
+    config, controller = load_controller(folder)
+    if config.agent != "unicycle":
+        raise ParameterError(f"{folder} trained the {config.agent}; the evaluator's policies "
+                             "drive the unicycle (render the fish's with 'trailtrack render')")
     sensors = tuple(Sensor(config.quantity, config.reading, o) for o in config.offsets)
-    controller = PolicyController(model, config.omega, len(sensors))
     return config, Swimmer(controller, sensors, config.speed)

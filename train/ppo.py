@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from trailtrack.records import atomic_path, write_json
-from trailtrack.validation import ParameterError
+from trailtrack.validation import ParameterError, choice
 
 
 @dataclass(frozen=True)
@@ -46,8 +46,11 @@ class PPOSettings:
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """One training instance: the task, the budget and the learner."""
+    """One training instance: the task, the budget and the learner. ``agent`` is the body:
+    the unicycle (batched environment) or the three-link fish (the suite's fish task through
+    its Gymnasium adapter, ``n_envs`` of them side by side)."""
 
+    agent: str = "unicycle"
     flow: str = "traveling-wave"
     quantity: str = "speed"
     reading: str = "transverse"
@@ -60,6 +63,7 @@ class TrainConfig:
     n_envs: int = 64
     seed: int = 0
     checkpoint_episodes: int = 1000
+    observation: str = "asinh"
     ppo: PPOSettings = field(default_factory=PPOSettings)
 
     def to_json(self) -> dict:
@@ -68,21 +72,63 @@ class TrainConfig:
     @classmethod
     def from_json(cls, data: dict) -> TrainConfig:
         data = dict(data)
+        data.setdefault("observation", "raw")  # runs from before observations were compressed
+        data.setdefault("agent", "unicycle")
         data["offsets"] = tuple(data["offsets"])
         data["ppo"] = PPOSettings(**data["ppo"])
         return cls(**data)
 
 
-def make_env(config: TrainConfig):
-    """The batched training environment of ``config``."""
+AGENTS = ("unicycle", "fish")
+
+
+def make_env(config: TrainConfig, scale: float | None = None):
+    """The training environment of ``config`` (a ``VecEnv`` of ``n_envs`` agents), its readings
+    compressed (:mod:`train.observation`) with ``scale``, by default the field's."""
     from flows.named import build_field
     from tasks.suite import make_sensors
-    from train.batched_env import BatchedTrailEnv
+    from train.observation import OBSERVATIONS, CompressedReadings, reading_scale
 
+    choice("agent", config.agent, AGENTS)
+    choice("observation", config.observation, OBSERVATIONS)
     field_ = build_field(config.flow, seed=config.seed, duration=config.time_limit * 1.05 + 2)
     sensors = make_sensors(field_, config.quantity, config.reading, config.offsets)
+    env = _fish_envs(config, field_, sensors) if config.agent == "fish" else \
+        _unicycle_env(config, field_, sensors)
+    if config.observation == "raw":
+        return env
+    if scale is None:
+        scale = reading_scale(field_, config.quantity, config.reading)
+    return CompressedReadings(env, scale, len(sensors))
+
+
+def _unicycle_env(config: TrainConfig, field_, sensors):
+    from train.batched_env import BatchedTrailEnv
+
     return BatchedTrailEnv(field_, sensors, config.n_envs, omega=config.omega,
                            speed=config.speed, dt=config.dt, time_limit=config.time_limit)
+
+
+def _fish_envs(config: TrainConfig, field_, sensors):
+    """``n_envs`` fish tasks in one field, each in the Gymnasium adapter with episode stats;
+    their observations are the readings, then the joint angles and velocities."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from tasks import fish
+    from tasks.gym import DmControlEnv
+
+    def make():  # seeded through the VecEnv's seed(), as the batched environment is
+        return Monitor(DmControlEnv(fish.make_environment(field_, sensors,
+                                                          time_limit=config.time_limit)))
+
+    return DummyVecEnv([make] * config.n_envs)
+
+
+def observation_record(env) -> dict:
+    """What ``observation.json`` records of ``env``'s observations (see :func:`make_env`)."""
+    scale = getattr(env, "scale", None)
+    return {"observation": "raw" if scale is None else "asinh", "scale": scale}
 
 
 def new_model(config: TrainConfig, env):
@@ -141,7 +187,12 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
     if state["done"]:
         return state
     rows = _read_rows(folder / "progress.csv", state["episodes"])
-    env = make_env(config)
+    observation_path = folder / "observation.json"
+    if observation_path.exists():  # the scale the network learned with, whatever the field
+        env = make_env(config, json.loads(observation_path.read_text())["scale"])
+    else:
+        env = make_env(config)
+        write_json(observation_path, observation_record(env))
     env.seed(config.seed + 7919 * state["episodes"])  # a resumed run draws fresh starts
     checkpoint = folder / "checkpoint.zip"
     model = PPO.load(checkpoint, env=env, device="cpu") if checkpoint.exists() else \

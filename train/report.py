@@ -12,7 +12,7 @@ import numpy as np
 from flows.named import build_field
 from trailtrack.validation import ParameterError
 from train.classify import classify, policy_map
-from train.policy import load_instance
+from train.policy import load_controller
 
 CONVERGED = 0.8
 """Success over an instance's last 1000 training episodes that counts as converged."""
@@ -35,12 +35,16 @@ def report(run: str | Path, converged: float = CONVERGED) -> dict:
         raise ParameterError(f"{run} holds no instance-NN folders of 'trailtrack train'")
     instances = []
     for folder in folders:
-        config, model = load_instance(folder)
+        config, controller = load_controller(folder)
+        if config.agent != "unicycle":
+            raise ParameterError(f"{folder} trained the {config.agent}: the report classifies "
+                                 "the unicycle's turn-rate policies (a fish run's learning "
+                                 "curve is its progress.csv)")
         progress = _progress(folder)
         recent = float(progress[-1000:, 1].mean()) if progress.size else 0.0
         scale = build_field(config.flow, seed=config.seed, duration=10.0).gradient_scale(
             config.quantity)
-        mapped = policy_map(model, scale)
+        mapped = policy_map(controller, scale)
         label = classify(mapped.tail_response, recent >= converged)
         instances.append({"name": folder.name, "seed": config.seed,
                           "episodes": int(progress.shape[0]), "recent_success": recent,
@@ -96,8 +100,8 @@ def plot(run: str | Path, result: dict, out: str | Path, window: int = 200) -> N
     curves.legend(loc="lower right", fontsize=8)
     for k, entry in enumerate(result["instances"]):
         ax = fig.add_subplot(grid[1 + k // cols, k % cols])
-        _, model = load_instance(run / entry["name"])
-        mapped = policy_map(model, entry["signal_scale"])
+        _, controller = load_controller(run / entry["name"])
+        mapped = policy_map(controller, entry["signal_scale"])
         image = ax.imshow(mapped.action.T, origin="lower", extent=(-1, 1, -1, 1),
                           cmap="RdBu_r", vmin=-1, vmax=1)
         ax.set(title=f"{entry['name']}: {entry['class']}", xlabel="s_tail / max",
