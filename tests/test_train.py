@@ -164,3 +164,18 @@ def test_fish_training_runs_end_to_end_and_render_plays_its_policy(tmp_path):
     assert picture.stat().st_size > 1000
     result = CliRunner().invoke(main, ["train-report", str(run)])
     assert result.exit_code != 0 and "trained the fish" in result.output
+
+
+def test_training_logs_to_tensorboard_when_it_is_installed(tmp_path):
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    config = TrainConfig(episodes=40, checkpoint_episodes=40, n_envs=16, time_limit=10.0)
+    train_instance(config, tmp_path / "instance-00")
+    logs = sorted((tmp_path / "instance-00" / "tensorboard").rglob("events.out.tfevents.*"))
+    assert logs, "no TensorBoard events were written"
+    events = EventAccumulator(str(logs[0].parent))
+    events.Reload()
+    success = events.Scalars("rollout/success_rate")
+    assert success and all(0.0 <= s.value <= 1.0 for s in success)
+    assert "rollout/ep_rew_mean" in events.Tags()["scalars"]

@@ -1,16 +1,20 @@
 """PPO training of trail-following policies (SPEC section 4) with stable-baselines3.
 
 Actor and critic are separate MLPs with hidden layers 64 and 32 (tanh); the observation is the
-two sensor readings ``(s_head, s_tail)`` at ``+-0.25 L``, the action the turn rate scaled to
-``[-1, 1]``; episodes start at a random position, heading and wake phase and earn the progress
-toward the source plus the terminal bonus (:mod:`tasks.trail`). For speed the agents live in the
-batched environment (:class:`train.batched_env.BatchedTrailEnv`), which gives the suite task's
-episodes.
+two sensor readings ``(s_head, s_tail)`` at ``+-0.25 L``, compressed as ``asinh(s / s0)``
+(:mod:`train.observation`), the action the turn rate scaled to ``[-1, 1]``; episodes start at
+a random position, heading and wake phase and earn the progress toward the source plus the
+terminal bonus (:mod:`tasks.trail`). For speed the unicycles live in the batched environment
+(:class:`train.batched_env.BatchedTrailEnv`), which gives the suite task's episodes; the fish
+(``agent="fish"``) trains on the suite's fish task through its Gymnasium adapter, observing its
+joint angles and velocities too and acting on the joint targets.
 
-One instance writes into its own folder: ``config.json`` (every parameter), ``progress.csv``
-(one row per finished episode: episode, return, length, success), ``checkpoint.zip`` with
-``state.json`` every ``checkpoint_episodes`` episodes, and at the end ``model.zip``; every file
-is written atomically, and a killed instance resumes from its last checkpoint.
+One instance writes into its own folder: ``config.json`` (every parameter),
+``observation.json`` (the readings' scale ``s0``), ``progress.csv`` (one row per finished
+episode: episode, return, length, success), ``checkpoint.zip`` with ``state.json`` every
+``checkpoint_episodes`` episodes, at the end ``model.zip``, and TensorBoard logs in
+``tensorboard/`` when tensorboard is installed; every file is written atomically, and a killed
+instance resumes from its last checkpoint.
 """
 
 from __future__ import annotations
@@ -131,8 +135,9 @@ def observation_record(env) -> dict:
     return {"observation": "raw" if scale is None else "asinh", "scale": scale}
 
 
-def new_model(config: TrainConfig, env):
-    """An untrained PPO learner of ``config`` on ``env`` (actor and critic 64 x 32, tanh)."""
+def new_model(config: TrainConfig, env, tensorboard_log: str | None = None):
+    """An untrained PPO learner of ``config`` on ``env`` (actor and critic 64 x 32, tanh),
+    logging to TensorBoard in ``tensorboard_log`` when given."""
     import torch
     from stable_baselines3 import PPO
 
@@ -142,12 +147,20 @@ def new_model(config: TrainConfig, env):
                batch_size=batch, n_epochs=p.n_epochs, gamma=p.gamma,
                gae_lambda=p.gae_lambda, clip_range=p.clip_range, ent_coef=p.ent_coef,
                vf_coef=p.vf_coef, max_grad_norm=p.max_grad_norm, seed=config.seed, verbose=0,
-               device="cpu", policy_kwargs={
+               device="cpu", tensorboard_log=tensorboard_log, policy_kwargs={
                    "net_arch": {"pi": [64, 32], "vf": [64, 32]},
                    "activation_fn": torch.nn.Tanh, "log_std_init": p.log_std_init})
 
 
 COLUMNS = ("episode", "return", "length", "success")
+
+
+def tensorboard_folder(folder: Path) -> str | None:
+    """Where an instance logs for TensorBoard: ``folder/tensorboard`` when tensorboard is
+    installed (``pip install trailtrack[tensorboard]``), nowhere otherwise."""
+    import importlib.util
+
+    return str(folder / "tensorboard") if importlib.util.find_spec("tensorboard") else None
 
 
 def _read_rows(path: Path, keep: int) -> list[list]:
@@ -195,8 +208,9 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
         write_json(observation_path, observation_record(env))
     env.seed(config.seed + 7919 * state["episodes"])  # a resumed run draws fresh starts
     checkpoint = folder / "checkpoint.zip"
-    model = PPO.load(checkpoint, env=env, device="cpu") if checkpoint.exists() else \
-        new_model(config, env)
+    tensorboard = tensorboard_folder(folder)
+    model = PPO.load(checkpoint, env=env, device="cpu", tensorboard_log=tensorboard) \
+        if checkpoint.exists() else new_model(config, env, tensorboard)
 
     def save_checkpoint(done: bool) -> None:
         _write_rows(folder / "progress.csv", rows)
@@ -214,11 +228,12 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
                 if "episode" in info and len(rows) < config.episodes:
                     e = info["episode"]
                     rows.append([len(rows), round(e["r"], 6), e["l"], int(info["success"])])
+                    self.logger.record_mean("rollout/success_rate", float(info["success"]))
                     if len(rows) % config.checkpoint_episodes == 0:
                         save_checkpoint(False)
             return len(rows) < config.episodes
 
-    model.learn(total_timesteps=10**12, callback=Bookkeeping(),
+    model.learn(total_timesteps=10**12, callback=Bookkeeping(), tb_log_name="ppo",
                 reset_num_timesteps=not checkpoint.exists(), progress_bar=False)
     save_checkpoint(True)
     checkpoint.unlink(missing_ok=True)
