@@ -3,7 +3,10 @@ the suite's Gymnasium environment (same task, random actions, same run), and the
 environment steps one PPO instance takes to reach 80 % success on a reduced protocol grid
 (evaluated every ``--every`` steps, deterministic actions).
 
-    python benchmarks/train.py [--flow traveling-wave] [--agents 64] [--trials 1000]
+    python benchmarks/train.py [--flow traveling-wave] [--agents 64] [--trials 1000] [--seed 0]
+
+The issue's figures: ``--flow traveling-wave`` (target: 80 % within 5 minutes) and ``--flow
+foil-re5000-st0.25`` (the training wake).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 def gym_rate(flow_task: str, steps: int) -> float:
     import tasks
 
-    env = tasks.make_gym("unicycle", flow_task, time_limit=50.0)
+    env = tasks.make_gym("unicycle", flow_task, time_limit=100.0)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     start = time.perf_counter()
@@ -75,8 +78,9 @@ def time_to_success(config, trials: int, every: int, target: float, budget: int)
                 return True
             nonlocal evaluation_s
             tick = time.perf_counter()
-            swimmer = Swimmer(PolicyController(model, config.omega, len(sensors)), sensors,
-                              config.speed)
+            controller = PolicyController(model, config.omega, len(sensors),
+                                          getattr(env, "scale", None))
+            swimmer = Swimmer(controller, sensors, config.speed)
             rate = evaluate(field, swimmer, grid, time_limit=config.time_limit,
                             compiled=False, progress=False).success_rate
             evaluation_s += time.perf_counter() - tick
@@ -101,16 +105,18 @@ def main() -> None:
     parser.add_argument("--agents", type=int, default=64)
     parser.add_argument("--trials", type=int, default=1000, help="reduced protocol grid")
     parser.add_argument("--every", type=int, default=50_000, help="steps between checks")
-    parser.add_argument("--budget", type=int, default=3_000_000, help="most steps to train")
+    parser.add_argument("--budget", type=int, default=5_000_000, help="most steps to train")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the PPO instance")
     args = parser.parse_args()
-    config = TrainConfig(flow=args.flow, n_envs=args.agents)
+    config = TrainConfig(flow=args.flow, n_envs=args.agents, seed=args.seed)
     task = args.flow.replace("-", "_") if args.flow != "default" else "wake"
     gym = gym_rate(task, 3000)
     batched = batched_rate(config, 2000)
     print(json.dumps({"gym_steps_per_s": gym, "batched_steps_per_s": batched,
                       "speedup": batched / gym}), flush=True)
     result = time_to_success(config, args.trials, args.every, 0.8, args.budget)
-    print(json.dumps({"flow": args.flow, "agents": args.agents, "gym_steps_per_s": gym,
+    print(json.dumps({"flow": args.flow, "agents": args.agents, "seed": args.seed,
+                      "gym_steps_per_s": gym,
                       "batched_steps_per_s": batched, "speedup": batched / gym,
                       "time_to_80_percent": {k: v for k, v in result.items()
                                              if k != "history"}}, indent=2))

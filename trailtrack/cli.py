@@ -327,7 +327,9 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
               help="Episodes per instance.")
 @click.option("--agents", "n_envs", type=click.IntRange(1), default=None,
               help="Agents stepped together in one instance. [default: 64 unicycles, 8 fish]")
-@click.option("--time-limit", type=float, default=50.0, help="Episode time limit, in T.")
+@click.option("--time-limit", type=float, default=100.0,
+              help="Episode time limit, in T (100 T: in the foil wake at Re 5000, T = 0.8, "
+                   "twice the straight swim from the farthest start).")
 @click.option("--observation", type=click.Choice(["asinh", "raw"]), default="asinh",
               help="What the networks see: the readings compressed as asinh(s / s0), s0 a "
                    "tenth of the median reading over the start region, or the raw readings.")

@@ -62,7 +62,7 @@ class TrainConfig:
     omega: float = 3.0
     speed: float = 0.25
     dt: float = 0.05
-    time_limit: float = 50.0
+    time_limit: float = 100.0
     episodes: int = 30_000
     n_envs: int = 64
     seed: int = 0
