@@ -326,7 +326,7 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
 @click.option("--episodes", type=click.IntRange(1), default=30_000,
               help="Episodes per instance.")
 @click.option("--agents", "n_envs", type=click.IntRange(1), default=None,
-              help="Agents stepped together in one instance. [default: 64 unicycles, 8 fish]")
+              help="Agents stepped together in one instance. [default: 256 unicycles, 8 fish]")
 @click.option("--time-limit", type=float, default=100.0,
               help="Episode time limit, in T (100 T: in the foil wake at Re 5000, T = 0.8, "
                    "twice the straight swim from the farthest start).")
@@ -351,7 +351,7 @@ def train_command(agent, flow, quantity, reading, instances, episodes, n_envs, t
 
     build_field(flow)  # a clear error for an unknown field, before any worker starts
     config = TrainConfig(agent=agent, flow=flow, quantity=quantity, reading=reading,
-                         episodes=episodes, n_envs=n_envs or (8 if agent == "fish" else 64),
+                         episodes=episodes, n_envs=n_envs or (8 if agent == "fish" else 256),
                          time_limit=time_limit, seed=seed,
                          observation=observation,
                          ppo=replace(PPOSettings(), gamma=gamma, learning_rate=learning_rate))
