@@ -137,6 +137,20 @@ def _cross(a0, a1, a2, b0, b1, b2):
 
 
 @nb.njit(cache=True, inline="always")
+def _to_local(m, x, y, z):
+    """``R^T (x, y, z)`` for the row-major rotation ``m`` (9,): world to the frame."""
+    return (m[0] * x + m[3] * y + m[6] * z, m[1] * x + m[4] * y + m[7] * z,
+            m[2] * x + m[5] * y + m[8] * z)
+
+
+@nb.njit(cache=True, inline="always")
+def _to_world(m, x, y, z):
+    """``R (x, y, z)``: the frame to the world."""
+    return (m[0] * x + m[1] * y + m[2] * z, m[3] * x + m[4] * y + m[5] * z,
+            m[6] * x + m[7] * y + m[8] * z)
+
+
+@nb.njit(cache=True, inline="always")
 def _geom_wrench(n, xmat, xpos, cvel, subtree_com, index, coef, water_x, water_y, water_z,
                  rho, mu):
     """The ellipsoid model's torque and force on geom ``n``, in its frame (see LinkForces);
@@ -149,13 +163,9 @@ def _geom_wrench(n, xmat, xpos, cvel, subtree_com, index, coef, water_x, water_y
     vx = cvel[b, 3] + cx - water_x
     vy = cvel[b, 4] + cy - water_y
     vz = cvel[b, 5] + cz - water_z
-    m = xmat[g]  # row-major 3x3: local = R^T world
-    w0 = m[0] * wx + m[3] * wy + m[6] * wz
-    w1 = m[1] * wx + m[4] * wy + m[7] * wz
-    w2 = m[2] * wx + m[5] * wy + m[8] * wz
-    v0 = m[0] * vx + m[3] * vy + m[6] * vz
-    v1 = m[1] * vx + m[4] * vy + m[7] * vz
-    v2 = m[2] * vx + m[5] * vy + m[8] * vz
+    m = xmat[g]
+    w0, w1, w2 = _to_local(m, wx, wy, wz)
+    v0, v1, v2 = _to_local(m, vx, vy, vz)
     c = coef[n]
     s0, s1, s2 = c[0], c[1], c[2]
     interaction, blunt, slender, kutta, magnus = c[3], c[4], c[5], c[6], c[7]
@@ -188,12 +198,8 @@ def _add_to_body(n, xmat, xpos, xipos, index, t0, t1, t2, f0, f1, f2, xfrc):
     """Rotate geom ``n``'s wrench to the world and add it at its body's centre of mass."""
     g, b = index[n, 0], index[n, 1]
     m = xmat[g]
-    wf0 = m[0] * f0 + m[1] * f1 + m[2] * f2
-    wf1 = m[3] * f0 + m[4] * f1 + m[5] * f2
-    wf2 = m[6] * f0 + m[7] * f1 + m[8] * f2
-    wt0 = m[0] * t0 + m[1] * t1 + m[2] * t2
-    wt1 = m[3] * t0 + m[4] * t1 + m[5] * t2
-    wt2 = m[6] * t0 + m[7] * t1 + m[8] * t2
+    wf0, wf1, wf2 = _to_world(m, f0, f1, f2)
+    wt0, wt1, wt2 = _to_world(m, t0, t1, t2)
     a0, a1, a2 = _cross(xpos[g, 0] - xipos[b, 0], xpos[g, 1] - xipos[b, 1],
                         xpos[g, 2] - xipos[b, 2], wf0, wf1, wf2)
     xfrc[b, 0] += wf0
