@@ -181,3 +181,16 @@ def test_training_logs_to_tensorboard_when_it_is_installed(tmp_path):
     success = events.Scalars("rollout/success_rate")
     assert success and all(0.0 <= s.value <= 1.0 for s in success)
     assert "rollout/ep_rew_mean" in events.Tags()["scalars"]
+
+
+@pytest.mark.parametrize(("setting", "message"), [
+    ("foo=1", "KEY one of learning_rate"), ("n_steps=abc", "n_steps takes an integer"),
+    ("n_steps=0", "n_steps must be > 0"), ("gamma=1.5", "gamma must be in [0, 1]")])
+def test_bad_ppo_settings_are_refused_before_training(setting, message, tmp_path):
+    from click.testing import CliRunner
+
+    from trailtrack.cli import main
+
+    result = CliRunner().invoke(main, ["train", "--ppo", setting, "--out", str(tmp_path / "r")])
+    assert result.exit_code != 0 and message in result.output
+    assert not (tmp_path / "r").exists()

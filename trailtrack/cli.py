@@ -43,6 +43,27 @@ def main() -> None:
     """
 
 
+def _ppo_settings(ctx, param, values: tuple[str, ...]) -> dict:
+    """``KEY=VALUE`` pairs naming fields of :class:`train.ppo.PPOSettings`."""
+    from dataclasses import fields
+
+    from train.ppo import PPOSettings
+
+    types = {f.name: f.type for f in fields(PPOSettings)}
+    settings = {}
+    for item in values:
+        key, _, text = item.partition("=")
+        if key not in types or not text:
+            raise click.BadParameter(f"expected KEY=VALUE with KEY one of {', '.join(types)} "
+                                     f"(got {item!r})")
+        try:
+            settings[key] = int(text) if types[key] == "int" else float(text)
+        except ValueError:
+            kind = "an integer" if types[key] == "int" else "a number"
+            raise click.BadParameter(f"{key} takes {kind} (got {text!r})") from None
+    return settings
+
+
 def _trials(ctx, param, value: str) -> int | None:
     if value == "full":
         return None
@@ -333,8 +354,11 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
 @click.option("--observation", type=click.Choice(["asinh", "raw"]), default="asinh",
               help="What the networks see: the readings compressed as asinh(s / s0), s0 a "
                    "tenth of the median reading over the start region, or the raw readings.")
-@click.option("--gamma", type=float, default=0.999, help="PPO discount.")
-@click.option("--learning-rate", type=float, default=3e-4, help="PPO learning rate.")
+@click.option("--ppo", "ppo_settings", multiple=True, callback=_ppo_settings,
+              metavar="KEY=VALUE",
+              help="A PPO hyperparameter (repeat for several): learning_rate, n_steps, "
+                   "batch_size, n_epochs, gamma, gae_lambda, clip_range, ent_coef, vf_coef, "
+                   "max_grad_norm, log_std_init. [defaults: train/ppo.py PPOSettings]")
 @click.option("--seed", type=int, default=0, help="Seed of instance 0 (instance i: seed + i).")
 @click.option("--workers", type=click.IntRange(1), default=None,
               help="Worker processes. [default: one per core]")
@@ -342,7 +366,7 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
               help="Folder of the run: one instance-NN folder per instance.")
 @click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
 def train_command(agent, flow, quantity, reading, instances, episodes, n_envs, time_limit,
-                  observation, gamma, learning_rate, seed, workers, out, progress) -> None:
+                  observation, ppo_settings, seed, workers, out, progress) -> None:
     """Train PPO policies (actor and critic 64 x 32) on the unicycle or the fish task; a killed run
     resumes from its checkpoints, finished instances are kept."""
     from dataclasses import replace
@@ -354,7 +378,7 @@ def train_command(agent, flow, quantity, reading, instances, episodes, n_envs, t
                          episodes=episodes, n_envs=n_envs or (8 if agent == "fish" else 256),
                          time_limit=time_limit, seed=seed,
                          observation=observation,
-                         ppo=replace(PPOSettings(), gamma=gamma, learning_rate=learning_rate))
+                         ppo=replace(PPOSettings(), **ppo_settings))
     states = train_instances(config, instances, out, workers, progress)
     success = [s["recent_success"] for s in states]
     click.echo(f"trained {len(states)} instances into {out}: success over each one's last "

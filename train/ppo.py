@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from trailtrack.records import atomic_path, write_json
-from trailtrack.validation import ParameterError, choice
+from trailtrack.validation import ParameterError, choice, finite, in_range, non_negative, positive
 
 
 @dataclass(frozen=True)
@@ -49,6 +49,16 @@ class PPOSettings:
     vf_coef: float = 0.5
     max_grad_norm: float = 0.5
     log_std_init: float = -0.5
+
+    def __post_init__(self) -> None:
+        for name in ("learning_rate", "n_steps", "batch_size", "n_epochs", "clip_range",
+                     "max_grad_norm"):
+            positive(name, getattr(self, name))
+        for name in ("ent_coef", "vf_coef"):
+            non_negative(name, getattr(self, name))
+        in_range("gamma", self.gamma, 0.0, 1.0)
+        in_range("gae_lambda", self.gae_lambda, 0.0, 1.0)
+        finite("log_std_init", self.log_std_init)
 
 
 @dataclass(frozen=True)
