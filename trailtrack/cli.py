@@ -441,6 +441,67 @@ def survey_command(flow, trials, omega, speed, threshold, relative_threshold, se
     click.echo(markdown_table(record))
 
 
+def _floats(ctx, param, value: str) -> tuple[float, ...]:
+    """A comma-separated list of numbers, or ``start:stop:count`` for an even grid."""
+    try:
+        if ":" in value:
+            start, stop, count = value.split(":")
+            return tuple(float(v) for v in np.linspace(float(start), float(stop), int(count)))
+        return tuple(float(v) for v in value.split(","))
+    except ValueError:
+        raise click.BadParameter(f"expected numbers separated by commas, or start:stop:count "
+                                 f"(got {value!r})") from None
+
+
+@main.command("stability")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Folder for portraits.png, basins.png and stability.json.")
+@click.option("--omega", type=float, default=1.0, help="Turn rate Omega of the portraits.")
+@click.option("--speed", type=float, default=0.25, help="Swimming speed V, in U.")
+@click.option("--strategy", type=click.Choice(["excitatory", "inhibitory"]),
+              default="excitatory", help="Braitenberg rule.")
+@click.option("--offsets", default="-0.25,0,0.25", callback=_floats,
+              help="Sensor offsets l / lambda of the portraits.")
+@click.option("--map-offsets", default="-0.75:0.75:13", callback=_floats,
+              help="Offsets l / lambda of the basin map (list, or start:stop:count).")
+@click.option("--map-omegas", default="0.5,1,2,3,5,10", callback=_floats,
+              help="Turn rates Omega of the basin map.")
+@click.option("--reading", type=click.Choice(["transverse", "longitudinal"]),
+              default="transverse", help="Reading of the basin map.")
+@click.option("--starts", type=click.IntRange(10), default=1000,
+              help="Random starts of the reduced system per map cell.")
+@click.option("--trials", type=click.IntRange(10), default=2000,
+              help="Protocol trials of the evaluator per map cell.")
+@click.option("--seed", type=int, default=0, help="Seed of the starts and trials.")
+@click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
+def stability_command(out, omega, speed, strategy, offsets, map_offsets, map_omegas, reading,
+                      starts, trials, seed, progress) -> None:
+    """Phase portraits of the reduced dynamics in the traveling wave (SPEC section 6), and which
+    equilibrium attracts over (l, Omega), checked against the evaluator; resumes."""
+    from analysis.stability import basin_map, plot_basins, plot_portraits
+    from trailtrack.records import write_json
+
+    sign = 1 if strategy == "excitatory" else -1
+    out.mkdir(parents=True, exist_ok=True)
+    portraits = plot_portraits(out / "portraits.png", offsets, omega=omega, speed=speed,
+                               sign=sign, seed=seed)
+    click.echo(f"wrote {out / 'portraits.png'}")
+    path = out / "stability.json"
+    record = basin_map(np.array(map_offsets), np.array(map_omegas), reading=reading, sign=sign,
+                       speed=speed, starts=starts, trials=trials, seed=seed, path=path,
+                       progress=progress)
+    record["portraits"] = {k: v for k, v in portraits.items() if k != "attractors"}
+    record["portraits"]["attractors"] = {
+        key: {name: names.count(name) for name in sorted(set(names))}
+        for key, names in portraits["attractors"].items()}
+    write_json(path, record)
+    plot_basins(record, out / "basins.png")
+    click.echo(f"wrote {out / 'basins.png'} and {path}")
+    agree = sum((c["upstream"] > 0.5) == (c["evaluator_success"] > 0.5) for c in record["cells"])
+    click.echo(f"the reduced system and the evaluator agree on which way {agree} of "
+               f"{len(record['cells'])} cells go (majority upstream vs majority success)")
+
+
 @main.group()
 def wake() -> None:
     """Vortical wakes: list, generate, inspect, draw and import gridded, time-periodic wakes."""

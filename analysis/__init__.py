@@ -1,0 +1,1 @@
+"""Analysis and design tools: stability of the reduced dynamics, sweeps, robustness, design."""
