@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 
 import click
@@ -441,16 +442,68 @@ def survey_command(flow, trials, omega, speed, threshold, relative_threshold, se
     click.echo(markdown_table(record))
 
 
-def _floats(ctx, param, value: str) -> tuple[float, ...]:
+def _floats(ctx, param, value: str, spacing=np.linspace) -> tuple[float, ...]:
     """A comma-separated list of numbers, or ``start:stop:count`` for an even grid."""
     try:
         if ":" in value:
             start, stop, count = value.split(":")
-            return tuple(float(v) for v in np.linspace(float(start), float(stop), int(count)))
+            if int(count) < 1:
+                raise ValueError
+            return tuple(float(v) for v in spacing(float(start), float(stop), int(count)))
         return tuple(float(v) for v in value.split(","))
     except ValueError:
         raise click.BadParameter(f"expected numbers separated by commas, or start:stop:count "
                                  f"(got {value!r})") from None
+
+
+def _log_floats(ctx, param, value: str) -> tuple[float, ...]:
+    """As :func:`_floats`, ``start:stop:count`` spaced evenly in the logarithm."""
+    return _floats(ctx, param, value, np.geomspace)
+
+
+@main.command("sweep")
+@click.option("--flow", default="default", help="Field: as for 'trailtrack evaluate --flow'.")
+@click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default="speed",
+              help="Sensed quantity.")
+@click.option("--reading", type=click.Choice(READINGS), default="transverse",
+              help="Sensor reading.")
+@click.option("--strategy", type=click.Choice(["excitatory", "inhibitory", "both"]),
+              default="excitatory", help="Braitenberg rule, or both (a heatmap each).")
+@click.option("--offsets", default="-0.75:0.75:16", callback=_floats,
+              help="Sensor offsets l / lambda (list, or start:stop:count).")
+@click.option("--radii", default="0.025:0.5:16", callback=_log_floats,
+              help="Turning radii V / (Omega L) (list, or start:stop:count, log-spaced).")
+@click.option("--trials", default="full", callback=_trials,
+              help="'full' for the 76,500-trial protocol per cell, or a number drawn from it.")
+@click.option("--speed", type=float, default=0.25, help="Swimming speed V, in U.")
+@click.option("--seed", type=int, default=0, help="Seed of the trial subset and the noise.")
+@click.option("--workers", type=click.IntRange(1), default=None,
+              help="Worker processes. [default: one per core]")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Folder for sweep.json (resumed from) and sweep.png.")
+@click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
+def sweep_command(flow, quantity, reading, strategy, offsets, radii, trials, speed, seed,
+                  workers, out, progress) -> None:
+    """Success rate over sensor offset by turning radius (SPEC section 5), a heatmap per rule
+    with the RL training point marked; cells run in parallel and an interrupted sweep
+    resumes."""
+    from analysis.sweep import STRATEGIES, markdown, plot, sweep
+
+    strategies = STRATEGIES if strategy == "both" else (strategy,)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    record = sweep(flow, quantity=quantity, reading=reading, strategies=strategies,
+                   offsets=np.array(offsets), radii=np.array(radii), trials=trials,
+                   speed=speed, seed=seed, workers=workers, path=out / "sweep.json",
+                   progress=progress)
+    plot(record, out / "sweep.png")
+    wall = time.perf_counter() - start
+    steps = sum(c["agent_steps"] for c in record["cells"])
+    for name in strategies:
+        click.echo(f"\n{name} (success %, {record['parameters']['trials']} trials per cell)\n")
+        click.echo(markdown(record, name))
+    click.echo(f"\nwrote {out / 'sweep.json'} and {out / 'sweep.png'}: {len(record['cells'])} "
+               f"cells, {steps:,} agent-steps, this run {wall:.0f} s")
 
 
 @main.command("stability")

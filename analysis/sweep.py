@@ -1,0 +1,176 @@
+"""Success over sensor offset and turning radius: the protocol in every cell of a grid.
+
+A cell is one Braitenberg rule with the sensor ``l = offset x lambda`` ahead of the centre and
+the turn rate ``Omega = V / (radius L)`` (radius: the turning radius ``V / (Omega L)``), run on
+the same protocol trials as every other cell. Cells run in worker processes (one numba thread
+each; each compiles the field's kernels once), and the record is rewritten atomically after each
+finished cell, so an interrupted sweep resumes without recomputing them.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from trailtrack.records import atomic_path, write_json
+from trailtrack.validation import ParameterError, choice
+
+STRATEGIES = ("excitatory", "inhibitory")
+TRAINING_POINT = {"offsets_L": (-0.25, 0.25), "radius": 0.25 / 3.0}
+"""Where the RL instances train (SPEC section 4): sensors at +-0.25 L, V = 0.25, Omega = 3."""
+
+
+def default_offsets(n: int = 16) -> np.ndarray:
+    """``l / lambda`` in [-0.75, 0.75]."""
+    return np.linspace(-0.75, 0.75, n)
+
+
+def default_radii(n: int = 16) -> np.ndarray:
+    """Turning radii ``V / (Omega L)`` in [0.025, 0.5], log-spaced."""
+    return np.geomspace(0.025, 0.5, n)
+
+
+def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
+          strategies: tuple[str, ...] = STRATEGIES, offsets: np.ndarray | None = None,
+          radii: np.ndarray | None = None, trials: int | None = None, speed: float = 0.25,
+          seed: int = 0, workers: int | None = None, path: str | Path | None = None,
+          progress: bool = True) -> dict:
+    """Success rate in every (strategy, offset, radius) cell for the field named ``flow``;
+    ``trials`` draws that many protocol trials (seeded), None runs all 76,500."""
+    from flows.named import build_field
+
+    for strategy in strategies:
+        choice("strategy", strategy, STRATEGIES)
+    offsets = default_offsets() if offsets is None else np.asarray(offsets, dtype=float)
+    radii = default_radii() if radii is None else np.asarray(radii, dtype=float)
+    if not (radii > 0).all() or speed <= 0:
+        raise ParameterError("turning radii and the speed must be positive")
+    field = build_field(flow, seed=seed)
+    field.quantity_id(quantity)
+    parameters = {"flow": flow, "field": field.describe(), "quantity": quantity,
+                  "reading": reading, "strategies": list(strategies),
+                  "offsets_lambda": offsets.tolist(), "radii": radii.tolist(),
+                  "trials": "full" if trials is None else int(trials), "speed": speed,
+                  "seed": seed, "wavelength": field.wavelength}
+    record = {"parameters": json.loads(json.dumps(parameters)), "cells": []}
+    if path is not None and Path(path).exists():
+        previous = json.loads(Path(path).read_text())
+        if previous.get("parameters") == record["parameters"]:
+            record = previous
+    done = {(c["strategy"], c["offset_lambda"], c["radius"]) for c in record["cells"]}
+    todo = [(s, float(o), float(r)) for s in strategies for r in radii for o in offsets
+            if (s, float(o), float(r)) not in done]
+    workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
+    # a worker takes a row of cells at a time: its kernels compile once per process anyway
+    rows = [todo[i:i + len(offsets)] for i in range(0, len(todo), len(offsets))]
+    job = {"flow": flow, "quantity": quantity, "reading": reading, "trials": trials,
+           "speed": speed, "seed": seed, "threads": 1 if workers > 1 else None}
+    with tqdm(total=len(todo), desc="sweep", unit="cell", disable=not progress) as bar:
+        if workers == 1:
+            finished = (_run_cells(job, row) for row in rows)
+        else:
+            pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
+            finished = (f.result() for f in as_completed(
+                [pool.submit(_run_cells, job, row) for row in rows]))
+        try:
+            for cells in finished:
+                record["cells"].extend(cells)
+                _save(record, path)
+                bar.update(len(cells))
+        finally:
+            if workers > 1:
+                pool.shutdown(cancel_futures=True)
+    record["cells"].sort(key=lambda c: (c["strategy"], c["radius"], c["offset_lambda"]))
+    _save(record, path)
+    return record
+
+
+def _save(record: dict, path: str | Path | None) -> None:
+    if path is not None:
+        write_json(path, record)
+
+
+def _run_cells(job: dict, cells: list[tuple[str, float, float]]) -> list[dict]:
+    """Run ``cells`` (strategy, offset in wavelengths, radius) in this process."""
+    import numba
+
+    from flows.named import build_field
+    from swimmer import Sensor, make_swimmer
+    from tasks.evaluation import evaluate
+    from tasks.protocol import protocol_trials
+
+    if job["threads"]:
+        numba.set_num_threads(job["threads"])
+    field = build_field(job["flow"], seed=job["seed"])
+    grid = protocol_trials(field)
+    trials = grid if job["trials"] is None else grid.subset(job["trials"], job["seed"])
+    out = []
+    for strategy, offset, radius in cells:
+        omega = job["speed"] / radius
+        sensor = Sensor(job["quantity"], job["reading"], offset * field.wavelength)
+        swimmer = make_swimmer(strategy, sensor, omega=omega, speed=job["speed"])
+        result = evaluate(field, swimmer, trials, seed=job["seed"], progress=False)
+        out.append({"strategy": strategy, "offset_lambda": offset, "radius": radius,
+                    "omega": omega, "success_rate": result.success_rate,
+                    "agent_steps": int(result.steps.sum()), "wall_time_s": result.wall_time_s})
+    return out
+
+
+def grid_of(record: dict, strategy: str) -> np.ndarray:
+    """Success rates ``(radii, offsets)`` of one strategy (NaN where a cell is missing)."""
+    p = record["parameters"]
+    offsets, radii = np.array(p["offsets_lambda"]), np.array(p["radii"])
+    grid = np.full((radii.size, offsets.size), np.nan)
+    for cell in record["cells"]:
+        if cell["strategy"] == strategy:
+            grid[np.argmin(np.abs(radii - cell["radius"])),
+                 np.argmin(np.abs(offsets - cell["offset_lambda"]))] = cell["success_rate"]
+    return grid
+
+
+def markdown(record: dict, strategy: str) -> str:
+    """One strategy's table: a row per turning radius, a column per offset."""
+    p = record["parameters"]
+    grid = grid_of(record, strategy)
+    head = "| V/(Omega L) \\ l/lambda | " + " | ".join(f"{o:+.2f}" for o in p["offsets_lambda"])
+    lines = [head + " |", "|---" * (len(p["offsets_lambda"]) + 1) + "|"]
+    for radius, row in zip(p["radii"], grid, strict=True):
+        lines.append(f"| {radius:.3f} | " + " | ".join(
+            "" if np.isnan(v) else f"{100 * v:.0f}" for v in row) + " |")
+    return "\n".join(lines)
+
+
+def plot(record: dict, out: str | Path) -> None:
+    """A heatmap of success per strategy over (l / lambda, V / (Omega L)), the RL training
+    point marked (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    p = record["parameters"]
+    offsets, radii = np.array(p["offsets_lambda"]), np.array(p["radii"])
+    strategies = p["strategies"]
+    fig, axes = plt.subplots(1, len(strategies), figsize=(5.2 * len(strategies), 4.2),
+                             squeeze=False, constrained_layout=True)
+    for ax, strategy in zip(axes[0], strategies, strict=True):
+        image = ax.pcolormesh(offsets, radii, grid_of(record, strategy), vmin=0, vmax=1,
+                              cmap="viridis", shading="nearest")
+        ax.set_yscale("log")
+        marks = np.array(TRAINING_POINT["offsets_L"]) / p["wavelength"]
+        ax.plot(marks, [TRAINING_POINT["radius"]] * 2, "w*", ms=10, mec="k",
+                label="RL training: l = +-0.25 L, V = 0.25, Omega = 3")
+        ax.set(xlabel="l / lambda", ylabel="turning radius V / (Omega L)",
+               title=f"{strategy}, {p['quantity']} {p['reading']}")
+        ax.legend(loc="lower left", fontsize=7)
+    fig.colorbar(image, ax=axes[0], label="success rate")
+    fig.suptitle(f"{p['flow']}: {p['trials']} trials per cell")
+    with atomic_path(out, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
