@@ -641,8 +641,14 @@ def _progress(total: float, enabled: bool, desc: str):
         return None
     from tqdm import tqdm
 
-    return tqdm(total=round(total, 2), desc=desc, unit="L/U",
+    return tqdm(total=total, desc=desc, unit="L/U",
                 bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} L/U [{elapsed}<{remaining}]")
+
+
+def _advance(bar, step: float) -> None:
+    """Move ``bar`` on by ``step`` L/U, never past its end (sums of float steps overshoot)."""
+    if bar is not None:
+        bar.update(min(step, bar.total - bar.n))
 
 
 # --------------------------------------------------------------------------------------------
@@ -669,8 +675,8 @@ def _run(lat: _Lattice, *, probe_xy, transient, frames_per_period, periods, prog
         lat.step()
         times[n] = lat.t
         probe[n] = lat.probe_v(pi, pj)
-        if bar is not None and (n + 1) % every == 0:
-            bar.update(every * lat.dt)
+        if (n + 1) % every == 0:
+            _advance(bar, every * lat.dt)
     if not np.isfinite(probe[n_transient - 1]):
         raise FloatingPointError(f"{desc}: the lattice diverged (NaN) during the transient; "
                                  "lower the Reynolds number or refine the grid")
@@ -719,8 +725,7 @@ def _run(lat: _Lattice, *, probe_xy, transient, frames_per_period, periods, prog
                 out[q][k] = frame[q]
         else:
             last = frame
-        if bar is not None:
-            bar.update(frame_dt)
+        _advance(bar, frame_dt)
     if bar is not None:
         bar.close()
     if not np.all(np.isfinite(out["u"])):
