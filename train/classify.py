@@ -2,11 +2,13 @@
 
 A policy's map is its deterministic action (in units of Omega) over a grid of readings, each
 reading normalized by the field's largest gradient of the sensed quantity. Its class comes from
-its response to the tail sensor, as in SPEC section 4: the mean of ``a sgn(s_tail)`` over the
-map is near +1 for the excitatory rule ``a = +Omega sgn(s_tail)`` (turn toward the side where
-the signal grows), near -1 for the inhibitory one; a policy that did not converge (its recent
-training success below a threshold) is ``unconverged`` whatever it does, one with a weak
-response ``neither``.
+its response to the tail sensor, as in SPEC section 4: the sign of the mean of ``a sgn(s_tail)``
+over the map, +1 for the excitatory rule ``a = +Omega sgn(s_tail)`` (turn toward the side where
+the signal grows), -1 for the inhibitory one. Learned policies mix in the head sensor (in the
+foil wake, tail responses of converged policies ran from 0.44 to 0.98 in magnitude, their maps
+plainly one rule or the other with a head-dependent quadrant), so only a response weaker than a
+tenth counts as ``neither``; a policy that did not converge (its recent training success below
+a threshold) is ``unconverged`` whatever it does.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ def policy_map(policy, scale: float, points: int = 41, head_first: bool = True) 
     return PolicyMap(grid, grid, action)
 
 
-def classify(response: float, converged: bool, threshold: float = 0.5) -> str:
+def classify(response: float, converged: bool, threshold: float = 0.1) -> str:
     """The class of a policy from its tail response (see the module notes)."""
     if not converged:
         return "unconverged"
