@@ -18,7 +18,6 @@ evaluator, against which its basins are checked.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,7 +26,7 @@ import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
-from trailtrack.records import atomic_path, write_json
+from trailtrack.records import atomic_path, resumed_record, write_json
 from trailtrack.validation import ParameterError, choice, positive
 
 READINGS = ("transverse", "longitudinal")
@@ -153,11 +152,7 @@ def basin_map(offsets: np.ndarray, omegas: np.ndarray, *, reading: str = "transv
                   "duration": duration, "trials": trials, "seed": seed,
                   "wave": {"amplitude": 1.0, "wavelength": 1.0, "frequency": 1.0},
                   "attractor": "mean cos(theta) over the last tenth beyond +-0.5"}
-    record = {"parameters": parameters, "cells": []}
-    if path is not None and Path(path).exists():
-        previous = json.loads(Path(path).read_text())
-        if previous.get("parameters") == json.loads(json.dumps(parameters)):
-            record = previous
+    record = resumed_record(path, parameters)
     done = {(c["offset"], c["omega"]) for c in record["cells"]}
     wave = TravelingWave()
     grid = protocol_trials(wave).subset(trials, seed=seed)

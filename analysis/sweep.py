@@ -9,7 +9,6 @@ finished cell, so an interrupted sweep resumes without recomputing them.
 
 from __future__ import annotations
 
-import json
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
@@ -18,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from trailtrack.records import atomic_path, write_json
+from trailtrack.records import atomic_path, resumed_record, write_json
 from trailtrack.validation import ParameterError, choice
 
 STRATEGIES = ("excitatory", "inhibitory")
@@ -58,11 +57,7 @@ def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
                   "offsets_lambda": offsets.tolist(), "radii": radii.tolist(),
                   "trials": "full" if trials is None else int(trials), "speed": speed,
                   "seed": seed, "wavelength": field.wavelength}
-    record = {"parameters": json.loads(json.dumps(parameters)), "cells": []}
-    if path is not None and Path(path).exists():
-        previous = json.loads(Path(path).read_text())
-        if previous.get("parameters") == record["parameters"]:
-            record = previous
+    record = resumed_record(path, parameters)
     done = {(c["strategy"], c["offset_lambda"], c["radius"]) for c in record["cells"]}
     todo = [(s, float(o), float(r)) for s in strategies for r in radii for o in offsets
             if (s, float(o), float(r)) not in done]

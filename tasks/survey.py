@@ -4,7 +4,6 @@ and sign, on the same trials; saved cell by cell, so an interrupted survey resum
 from __future__ import annotations
 
 import itertools
-import json
 from pathlib import Path
 
 from tqdm.auto import tqdm
@@ -13,7 +12,7 @@ from flows.base import Field
 from swimmer import Sensor, make_swimmer
 from tasks.evaluation import evaluate
 from tasks.protocol import Trials
-from trailtrack.records import write_json
+from trailtrack.records import resumed_record, write_json
 
 STRATEGIES = ("excitatory", "inhibitory")
 
@@ -44,11 +43,7 @@ def survey(
                   "trial_ids_sum": int(trials.trial_id.sum()), "omega": omega, "speed": speed,
                   "threshold": threshold, "relative_threshold": relative_threshold,
                   "seed": seed}
-    record = {"parameters": parameters, "cells": []}
-    if path is not None and Path(path).exists():
-        previous = json.loads(Path(path).read_text())
-        if previous.get("parameters") == json.loads(json.dumps(parameters)):
-            record = previous
+    record = resumed_record(path, parameters)
     done = {(c["quantity"], c["reading"], c["offset_lambda"], c["strategy"])
             for c in record["cells"]}
     cells = list(itertools.product(field.quantities, readings, offsets, STRATEGIES))

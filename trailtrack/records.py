@@ -37,3 +37,15 @@ def write_json(path: str | Path, data: Any) -> None:
     """Write ``data`` as indented JSON to ``path``, atomically."""
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+
+
+def resumed_record(path: str | Path | None, parameters: dict) -> dict:
+    """The record of a cell-by-cell job: ``{"parameters": ..., "cells": [...]}``, read back
+    from ``path`` when it holds one made with the same ``parameters`` (so its finished cells
+    are not run again), else a new one."""
+    parameters = json.loads(json.dumps(parameters))
+    if path is not None and Path(path).exists():
+        previous = json.loads(Path(path).read_text())
+        if previous.get("parameters") == parameters:
+            return previous
+    return {"parameters": parameters, "cells": []}
