@@ -461,6 +461,52 @@ def _log_floats(ctx, param, value: str) -> tuple[float, ...]:
     return _floats(ctx, param, value, np.geomspace)
 
 
+@main.command("robustness")
+@click.option("--flow", default="default", help="Field: as for 'trailtrack evaluate --flow'.")
+@click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default="speed",
+              help="Sensed quantity of the rules.")
+@click.option("--reading", type=click.Choice(READINGS), default="transverse",
+              help="Sensor reading of the rules.")
+@click.option("--offset", type=float, default=-0.25, help="The rules' sensor offset l.")
+@click.option("--offset-units", type=click.Choice(["L", "lambda"]), default="lambda",
+              help="Units of --offset.")
+@click.option("--omega", type=float, default=3.0, help="The rules' turn rate Omega, in U/L.")
+@click.option("--policy", "policies", multiple=True,
+              type=click.Path(file_okay=False, exists=True, path_type=Path),
+              help="A training instance folder trained in --flow (repeat for several).")
+@click.option("--dts", default="0.05,0.1,0.2,0.3,0.4,0.5", callback=_floats,
+              help="Decision steps, in T.")
+@click.option("--thresholds", default="0,0.0001,0.001,0.01,0.1", callback=_floats,
+              help="Detection thresholds s_min, as fractions of the largest gradient.")
+@click.option("--trials", default="5000", callback=_trials,
+              help="Protocol trials per cell ('full': all 76,500).")
+@click.option("--seed", type=int, default=0, help="Seed of the trial subset.")
+@click.option("--out", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Folder for robustness.json (resumed from) and robustness.png.")
+@click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
+def robustness_command(flow, quantity, reading, offset, offset_units, omega, policies, dts,
+                       thresholds, trials, seed, out, progress) -> None:
+    """Success of both Braitenberg rules and of trained policies against the decision step and
+    the detection threshold, on the same trials; resumes."""
+    from analysis.robustness import curves, plot, robustness
+
+    out.mkdir(parents=True, exist_ok=True)
+    record = robustness(flow, quantity=quantity, reading=reading, offset=offset,
+                        offset_units=offset_units, omega=omega, policies=policies, dts=dts,
+                        thresholds=thresholds, trials=trials, seed=seed,
+                        path=out / "robustness.json", progress=progress)
+    plot(record, out / "robustness.png")
+    p = record["parameters"]
+    click.echo("| subject | " + " | ".join(f"dt {v:g} T" for v in p["dts"]) + " | "
+               + " | ".join(f"s_min {v:g}" for v in p["thresholds"] if v > 0) + " |")
+    click.echo("|---" * (1 + len(p["dts"]) + sum(v > 0 for v in p["thresholds"])) + "|")
+    for subject in p["subjects"]:
+        c = curves(record, subject)
+        values = list(c["dt"][:, 1]) + list(c["threshold"][c["threshold"][:, 0] > 0, 1])
+        click.echo(f"| {subject} | " + " | ".join(f"{100 * v:.1f} %" for v in values) + " |")
+    click.echo(f"wrote {out / 'robustness.json'} and {out / 'robustness.png'}")
+
+
 @main.command("sweep")
 @click.option("--flow", default="default", help="Field: as for 'trailtrack evaluate --flow'.")
 @click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default="speed",

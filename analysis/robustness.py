@@ -1,0 +1,121 @@
+"""Robustness of trail following: success against the decision step and the detection threshold.
+
+Every subject (a Braitenberg rule, or a trained policy) runs on the same protocol trials at each
+decision step ``dt`` (in periods T, at no threshold) and at each threshold ``s_min`` (a fraction
+of the sensed quantity's largest gradient, at the default step), so their curves compare cell
+for cell. The record is rewritten atomically after each cell; an interrupted run resumes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from swimmer import Sensor, Swimmer, make_swimmer
+from tasks.evaluation import DEFAULT_DT
+from trailtrack.records import atomic_path, resumed_record, write_json
+from trailtrack.validation import ParameterError
+
+RULES = ("excitatory", "inhibitory")
+
+
+def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse",
+               offset: float = -0.25, offset_units: str = "lambda", omega: float = 3.0,
+               speed: float = 0.25, policies: tuple[str | Path, ...] = (),
+               dts: tuple[float, ...] = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5),
+               thresholds: tuple[float, ...] = (0.0, 1e-4, 1e-3, 1e-2, 1e-1),
+               trials: int | None = 5000, seed: int = 0, path: str | Path | None = None,
+               progress: bool = True) -> dict:
+    """Success of both rules (one sensor at ``offset``) and of each trained policy in
+    ``policies`` (instance folders, trained in ``flow``) at every ``dt`` and ``s_min``."""
+    from flows.named import build_field
+    from tasks.evaluation import evaluate
+    from tasks.protocol import protocol_trials
+    from train.policy import policy_swimmer
+
+    if any(not 0 < dt <= 1 for dt in dts):
+        raise ParameterError(f"decision steps must lie in (0, 1] periods (got {list(dts)})")
+    if any(t < 0 for t in thresholds):
+        raise ParameterError(f"thresholds must be >= 0 (got {list(thresholds)})")
+    field = build_field(flow, seed=seed)
+    scale = field.gradient_scale(quantity)
+    sensor = Sensor(quantity, reading, offset * (field.wavelength if offset_units == "lambda"
+                                                 else 1.0))
+    subjects: dict[str, Swimmer] = {
+        rule: make_swimmer(rule, sensor, omega=omega, speed=speed) for rule in RULES}
+    for folder in policies:
+        config, swimmer = policy_swimmer(folder)
+        if config.flow != flow:
+            raise ParameterError(f"{folder} was trained in {config.flow}, not {flow}")
+        subjects[f"policy {Path(folder).name}"] = swimmer
+    parameters = {"flow": flow, "field": field.describe(), "quantity": quantity,
+                  "reading": reading, "offset": offset, "offset_units": offset_units,
+                  "omega": omega, "speed": speed, "subjects": list(subjects),
+                  "policies": [str(p) for p in policies], "dts": list(dts),
+                  "thresholds": list(thresholds), "gradient_scale": scale,
+                  "trials": "full" if trials is None else trials, "seed": seed}
+    record = resumed_record(path, parameters)
+    done = {(c["subject"], c["dt"], c["threshold_fraction"]) for c in record["cells"]}
+    grid = protocol_trials(field)
+    chosen = grid if trials is None else grid.subset(trials, seed)
+    cells = [(name, dt, 0.0) for name in subjects for dt in dts] + \
+        [(name, DEFAULT_DT, t) for name in subjects for t in thresholds if t > 0]
+    for name, dt, fraction in tqdm(cells, desc="robustness", unit="cell",
+                                   disable=not progress):
+        if (name, dt, fraction) in done:
+            continue
+        swimmer = subjects[name]
+        swimmer = replace(swimmer, sensors=tuple(replace(s, threshold=fraction * scale)
+                                                 for s in swimmer.sensors))
+        result = evaluate(field, swimmer, chosen, dt=dt, seed=seed, progress=False)
+        record["cells"].append({"subject": name, "dt": dt, "threshold_fraction": fraction,
+                                "threshold": fraction * scale,
+                                "success_rate": result.success_rate})
+        done.add((name, dt, fraction))
+        if path is not None:
+            write_json(path, record)
+    return record
+
+
+def curves(record: dict, subject: str) -> dict[str, np.ndarray]:
+    """One subject's success against ``dt`` (at no threshold) and against ``s_min`` (at the
+    default step, the no-threshold cell first)."""
+    cells = [c for c in record["cells"] if c["subject"] == subject]
+    by_dt = sorted((c["dt"], c["success_rate"]) for c in cells if c["threshold_fraction"] == 0)
+    by_threshold = sorted((c["threshold_fraction"], c["success_rate"]) for c in cells
+                          if c["dt"] == DEFAULT_DT)
+    return {"dt": np.array(by_dt).reshape(-1, 2), "threshold": np.array(by_threshold)
+            .reshape(-1, 2)}
+
+
+def plot(record: dict, out: str | Path) -> None:
+    """Success against the decision step and against the threshold, a line per subject (PNG;
+    the threshold axis is logarithmic, no threshold drawn at its left edge)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    p = record["parameters"]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    positive = [t for t in p["thresholds"] if t > 0]
+    floor = min(positive) / 3 if positive else 1e-4
+    for subject in p["subjects"]:
+        c = curves(record, subject)
+        left.plot(c["dt"][:, 0], 100 * c["dt"][:, 1], "o-", label=subject)
+        right.plot(np.maximum(c["threshold"][:, 0], floor), 100 * c["threshold"][:, 1], "o-",
+                   label=subject)
+    left.set(xlabel="decision step dt (T)", ylabel="success (%)", ylim=(-2, 102),
+             title="against the decision step (no threshold)")
+    right.set(xscale="log", xlabel="s_min / largest gradient (left edge: none)",
+              ylabel="success (%)", ylim=(-2, 102),
+              title=f"against the threshold (dt = {DEFAULT_DT:g} T)")
+    left.legend(fontsize=8)
+    fig.suptitle(f"{p['flow']}: {p['quantity']} {p['reading']}, rules at l = {p['offset']:+g} "
+                 f"{p['offset_units']}, {p['trials']} trials")
+    with atomic_path(out, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
