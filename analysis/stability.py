@@ -110,12 +110,13 @@ def _integrate(z0, theta0, offset, gain, speed, ak, k, phase_speed, longitudinal
             z_out[i, j], theta_out[i, j] = z, theta
 
 
-def attractor(theta: np.ndarray, drift: float = 0.5) -> np.ndarray:
+def attractor(theta: np.ndarray, drift: float = 0.25) -> np.ndarray:
     """Which equilibrium each trajectory settled at, from its headings over its final stretch
     ``theta (n, m)``. The swimmer does not come to rest on an equilibrium: sgn switches its turn
     each half wave it crosses, so it swings about it (by about ``Omega`` times half the time a
-    wave takes to pass, 0.3 rad at Omega = 1, 1.2 rad at 3). So it counts as ``upstream`` where it
-    makes way toward the source at more than ``drift`` of its speed (the mean of cos(theta)),
+    wave takes to pass: 0.3 rad at Omega = 1, 1.2 at 3, 4 at 10, where the mean of cos(theta)
+    of a swimmer settled upstream is only 0.45-0.75). So it counts as ``upstream`` where it makes
+    way toward the source at more than ``drift`` of its speed (the mean of cos(theta)),
     ``downstream`` where it goes the other way as fast, ``neither`` otherwise."""
     mean = np.cos(theta).mean(axis=1)
     return np.where(mean > drift, "upstream", np.where(mean < -drift, "downstream", "neither"))
@@ -151,7 +152,7 @@ def basin_map(offsets: np.ndarray, omegas: np.ndarray, *, reading: str = "transv
                   "reading": reading, "sign": sign, "speed": speed, "starts": starts,
                   "duration": duration, "trials": trials, "seed": seed,
                   "wave": {"amplitude": 1.0, "wavelength": 1.0, "frequency": 1.0},
-                  "attractor": "mean cos(theta) over the last tenth beyond +-0.5"}
+                  "attractor": "mean cos(theta) over the last tenth beyond +-0.25"}
     record = resumed_record(path, parameters)
     done = {(c["offset"], c["omega"]) for c in record["cells"]}
     wave = TravelingWave()
@@ -247,8 +248,10 @@ def plot_basins(record: dict, out: str | Path) -> None:
     titles = {"upstream": "reduced system: starts attracted upstream",
               "evaluator_success": "evaluator: success rate"}
     for ax, (key, grid) in zip(axes, grids.items(), strict=True):
-        image = ax.pcolormesh(offsets, omegas, grid, vmin=0, vmax=1, cmap="viridis",
-                              shading="nearest")
+        # one row per Omega, evenly drawn whatever its spacing
+        image = ax.pcolormesh(offsets, np.arange(omegas.size), grid, vmin=0, vmax=1,
+                              cmap="viridis", shading="nearest")
+        ax.set_yticks(np.arange(omegas.size), [f"{w:g}" for w in omegas])
         ax.set(xlabel="l / lambda", ylabel="Omega (U / L)", title=titles[key])
     fig.colorbar(image, ax=axes, label="fraction")
     with atomic_path(out, suffix=".png") as tmp:
