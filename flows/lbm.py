@@ -705,7 +705,9 @@ def _run(lat: _Lattice, *, probe_xy, transient, frames_per_period, periods, prog
     out = {k: np.empty(shape, dtype=dtype) for k in ("u", "v", "p", "vorticity", "odor")}
     last = None
     sample_times, sample_probe = [], []
-    bar = _progress((nt + 1) * frame_dt, progress, f"{desc} frames")
+    # the bar counts from now: up to a whole cycle may pass before the first frame is due
+    reached = lat.t
+    bar = _progress(t_start + nt * frame_dt - reached, progress, f"{desc} frames")
     for k in range(nt + 1):
         target = t_start + k * frame_dt
         while lat.t + lat.dt <= target + 1e-12 * lat.dt:
@@ -725,7 +727,8 @@ def _run(lat: _Lattice, *, probe_xy, transient, frames_per_period, periods, prog
                 out[q][k] = frame[q]
         else:
             last = frame
-        _advance(bar, frame_dt)
+        _advance(bar, target - reached)
+        reached = target
     if bar is not None:
         bar.close()
     if not np.all(np.isfinite(out["u"])):
