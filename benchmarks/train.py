@@ -109,7 +109,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the PPO instance")
     args = parser.parse_args()
     config = TrainConfig(flow=args.flow, n_envs=args.agents, seed=args.seed)
-    task = args.flow.replace("-", "_") if args.flow != "default" else "wake"
+    from tasks.suite import FLOWS
+
+    task = {flow: name for name, flow in FLOWS.items()}[args.flow]
     gym = gym_rate(task, 3000)
     batched = batched_rate(config, 2000)
     print(json.dumps({"gym_steps_per_s": gym, "batched_steps_per_s": batched,
