@@ -24,6 +24,8 @@ import math
 import numba as nb
 import numpy as np
 
+from trailtrack.validation import choice
+
 _EPS = 1e-15  # MuJoCo's mjMINVAL
 
 
@@ -101,8 +103,7 @@ class FlowForcing:
     """
 
     def __init__(self, forces: LinkForces, field, forcing: str = "disturbance"):
-        if forcing not in FORCINGS:
-            raise ValueError(f"forcing must be one of {', '.join(FORCINGS)} (got {forcing!r})")
+        choice("forcing", forcing, FORCINGS)
         self.forces, self.field, self.forcing = forces, field, forcing
         self.stream = getattr(field, "free_stream", 1.0) if forcing == "disturbance" else 0.0
         self._still = np.zeros((forces.geoms.size, 3))

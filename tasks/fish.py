@@ -23,11 +23,11 @@ from dm_env import specs
 
 from flows.base import Field
 from models import fish_model
-from swimmer.fish import FORCINGS, FlowForcing, LinkForces
+from swimmer.fish import FlowForcing, LinkForces
 from swimmer.sensors import Sensor
 from tasks.evaluation import DEFAULT_TIME_LIMIT
 from tasks.trail import TrailFollowing, step_outcome
-from trailtrack.validation import ParameterError, choice
+from trailtrack.validation import ParameterError
 
 _DIVERGENCE = (mj.mjtWarning.mjWARN_BADQACC, mj.mjtWarning.mjWARN_BADQPOS,
                mj.mjtWarning.mjWARN_BADQVEL)
@@ -57,7 +57,6 @@ class Physics(mujoco.Physics):
     def couple(self, field: Field, forcing: str = "disturbance", density: float = 1.0,
                viscosity: float = 0.0) -> None:
         """Let the water of ``field`` push the links from now on."""
-        choice("forcing", forcing, FORCINGS)
         self._forcing = FlowForcing(LinkForces(self.model.ptr, density, viscosity), field,
                                     forcing)
         self.phase = 0.0

@@ -19,13 +19,13 @@ from tqdm.auto import tqdm
 
 from flows.base import Field
 from models import school_model
-from swimmer.fish import FORCINGS, BraitenbergGait, FlowForcing, LinkForces
+from swimmer.fish import BraitenbergGait, FlowForcing, LinkForces
 from swimmer.sensors import READINGS, Sensor, impair_batch, read_batch
 from tasks.evaluation import LEFT_DOMAIN, SUCCESS, TIMEOUT, Evaluation
 from tasks.fish import check_divergence
 from tasks.protocol import Trials
 from tasks.trail import step_outcome
-from trailtrack.validation import ParameterError, choice
+from trailtrack.validation import ParameterError
 
 
 def evaluate_fish(field: Field, sensor: Sensor, controller: BraitenbergGait, trials: Trials, *,
@@ -36,7 +36,6 @@ def evaluate_fish(field: Field, sensor: Sensor, controller: BraitenbergGait, tri
     periods T, ``control_timestep`` in time units."""
     if batch < 1:
         raise ParameterError(f"batch must be at least 1 (got {batch})")
-    choice("forcing", forcing, FORCINGS)
     field.quantity_id(sensor.quantity)
     n = len(trials)
     outcome = np.full(n, TIMEOUT, np.int8)

@@ -198,3 +198,19 @@ def test_school_evaluation_agrees_with_the_fish_task():
         assert env.task.status == school.outcome[i] == 0, i
         assert n == school.steps[i], i
         np.testing.assert_allclose(env.physics.centre()[1], school.terminal_y[i], atol=0.02)
+
+
+def test_unknown_forcing_is_refused_by_the_task_and_the_school():
+    from swimmer import Sensor
+    from tasks.school import evaluate_fish
+    from trailtrack.validation import ParameterError
+
+    field = UniformFlow()
+    physics = Physics.from_xml_string(fish_model((), field.bounds.as_tuple(), field.source))
+    with pytest.raises(ParameterError, match="unknown forcing 'sideways'"):
+        physics.couple(field, forcing="sideways")
+    starts = Trials(np.array([-3.0]), np.array([0.0]), np.array([0.0]), np.array([0.0]),
+                    np.arange(1))
+    with pytest.raises(ParameterError, match="unknown forcing 'sideways'"):
+        evaluate_fish(TravelingWave(), Sensor(), BraitenbergGait(1), starts, forcing="sideways",
+                      progress=False)
