@@ -10,7 +10,7 @@ import numpy as np
 from swimmer import Sensor, Swimmer
 from trailtrack.validation import ParameterError
 from train.observation import compress, compress_observation
-from train.ppo import TrainConfig
+from train.ppo import TrainConfig, saved_scale
 
 
 class PolicyController:
@@ -77,9 +77,8 @@ def load_instance(folder: str | Path):
 def load_controller(folder: str | Path) -> tuple[TrainConfig, PolicyController]:
     """``(config, controller)`` of a training instance folder: its policy on raw readings."""
     config, model = load_instance(folder)
-    record = Path(folder) / "observation.json"
-    scale = json.loads(record.read_text())["scale"] if record.exists() else None
-    return config, PolicyController(model, config.omega, len(config.offsets), scale)
+    return config, PolicyController(model, config.omega, len(config.offsets),
+                                    saved_scale(folder))
 
 
 def fish_actor(folder: str | Path):
@@ -89,8 +88,7 @@ def fish_actor(folder: str | Path):
     config, model = load_instance(folder)
     if config.agent != "fish":
         raise ParameterError(f"{folder} trained the {config.agent}, not the fish")
-    record = Path(folder) / "observation.json"
-    scale = json.loads(record.read_text())["scale"] if record.exists() else None
+    scale = saved_scale(folder)
 
     def act(observation: np.ndarray) -> np.ndarray:
         seen = compress_observation(np.asarray(observation, np.float32), scale,

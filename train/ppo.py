@@ -148,6 +148,13 @@ def observation_record(env) -> dict:
     return {"observation": "raw" if scale is None else "asinh", "scale": scale}
 
 
+def saved_scale(folder: str | Path) -> float | None:
+    """The readings' scale an instance learned with (``observation.json``); None for raw
+    readings, and for runs from before readings were compressed (they have no such file)."""
+    record = Path(folder) / "observation.json"
+    return json.loads(record.read_text())["scale"] if record.exists() else None
+
+
 def new_model(config: TrainConfig, env, tensorboard_log: str | None = None):
     """An untrained PPO learner of ``config`` on ``env`` (actor and critic 64 x 32, tanh),
     logging to TensorBoard in ``tensorboard_log`` when given."""
@@ -215,7 +222,7 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
     rows = _read_rows(folder / "progress.csv", state["episodes"])
     observation_path = folder / "observation.json"
     if observation_path.exists():  # the scale the network learned with, whatever the field
-        env = make_env(config, json.loads(observation_path.read_text())["scale"])
+        env = make_env(config, saved_scale(folder))
     else:
         env = make_env(config)
         write_json(observation_path, observation_record(env))
