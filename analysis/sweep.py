@@ -9,6 +9,7 @@ finished cell, so an interrupted sweep resumes without recomputing them.
 
 from __future__ import annotations
 
+import functools
 import os
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
@@ -42,15 +43,13 @@ def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
           progress: bool = True) -> dict:
     """Success rate in every (strategy, offset, radius) cell for the field named ``flow``;
     ``trials`` draws that many protocol trials (seeded), None runs all 76,500."""
-    from flows.named import build_field
-
     for strategy in strategies:
         choice("strategy", strategy, STRATEGIES)
     offsets = default_offsets() if offsets is None else np.asarray(offsets, dtype=float)
     radii = default_radii() if radii is None else np.asarray(radii, dtype=float)
     if not (radii > 0).all() or speed <= 0:
         raise ParameterError("turning radii and the speed must be positive")
-    field = build_field(flow, seed=seed)
+    field = _field(flow, seed)
     field.quantity_id(quantity)
     parameters = {"flow": flow, "field": field.describe(), "quantity": quantity,
                   "reading": reading, "strategies": list(strategies),
@@ -91,18 +90,25 @@ def _save(record: dict, path: str | Path | None) -> None:
         write_json(path, record)
 
 
+@functools.cache
+def _field(flow: str, seed: int):
+    """The swept field, built (a wake: read from disk) once per process, not once per row."""
+    from flows.named import build_field
+
+    return build_field(flow, seed=seed)
+
+
 def _run_cells(job: dict, cells: list[tuple[str, float, float]]) -> list[dict]:
     """Run ``cells`` (strategy, offset in wavelengths, radius) in this process."""
     import numba
 
-    from flows.named import build_field
     from swimmer import Sensor, make_swimmer
     from tasks.evaluation import evaluate
     from tasks.protocol import protocol_trials
 
     if job["threads"]:
         numba.set_num_threads(job["threads"])
-    field = build_field(job["flow"], seed=job["seed"])
+    field = _field(job["flow"], job["seed"])
     grid = protocol_trials(field)
     trials = grid if job["trials"] is None else grid.subset(job["trials"], job["seed"])
     out = []
