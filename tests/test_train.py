@@ -166,6 +166,9 @@ def test_fish_training_runs_end_to_end_and_render_plays_its_policy(tmp_path):
     assert picture.stat().st_size > 1000
     result = CliRunner().invoke(main, ["train-report", str(run)])
     assert result.exit_code != 0 and "trained the fish" in result.output
+    result = CliRunner().invoke(main, ["render", "--policy", str(folder), "--out",
+                                       str(tmp_path / "wrong.png"), "--no-progress"])
+    assert result.exit_code != 0 and "--domain fish" in result.output
 
 
 def test_training_logs_to_tensorboard_when_it_is_installed(tmp_path):

@@ -286,13 +286,6 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
         kwargs["reading"] = reading
     learned = None
     if policy is not None:
-        from train.ppo import TrainConfig
-
-        trained = TrainConfig.from_json(json.loads((policy / "config.json").read_text())) \
-            if (policy / "config.json").exists() else None
-        if trained is not None and trained.agent != domain:
-            raise ParameterError(f"{policy} trained the {trained.agent}; use --domain "
-                                 f"{trained.agent}")
         if domain == "fish":
             from train.policy import fish_actor
 

@@ -87,7 +87,8 @@ def fish_actor(folder: str | Path):
     joint targets, the readings compressed as in training."""
     config, model = load_instance(folder)
     if config.agent != "fish":
-        raise ParameterError(f"{folder} trained the {config.agent}, not the fish")
+        raise ParameterError(f"{folder} trained the {config.agent}, not the fish; render it "
+                             f"with --domain {config.agent}")
     scale = saved_scale(folder)
 
     def act(observation: np.ndarray) -> np.ndarray:
@@ -103,7 +104,8 @@ def policy_swimmer(folder: str | Path) -> tuple[TrainConfig, Swimmer]:
     """The swimmer a training instance learned: its sensors, speed and policy."""
     config, controller = load_controller(folder)
     if config.agent != "unicycle":
-        raise ParameterError(f"{folder} trained the {config.agent}; the evaluator's policies "
-                             "drive the unicycle (render the fish's with 'trailtrack render')")
+        raise ParameterError(f"{folder} trained the {config.agent}, not the unicycle that "
+                             "the evaluator drives; render it with 'trailtrack render --domain "
+                             f"{config.agent}'")
     sensors = tuple(Sensor(config.quantity, config.reading, o) for o in config.offsets)
     return config, Swimmer(controller, sensors, config.speed)

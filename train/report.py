@@ -34,6 +34,7 @@ def report(run: str | Path, converged: float = CONVERGED) -> dict:
     if not folders:
         raise ParameterError(f"{run} holds no instance-NN folders of 'trailtrack train'")
     instances = []
+    scales: dict[tuple[str, str], float] = {}  # one per flow and cue: a run's maps share axes
     for folder in folders:
         config, controller = load_controller(folder)
         if config.agent != "unicycle":
@@ -42,8 +43,11 @@ def report(run: str | Path, converged: float = CONVERGED) -> dict:
                                  "curve is its progress.csv)")
         progress = _progress(folder)
         recent = float(progress[-1000:, 1].mean()) if progress.size else 0.0
-        scale = build_field(config.flow, seed=config.seed, duration=10.0).gradient_scale(
-            config.quantity)
+        key = (config.flow, config.quantity)
+        if key not in scales:
+            scales[key] = build_field(config.flow, seed=config.seed,
+                                      duration=10.0).gradient_scale(config.quantity)
+        scale = scales[key]
         mapped = policy_map(controller, scale)
         label = classify(mapped.tail_response, recent >= converged)
         instances.append({"name": folder.name, "seed": config.seed,
