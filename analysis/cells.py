@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import functools
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
 
+import numpy as np
 from tqdm.auto import tqdm
 
 from trailtrack.records import write_json
@@ -81,3 +82,28 @@ def cached_field(flow: str, seed: int, duration: float = 201.0):
     from flows.named import build_field
 
     return build_field(flow, seed=seed, duration=duration)
+
+
+def cell_grid(cells: list[Cell], value: str, rows: tuple[str, Sequence[float]],
+              columns: tuple[str, Sequence[float]], where: dict | None = None) -> np.ndarray:
+    """``value`` of the cells that match ``where`` on a grid: ``grid[i, j]`` is the cell whose
+    ``rows[0]`` is nearest ``rows[1][i]`` and whose ``columns[0]`` is nearest
+    ``columns[1][j]`` (a record's floats may be rounded); NaN where no cell is."""
+    (row_key, row_values), (column_key, column_values) = rows, columns
+    ys, xs = np.asarray(row_values, float), np.asarray(column_values, float)
+    grid = np.full((ys.size, xs.size), np.nan)
+    for cell in cells:
+        if all(cell[k] == v for k, v in (where or {}).items()):
+            grid[np.argmin(np.abs(ys - cell[row_key])),
+                 np.argmin(np.abs(xs - cell[column_key]))] = cell[value]
+    return grid
+
+
+def percent_table(grid: np.ndarray, corner: str, rows: list[str], columns: list[str]) -> str:
+    """A Markdown table of ``grid`` (fractions) in percent, labelled ``rows`` x ``columns``
+    (``corner``: what the rows and columns are), blank where a cell is missing."""
+    lines = [f"| {corner} | " + " | ".join(columns) + " |", "|---" * (len(columns) + 1) + "|"]
+    for label, row in zip(rows, grid, strict=True):
+        lines.append(f"| {label} | " + " | ".join(
+            "" if np.isnan(v) else f"{100 * v:.0f}" for v in row) + " |")
+    return "\n".join(lines)

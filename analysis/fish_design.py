@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.cells import cached_field, run_cells, save, use_threads
+from analysis.cells import cached_field, cell_grid, run_cells, save, use_threads
 from trailtrack.records import atomic_path, resumed_record
 from trailtrack.validation import ParameterError, choice, finite
 
@@ -162,13 +162,9 @@ def grid_of(record: dict, value: str, rows: str, columns: str, at: dict) -> np.n
     """``value`` over the settings ``rows`` x ``columns`` (two of :data:`AXES`), the other two
     settings as in ``at`` (NaN where a cell is missing)."""
     p = record["parameters"]
-    ys, xs = p[_LISTS[rows]], p[_LISTS[columns]]
-    fixed = [a for a in AXES if a not in (rows, columns)]
-    grid = np.full((len(ys), len(xs)), np.nan)
-    for cell in record["cells"]:
-        if all(cell[a] == at[a] for a in fixed):
-            grid[ys.index(cell[rows]), xs.index(cell[columns])] = cell[value]
-    return grid
+    fixed = {a: at[a] for a in AXES if a not in (rows, columns)}
+    return cell_grid(record["cells"], value, (rows, p[_LISTS[rows]]),
+                     (columns, p[_LISTS[columns]]), fixed)
 
 
 def markdown(record: dict) -> str:

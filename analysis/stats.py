@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from trailtrack.records import atomic_path, resumed_record, write_json
+from analysis.cells import save
+from trailtrack.records import atomic_path, resumed_record
 from trailtrack.validation import ParameterError, positive
 
 ANGLE_BINS = 36
@@ -60,24 +61,19 @@ def trajectory_statistics(flow: str, *, quantity: str = "speed", reading: str = 
         result = evaluate(field, swimmer, chosen, time_limit=time_limit, seed=seed,
                           progress=progress)
         record["cells"].append(_outcomes(result))
-        _save(record, path)
+        save(record, path)
     if "directions" not in parts:
         sample = chosen.subset(min(path_trials, len(chosen)), seed)
         shown = evaluate(field, swimmer, sample, time_limit=time_limit, seed=seed,
                          progress=progress, record_paths=True)
         record["cells"].append(_directions(field, quantity, shown, grid_spacing, phases))
-        _save(record, path)
+        save(record, path)
     return record
 
 
 def part(record: dict, name: str) -> dict:
     """The part ``name`` (``outcomes`` or ``directions``) of a statistics record."""
     return next(cell for cell in record["cells"] if cell["part"] == name)
-
-
-def _save(record: dict, path: str | Path | None) -> None:
-    if path is not None:
-        write_json(path, record)
 
 
 def _histogram(values: np.ndarray, bins: int, limits: tuple[float, float] | None = None) -> dict:

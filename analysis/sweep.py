@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.cells import cached_field, run_cells, use_threads
+from analysis.cells import cached_field, cell_grid, percent_table, run_cells, use_threads
 from trailtrack.records import atomic_path, resumed_record
 from trailtrack.validation import ParameterError, choice
 
@@ -91,25 +91,16 @@ def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
 def grid_of(record: dict, strategy: str) -> np.ndarray:
     """Success rates ``(radii, offsets)`` of one strategy (NaN where a cell is missing)."""
     p = record["parameters"]
-    offsets, radii = np.array(p["offsets_lambda"]), np.array(p["radii"])
-    grid = np.full((radii.size, offsets.size), np.nan)
-    for cell in record["cells"]:
-        if cell["strategy"] == strategy:
-            grid[np.argmin(np.abs(radii - cell["radius"])),
-                 np.argmin(np.abs(offsets - cell["offset_lambda"]))] = cell["success_rate"]
-    return grid
+    return cell_grid(record["cells"], "success_rate", ("radius", p["radii"]),
+                     ("offset_lambda", p["offsets_lambda"]), {"strategy": strategy})
 
 
 def markdown(record: dict, strategy: str) -> str:
     """One strategy's table: a row per turning radius, a column per offset."""
     p = record["parameters"]
-    grid = grid_of(record, strategy)
-    head = "| V/(Omega L) \\ l/lambda | " + " | ".join(f"{o:+.2f}" for o in p["offsets_lambda"])
-    lines = [head + " |", "|---" * (len(p["offsets_lambda"]) + 1) + "|"]
-    for radius, row in zip(p["radii"], grid, strict=True):
-        lines.append(f"| {radius:.3f} | " + " | ".join(
-            "" if np.isnan(v) else f"{100 * v:.0f}" for v in row) + " |")
-    return "\n".join(lines)
+    return percent_table(grid_of(record, strategy), "V/(Omega L) \\ l/lambda",
+                         [f"{r:.3f}" for r in p["radii"]],
+                         [f"{o:+.2f}" for o in p["offsets_lambda"]])
 
 
 def plot(record: dict, out: str | Path) -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.cells import cached_field, run_cells, use_threads
+from analysis.cells import cached_field, cell_grid, percent_table, run_cells, use_threads
 from trailtrack.records import atomic_path, resumed_record
 from trailtrack.validation import ParameterError, choice
 
@@ -100,23 +100,15 @@ def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
 def grid_of(record: dict, strategy: str) -> np.ndarray:
     """Success rates ``(omegas, taus)`` of one strategy (NaN where a cell is missing)."""
     p = record["parameters"]
-    taus, omegas = list(p["taus"]), list(p["omegas"])
-    grid = np.full((len(omegas), len(taus)), np.nan)
-    for cell in record["cells"]:
-        if cell["strategy"] == strategy:
-            grid[omegas.index(cell["omega"]), taus.index(cell["tau"])] = cell["success_rate"]
-    return grid
+    return cell_grid(record["cells"], "success_rate", ("omega", p["omegas"]),
+                     ("tau", p["taus"]), {"strategy": strategy})
 
 
 def markdown(record: dict, strategy: str) -> str:
     """One strategy's table: a row per turn rate, a column per tau."""
     p = record["parameters"]
-    lines = ["| Omega \\ tau (T) | " + " | ".join(f"{t:g}" for t in p["taus"]) + " |",
-             "|---" * (len(p["taus"]) + 1) + "|"]
-    for omega, row in zip(p["omegas"], grid_of(record, strategy), strict=True):
-        lines.append(f"| {omega:g} | " + " | ".join(
-            "" if np.isnan(v) else f"{100 * v:.0f}" for v in row) + " |")
-    return "\n".join(lines)
+    return percent_table(grid_of(record, strategy), "Omega \\ tau (T)",
+                         [f"{o:g}" for o in p["omegas"]], [f"{t:g}" for t in p["taus"]])
 
 
 def plot(record: dict, out: str | Path) -> None:
