@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any, Generic, NamedTuple, TypeVar
 
 import numba as nb
 import numpy as np
@@ -89,24 +89,30 @@ def no_flow(params, data, x, y, t):
     return np.nan, np.nan, np.nan
 
 
-class Field(ABC):
-    """A signal field: values and spatial gradients of its quantities, sampled in batches.
+KernelT = TypeVar("KernelT")
+BoundsT = TypeVar("BoundsT")
 
-    Subclasses set ``quantities`` (which of :data:`QUANTITIES` they carry) and ``has_flow``, pass
-    their compiled kernel, source and domain to ``__init__`` (the domain defaults to the reference
-    CFD box around the source), and give their wavelength, period and parameters.
-    """
+
+class SignalField(ABC, Generic[KernelT, BoundsT]):
+    """What the plane fields and the 3D volumes share: a compiled kernel, a source (the
+    swimmers' goal) in a bounded domain, a wavelength and a period, and the parameters that
+    define them. Subclasses set ``quantities`` and give ``_domain_around``, the domain when
+    none is passed (the reference CFD box around the source)."""
 
     name: str = "field"
     quantities: tuple[str, ...] = ()
-    has_flow: bool = False
 
-    def __init__(
-        self, kernel: FieldKernel, source: tuple[float, float], bounds: Bounds | None
-    ) -> None:
+    def __init__(self, kernel: KernelT, source: tuple[float, ...],
+                 bounds: BoundsT | None) -> None:
         self._kernel = kernel
-        self._source = (finite("source x", source[0]), finite("source y", source[1]))
-        self._bounds = bounds or default_bounds(self._source)
+        self._source = tuple(finite(f"source {axis}", value)
+                             for axis, value in zip("xyz", source, strict=False))
+        self._bounds = bounds or self._domain_around(self._source)
+
+    @staticmethod
+    @abstractmethod
+    def _domain_around(source: tuple[float, ...]) -> BoundsT:
+        """The domain around ``source`` when none is given."""
 
     @property
     @abstractmethod
@@ -119,30 +125,19 @@ class Field(ABC):
         """Characteristic period ``T`` (time units of L/U)."""
 
     @property
-    def repeat_time(self) -> float | None:
-        """Time after which the field repeats exactly: 0 for a steady field, None (the
-        default) for one that never repeats. Lets pictures reuse what they computed."""
-        return None
-
-    @property
-    def source(self) -> tuple[float, float]:
-        """Position of the source's trailing edge, the swimmers' goal."""
+    def source(self) -> tuple[float, ...]:
+        """Position of the source, the swimmers' goal (a trailing edge for the wakes)."""
         return self._source
 
     @property
-    def bounds(self) -> Bounds:
+    def bounds(self) -> BoundsT:
         """The flow domain; a swimmer that leaves it has failed."""
         return self._bounds
 
     @property
-    def kernel(self) -> FieldKernel:
+    def kernel(self) -> KernelT:
         """The compiled form used by every sampler."""
         return self._kernel
-
-    @property
-    def time_span(self) -> tuple[float, float] | None:
-        """Times over which the field is defined, or None when it is defined for all times."""
-        return None
 
     @abstractmethod
     def parameters(self) -> dict[str, Any]:
@@ -160,6 +155,46 @@ class Field(ABC):
             "bounds": list(self.bounds.as_tuple()),
         }
 
+    def quantity_id(self, quantity: str) -> int:
+        """The integer code of ``quantity``, with a clear error if this field lacks it."""
+        if quantity not in QUANTITY_ID:
+            raise ParameterError(
+                f"unknown quantity {quantity!r}; choose one of: {', '.join(QUANTITIES)}"
+            )
+        if quantity not in self.quantities:
+            raise MissingQuantityError(
+                f"{type(self).__name__} has no {quantity!r} signal; it provides: "
+                f"{', '.join(self.quantities)}"
+            )
+        return QUANTITY_ID[quantity]
+
+
+class Field(SignalField[FieldKernel, Bounds]):
+    """A signal field in the plane: values and spatial gradients of its quantities, sampled in
+    batches.
+
+    Subclasses set ``quantities`` (which of :data:`QUANTITIES` they carry) and ``has_flow``, pass
+    their compiled kernel, source and domain to ``__init__`` (the domain defaults to the reference
+    CFD box around the source), and give their wavelength, period and parameters.
+    """
+
+    has_flow: bool = False
+
+    @staticmethod
+    def _domain_around(source: tuple[float, ...]) -> Bounds:
+        return default_bounds(source)
+
+    @property
+    def repeat_time(self) -> float | None:
+        """Time after which the field repeats exactly: 0 for a steady field, None (the
+        default) for one that never repeats. Lets pictures reuse what they computed."""
+        return None
+
+    @property
+    def time_span(self) -> tuple[float, float] | None:
+        """Times over which the field is defined, or None when it is defined for all times."""
+        return None
+
     def gradient_scale(self, quantity: str, n: int = 40_000, phases: int = 8) -> float:
         """The largest gradient magnitude of ``quantity`` over the domain: the maximum over a
         regular grid of about ``n`` points at ``phases`` times in one period. A scale for
@@ -173,19 +208,6 @@ class Field(ABC):
         return float(max(np.hypot(*self.sample(quantity, points, start + k * self.period
                                                / phases).gradient.T).max()
                          for k in range(phases)))
-
-    def quantity_id(self, quantity: str) -> int:
-        """The integer code of ``quantity``, with a clear error if this field lacks it."""
-        if quantity not in QUANTITY_ID:
-            raise ParameterError(
-                f"unknown quantity {quantity!r}; choose one of: {', '.join(QUANTITIES)}"
-            )
-        if quantity not in self.quantities:
-            raise MissingQuantityError(
-                f"{type(self).__name__} has no {quantity!r} signal; it provides: "
-                f"{', '.join(self.quantities)}"
-            )
-        return QUANTITY_ID[quantity]
 
     def sample(self, quantity: str, points: np.ndarray, t: float | np.ndarray) -> Sample:
         """Value and spatial gradient of ``quantity`` at ``points`` (N x 2) and time(s) ``t``."""

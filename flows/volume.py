@@ -1,9 +1,10 @@
 """Three-dimensional signal fields for the 3D agent (SPEC section 3): an interface, the traveling
 wave in a box, and a gridded, time-periodic volume with its file format.
 
-A volume field mirrors :class:`flows.base.Field` one dimension up: it is backed by a compiled
-scalar function ``sample(params, data, x, y, z, t, q) -> (g, dg/dx, dg/dy, dg/dz)`` that the
-Python method :meth:`VolumeField.sample` and the 3D evaluator (:mod:`tasks.evaluation3d`) both
+A volume field is the 3D sibling of :class:`flows.base.Field` (both are
+:class:`flows.base.SignalField`): it is backed by a compiled scalar function
+``sample(params, data, x, y, z, t, q) -> (g, dg/dx, dg/dy, dg/dz)`` that the Python method
+:meth:`VolumeField.sample` and the 3D evaluator (:mod:`tasks.evaluation3d`) both
 call, so they cannot disagree about the physics.
 
 Volume file format (version 1): a compressed numpy ``.npz`` archive, like the 2D wake files
@@ -40,7 +41,6 @@ import functools
 import json
 import math
 import zipfile
-from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -48,7 +48,7 @@ from typing import Any, NamedTuple
 import numba as nb
 import numpy as np
 
-from flows.base import EMPTY_DATA, PARALLEL_POINTS, QUANTITIES, Field
+from flows.base import EMPTY_DATA, PARALLEL_POINTS, QUANTITIES, SignalField
 from flows.gridded import GriddedWake, check_frames, locate_axis, locate_time
 from trailtrack.records import atomic_path
 from trailtrack.validation import ParameterError, finite, finite_array, positive
@@ -119,7 +119,7 @@ class VolumeKernel(NamedTuple):
     data: tuple
 
 
-class VolumeField(ABC):
+class VolumeField(SignalField[VolumeKernel, VolumeBounds]):
     """A 3D signal field: values and spatial gradients of its quantities, sampled in batches.
 
     Subclasses set ``quantities``, pass their compiled kernel, source ``(x, y, z)`` and domain
@@ -128,57 +128,10 @@ class VolumeField(ABC):
     """
 
     name: str = "volume"
-    quantities: tuple[str, ...] = ()
 
-    def __init__(self, kernel: VolumeKernel, source: tuple[float, float, float],
-                 bounds: VolumeBounds | None) -> None:
-        self._kernel = kernel
-        self._source = tuple(finite(f"source {axis}", value)
-                             for axis, value in zip("xyz", source, strict=True))
-        self._bounds = bounds or default_bounds_3d(self._source)
-
-    @property
-    @abstractmethod
-    def wavelength(self) -> float:
-        """Characteristic wavelength ``lambda`` of the signal (length units of L)."""
-
-    @property
-    @abstractmethod
-    def period(self) -> float:
-        """Characteristic period ``T`` (time units of L/U)."""
-
-    @property
-    def source(self) -> tuple[float, float, float]:
-        """Position of the source, the agents' goal."""
-        return self._source
-
-    @property
-    def bounds(self) -> VolumeBounds:
-        """The domain; an agent that leaves it has failed."""
-        return self._bounds
-
-    @property
-    def kernel(self) -> VolumeKernel:
-        """The compiled form used by every sampler."""
-        return self._kernel
-
-    @abstractmethod
-    def parameters(self) -> dict[str, Any]:
-        """Every parameter that defines the field, for the records of results."""
-
-    def describe(self) -> dict[str, Any]:
-        """Name, parameters and geometry, JSON-ready."""
-        return {
-            "name": self.name,
-            "parameters": self.parameters(),
-            "quantities": list(self.quantities),
-            "wavelength": self.wavelength,
-            "period": self.period,
-            "source": list(self.source),
-            "bounds": list(self.bounds.as_tuple()),
-        }
-
-    quantity_id = Field.quantity_id  # the same check and message as the 2D fields
+    @staticmethod
+    def _domain_around(source: tuple[float, ...]) -> VolumeBounds:
+        return default_bounds_3d(source)
 
     def sample(self, quantity: str, points: np.ndarray, t: float | np.ndarray) -> VolumeSample:
         """Value and spatial gradient of ``quantity`` at ``points`` (N x 3) and time(s) ``t``."""
