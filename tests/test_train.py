@@ -70,6 +70,69 @@ def test_classification_of_hand_made_rules():
     assert classify(excitatory.tail_response, converged=False) == "unconverged"
 
 
+def _hand_made_instance(folder, sign: float, success: np.ndarray):
+    """A training instance whose PPO actor is the saturated rule a = sign * sgn(s_tail) and
+    whose learning curve has the given successes."""
+    import torch
+
+    from trailtrack.records import write_json
+    from train.ppo import make_env, new_model, observation_record
+
+    config = TrainConfig(episodes=success.size, n_envs=4, time_limit=10.0)
+    env = make_env(config)
+    model = new_model(config, env)
+    first, second = (m for m in model.policy.mlp_extractor.policy_net
+                     if isinstance(m, torch.nn.Linear))
+    with torch.no_grad():
+        for layer in (first, second, model.policy.action_net):
+            layer.weight.zero_()
+            layer.bias.zero_()
+        first.weight[0, 1] = 20.0  # the tail reading: the observation is (s_head, s_tail)
+        second.weight[0, 0] = 20.0
+        model.policy.action_net.weight[0, 0] = sign
+    folder.mkdir(parents=True)
+    model.save(folder / "model.zip")
+    write_json(folder / "config.json", config.to_json())
+    write_json(folder / "observation.json", observation_record(env))
+    with (folder / "progress.csv").open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["episode", "return", "length", "success"])
+        writer.writerows([i, 1.0, 100, int(s)] for i, s in enumerate(success))
+
+
+def test_the_report_counts_converged_instances_and_their_rules(tmp_path):
+    from click.testing import CliRunner
+
+    from trailtrack.cli import main
+
+    rng = np.random.default_rng(0)
+    learned = rng.random(3000) < np.linspace(0.3, 0.95, 3000)  # ends at ~93 % success
+    lost = np.concatenate([rng.random(1500) < 0.95, rng.random(1500) < 0.5])  # learned, lost
+    _hand_made_instance(tmp_path / "run" / "instance-00", +1.0, learned)
+    _hand_made_instance(tmp_path / "run" / "instance-01", -1.0, learned)
+    _hand_made_instance(tmp_path / "run" / "instance-02", +1.0, lost)
+    out = tmp_path / "report.json"
+    result = CliRunner().invoke(main, ["train-report", str(tmp_path / "run"), "--json", str(out)])
+    assert result.exit_code == 0, result.output
+    report = json.loads(out.read_text())
+    assert report["convergence_fraction"] == pytest.approx(2 / 3)
+    assert report["excitatory_fraction"] == report["inhibitory_fraction"] == 0.5
+    ex, inh, collapsed = report["instances"]
+    assert (ex["class"], inh["class"], collapsed["class"]) == (
+        "excitatory", "inhibitory", "unconverged")
+    assert ex["tail_response"] > 0.9 and inh["tail_response"] < -0.9  # the rules' maps
+    assert collapsed["recent_success"] == pytest.approx(lost[-1000:].mean())
+    assert collapsed["peak_success"] > 0.9 > collapsed["recent_success"]
+    assert "| speed | traveling-wave | 3 | 67% | 50% | 50% |" in report["table"]
+    assert (tmp_path / "run" / "report.png").stat().st_size > 10_000
+    # with nothing converged the rules' fractions are undefined, not zero
+    result = CliRunner().invoke(main, ["train-report", str(tmp_path / "run"), "--converged",
+                                       "0.99", "--json", str(out)])
+    report = json.loads(out.read_text())
+    assert report["convergence_fraction"] == 0 and report["excitatory_fraction"] is None
+    assert "| 0% | - | - |" in report["table"]
+
+
 def test_a_saved_policy_reloads_to_the_same_actions_and_evaluates(tmp_path):
     from click.testing import CliRunner
     from stable_baselines3 import PPO

@@ -27,6 +27,16 @@ def _progress(folder: Path) -> np.ndarray:
     return np.array([[float(r["return"]), float(r["success"])] for r in rows]).reshape(-1, 2)
 
 
+def _recent_and_peak(success: np.ndarray, window: int = 1000) -> tuple[float, float]:
+    """Success over the last ``window`` episodes, and the best over any ``window`` in a row
+    (a policy can learn and then lose a rule: PPO's progress is not monotone)."""
+    if success.size == 0:
+        return 0.0, 0.0
+    window = min(window, success.size)
+    moving = np.convolve(success, np.ones(window) / window, mode="valid")
+    return float(success[-window:].mean()), float(moving.max())
+
+
 def report(run: str | Path, converged: float = CONVERGED) -> dict:
     """Classify every instance of ``run`` (a folder of ``instance-NN`` folders)."""
     run = Path(run)
@@ -42,7 +52,7 @@ def report(run: str | Path, converged: float = CONVERGED) -> dict:
                                  "the unicycle's turn-rate policies (a fish run's learning "
                                  "curve is its progress.csv)")
         progress = _progress(folder)
-        recent = float(progress[-1000:, 1].mean()) if progress.size else 0.0
+        recent, peak = _recent_and_peak(progress[:, 1])
         key = (config.flow, config.quantity)
         if key not in scales:
             scales[key] = build_field(config.flow, seed=config.seed,
@@ -52,30 +62,38 @@ def report(run: str | Path, converged: float = CONVERGED) -> dict:
         label = classify(mapped.tail_response, recent >= converged)
         instances.append({"name": folder.name, "seed": config.seed,
                           "episodes": int(progress.shape[0]), "recent_success": recent,
+                          "peak_success": peak,
                           "tail_response": mapped.tail_response, "class": label,
                           "quantity": config.quantity, "flow": config.flow,
                           "signal_scale": scale})
-    n = len(instances)
     done = [i for i in instances if i["class"] != "unconverged"]
+
+    def among_converged(label: str) -> float | None:  # None: no instance converged
+        return sum(i["class"] == label for i in done) / len(done) if done else None
+
     return {
         "run": str(run),
         "converged_threshold": converged,
-        "convergence_fraction": len(done) / n,
-        "excitatory_fraction": sum(i["class"] == "excitatory" for i in done) / max(len(done), 1),
-        "inhibitory_fraction": sum(i["class"] == "inhibitory" for i in done) / max(len(done), 1),
+        "convergence_fraction": len(done) / len(instances),
+        "excitatory_fraction": among_converged("excitatory"),
+        "inhibitory_fraction": among_converged("inhibitory"),
         "instances": instances,
     }
 
 
 def markdown(reports: list[dict]) -> str:
     """One row per run (per sensory cue): instances, convergence and class fractions."""
-    lines = ["| cue | flow | instances | converged | excitatory | inhibitory |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| cue | flow | instances | converged | excitatory | inhibitory | "
+             "recent success, min / median / max |", "|---" * 7 + "|"]
     for r in reports:
         first = r["instances"][0]
+        recent = np.array([i["recent_success"] for i in r["instances"]])
+        ex, inh = ("-" if f is None else f"{f:.0%}"
+                   for f in (r["excitatory_fraction"], r["inhibitory_fraction"]))
         lines.append(f"| {first['quantity']} | {first['flow']} | {len(r['instances'])} | "
-                     f"{r['convergence_fraction']:.0%} | {r['excitatory_fraction']:.0%} | "
-                     f"{r['inhibitory_fraction']:.0%} |")
+                     f"{r['convergence_fraction']:.0%} | {ex} | {inh} | "
+                     f"{100 * recent.min():.0f} / "
+                     f"{100 * np.median(recent):.0f} / {100 * recent.max():.0f} % |")
     return "\n".join(lines)
 
 
