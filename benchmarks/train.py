@@ -51,7 +51,6 @@ def batched_rate(config, steps: int) -> float:
 
 
 def time_to_success(config, trials: int, every: int, target: float, budget: int) -> dict:
-    import torch
     from stable_baselines3.common.callbacks import BaseCallback
 
     from flows.named import build_field
@@ -60,9 +59,9 @@ def time_to_success(config, trials: int, every: int, target: float, budget: int)
     from tasks.protocol import protocol_trials
     from tasks.suite import make_sensors
     from train.policy import PolicyController
-    from train.ppo import make_env, new_model
+    from train.ppo import make_env, new_model, use_one_core
 
-    torch.set_num_threads(1)
+    use_one_core()  # as a training instance runs
     field = build_field(config.flow)
     sensors = make_sensors(field, config.quantity, config.reading, config.offsets)
     grid = protocol_trials(field).subset(trials, seed=0)

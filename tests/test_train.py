@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import multiprocessing
+import os
 import time
 
 import numpy as np
@@ -43,6 +44,23 @@ def test_a_killed_instance_resumes_without_losing_or_repeating_episodes(tmp_path
     # a finished instance is not trained again
     again = train_instance(TINY, folder)
     assert again == final
+
+
+def test_an_instance_keeps_torch_on_one_core_after_numba_runs_in_parallel():
+    """Side by side instances must not each take every core (their OpenMP threads spin)."""
+    import subprocess
+    import sys
+
+    script = ("import torch\n"
+              "from train.ppo import TrainConfig, make_env, use_one_core\n"
+              "use_one_core()\n"
+              "torch.tanh(torch.ones(100_000))  # torch's threads in use, as PPO's would be\n"
+              "make_env(TrainConfig(n_envs=4))  # samples 20,000 points: a parallel region\n"
+              "print(torch.get_num_threads())\n")
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                            timeout=300, env={**os.environ, "NUMBA_NUM_THREADS": "2"})
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split()[-1] == "1"
 
 
 class _Rule:

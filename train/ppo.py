@@ -198,14 +198,26 @@ def _write_rows(path: Path, rows: list[list]) -> None:
         writer.writerows(rows)
 
 
+def use_one_core() -> None:
+    """Run this process's numba and torch on one thread each. numba first: its OpenMP pool
+    can be torch's, and its first parallel region (the readings' scale samples 20,000 points)
+    would give torch every core again; two instances, each with every core, spin in OpenMP
+    barriers (measured in the foil wake, two instances on two cores: 5,000-8,000 steps/s per
+    instance so, 110,000 on one thread each)."""
+    import numba
+    import torch
+
+    numba.set_num_threads(1)
+    torch.set_num_threads(1)
+
+
 def train_instance(config: TrainConfig, folder: str | Path, progress: bool = False) -> dict:
     """Train (or resume, or skip if finished) one instance into ``folder``; returns its
     state: episodes, timesteps, done, and the success rate of its last 1000 episodes."""
-    import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
-    torch.set_num_threads(1)  # instances run side by side, one core each
+    use_one_core()  # instances run side by side
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     config_path, state_path = folder / "config.json", folder / "state.json"
