@@ -134,6 +134,7 @@ def test_the_report_counts_converged_instances_and_their_rules(tmp_path):
     assert result.exit_code == 0, result.output
     report = json.loads(out.read_text())
     assert report["convergence_fraction"] == pytest.approx(2 / 3)
+    assert report["ever_converged_fraction"] == 1.0  # instance-02 converged, then lost it
     assert report["excitatory_fraction"] == report["inhibitory_fraction"] == 0.5
     ex, inh, collapsed = report["instances"]
     assert (ex["class"], inh["class"], collapsed["class"]) == (

@@ -75,6 +75,8 @@ def report(run: str | Path, converged: float = CONVERGED) -> dict:
         "run": str(run),
         "converged_threshold": converged,
         "convergence_fraction": len(done) / len(instances),
+        "ever_converged_fraction": sum(i["peak_success"] >= converged for i in instances)
+        / len(instances),
         "excitatory_fraction": among_converged("excitatory"),
         "inhibitory_fraction": among_converged("inhibitory"),
         "instances": instances,
@@ -84,7 +86,7 @@ def report(run: str | Path, converged: float = CONVERGED) -> dict:
 def markdown(reports: list[dict]) -> str:
     """One row per run (per sensory cue): instances, convergence and class fractions."""
     lines = ["| cue | flow | instances | converged | excitatory | inhibitory | "
-             "recent success, min / median / max |", "|---" * 7 + "|"]
+             "recent success, min / median / max | ever converged |", "|---" * 8 + "|"]
     for r in reports:
         first = r["instances"][0]
         recent = np.array([i["recent_success"] for i in r["instances"]])
@@ -93,7 +95,8 @@ def markdown(reports: list[dict]) -> str:
         lines.append(f"| {first['quantity']} | {first['flow']} | {len(r['instances'])} | "
                      f"{r['convergence_fraction']:.0%} | {ex} | {inh} | "
                      f"{100 * recent.min():.0f} / "
-                     f"{100 * np.median(recent):.0f} / {100 * recent.max():.0f} % |")
+                     f"{100 * np.median(recent):.0f} / {100 * recent.max():.0f} % | "
+                     f"{r['ever_converged_fraction']:.0%} |")
     return "\n".join(lines)
 
 
