@@ -50,7 +50,9 @@ def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse
         config, swimmer = policy_swimmer(folder)
         if config.flow != flow:
             raise ParameterError(f"{folder} was trained in {config.flow}, not {flow}")
-        subjects[f"policy {Path(folder).name}"] = swimmer
+        name = Path(folder).name if Path(folder).is_dir() else \
+            f"{Path(folder).parent.name}/{Path(folder).name}"
+        subjects[f"policy {name}"] = swimmer
     parameters = {"flow": flow, "field": field.describe(), "quantity": quantity,
                   "reading": reading, "offset": offset, "offset_units": offset_units,
                   "omega": omega, "speed": speed, "subjects": list(subjects),

@@ -6,6 +6,7 @@ import csv
 import json
 import multiprocessing
 import os
+import shutil
 import time
 
 import numpy as np
@@ -41,6 +42,12 @@ def test_a_killed_instance_resumes_without_losing_or_repeating_episodes(tmp_path
     assert episodes == list(range(60))  # nothing lost, nothing twice
     assert (folder / "model.zip").exists() and not (folder / "checkpoint.zip").exists()
     assert TrainConfig.from_json(json.loads((folder / "config.json").read_text())) == TINY
+    # best.zip: the checkpoint with the highest success over its last (up to) 1000 episodes
+    success = np.array([int(r["success"]) for r in _rows(folder)])
+    recents = {k: success[max(0, k - 1000):k].mean() for k in (20, 40, 60)}
+    best = max(recents, key=lambda k: (recents[k], -k))  # the first of equals is kept
+    assert (final["best_episode"], final["best_success"]) == (best, pytest.approx(recents[best]))
+    assert (folder / "best.zip").exists()
     # a finished instance is not trained again
     again = train_instance(TINY, folder)
     assert again == final
@@ -88,9 +95,10 @@ def test_classification_of_hand_made_rules():
     assert classify(excitatory.tail_response, converged=False) == "unconverged"
 
 
-def _hand_made_instance(folder, sign: float, success: np.ndarray):
+def _hand_made_instance(folder, sign: float, success: np.ndarray,
+                        best: tuple[float, float] | None = None):
     """A training instance whose PPO actor is the saturated rule a = sign * sgn(s_tail) and
-    whose learning curve has the given successes."""
+    whose learning curve has the given successes; ``best``: (sign, success) of its best.zip."""
     import torch
 
     from trailtrack.records import write_json
@@ -101,15 +109,24 @@ def _hand_made_instance(folder, sign: float, success: np.ndarray):
     model = new_model(config, env)
     first, second = (m for m in model.policy.mlp_extractor.policy_net
                      if isinstance(m, torch.nn.Linear))
-    with torch.no_grad():
-        for layer in (first, second, model.policy.action_net):
-            layer.weight.zero_()
-            layer.bias.zero_()
-        first.weight[0, 1] = 20.0  # the tail reading: the observation is (s_head, s_tail)
-        second.weight[0, 0] = 20.0
-        model.policy.action_net.weight[0, 0] = sign
+
+    def rule(sign: float) -> None:
+        with torch.no_grad():
+            for layer in (first, second, model.policy.action_net):
+                layer.weight.zero_()
+                layer.bias.zero_()
+            first.weight[0, 1] = 20.0  # the tail reading: the observation is (s_head, s_tail)
+            second.weight[0, 0] = 20.0
+            model.policy.action_net.weight[0, 0] = sign
+
     folder.mkdir(parents=True)
+    rule(sign)
     model.save(folder / "model.zip")
+    if best is not None:
+        rule(best[0])
+        model.save(folder / "best.zip")
+        write_json(folder / "state.json", {"episodes": success.size, "done": True,
+                                           "best_success": best[1], "best_episode": 1000})
     write_json(folder / "config.json", config.to_json())
     write_json(folder / "observation.json", observation_record(env))
     with (folder / "progress.csv").open("w", newline="") as handle:
@@ -142,7 +159,7 @@ def test_the_report_counts_converged_instances_and_their_rules(tmp_path):
     assert ex["tail_response"] > 0.9 and inh["tail_response"] < -0.9  # the rules' maps
     assert collapsed["recent_success"] == pytest.approx(lost[-1000:].mean())
     assert collapsed["peak_success"] > 0.9 > collapsed["recent_success"]
-    assert "| speed | traveling-wave | 3 | 67% | 50% | 50% |" in report["table"]
+    assert "| speed | traveling-wave | final | 3 | 67% | 50% | 50% |" in report["table"]
     assert (tmp_path / "run" / "report.png").stat().st_size > 10_000
     # with nothing converged the rules' fractions are undefined, not zero
     result = CliRunner().invoke(main, ["train-report", str(tmp_path / "run"), "--converged",
@@ -150,6 +167,29 @@ def test_the_report_counts_converged_instances_and_their_rules(tmp_path):
     report = json.loads(out.read_text())
     assert report["convergence_fraction"] == 0 and report["excitatory_fraction"] is None
     assert "| 0% | - | - |" in report["table"]
+    # the best policies: instance-02 kept the inhibitory rule it had learned
+    best = ["train-report", str(tmp_path / "run"), "--model", "best", "--json", str(out)]
+    result = CliRunner().invoke(main, best)
+    assert result.exit_code != 0 and "keeps no best policy" in result.output
+    for k, sign in enumerate((+1.0, -1.0)):
+        shutil.rmtree(tmp_path / "run" / f"instance-0{k}")
+        _hand_made_instance(tmp_path / "run" / f"instance-0{k}", sign, learned, (sign, 0.93))
+    shutil.rmtree(tmp_path / "run" / "instance-02")
+    _hand_made_instance(tmp_path / "run" / "instance-02", +1.0, lost, (-1.0, 0.95))
+    result = CliRunner().invoke(main, best)
+    assert result.exit_code == 0, result.output
+    report = json.loads(out.read_text())
+    assert report["model"] == "best" and report["convergence_fraction"] == 1.0
+    assert [i["class"] for i in report["instances"]] == ["excitatory", "inhibitory",
+                                                          "inhibitory"]
+    assert report["instances"][2]["policy_success"] == 0.95
+    assert report["instances"][2]["recent_success"] < 0.6  # where its learning curve ended
+    assert (tmp_path / "run" / "report-best.png").exists()
+    # and the evaluator takes a policy file
+    result = CliRunner().invoke(main, ["evaluate", "--policy", str(tmp_path / "run" /
+                                       "instance-02" / "best.zip"), "--trials", "100",
+                                       "--time-limit", "20", "--no-progress"])
+    assert result.exit_code == 0, result.output
 
 
 def test_a_saved_policy_reloads_to_the_same_actions_and_evaluates(tmp_path):

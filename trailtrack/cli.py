@@ -85,10 +85,10 @@ def _trials(ctx, param, value: str) -> int | None:
                    "shipped cylinder wake); a named wake ('trailtrack wake list', generated on "
                    "first use); or a wake file (.npz). [default: 'default'; with --policy, the "
                    "field it was trained in]")
-@click.option("--policy", type=click.Path(file_okay=False, exists=True, path_type=Path),
-              default=None,
-              help="A training instance folder ('trailtrack train'): evaluate its policy "
-                   "(deterministic actions, its own sensors and speed) instead of a rule.")
+@click.option("--policy", type=click.Path(exists=True, path_type=Path), default=None,
+              help="A training instance folder ('trailtrack train'), or a policy in one "
+                   "(INSTANCE/best.zip): evaluate it (deterministic actions, its own sensors "
+                   "and speed) instead of a rule.")
 @click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default=None,
               help="Sensed quantity. [default: speed; odor in the plumes]")
 @click.option("--reading", type=click.Choice(READINGS), default=None,
@@ -251,10 +251,10 @@ def _evaluate_fish(field, flow, quantity, reading, strategy, offset, offset_unit
                    "wake (the shipped default), or a catalogued wake such as cylinder_re200.")
 @click.option("--controller", type=click.Choice(["excitatory", "inhibitory"]),
               default="excitatory", help="Braitenberg rule driving the body.")
-@click.option("--policy", type=click.Path(file_okay=False, exists=True, path_type=Path),
-              default=None,
-              help="A training instance folder ('trailtrack train'): play its policy (the "
-                   "unicycle, with the sensors it was trained with) instead of a rule.")
+@click.option("--policy", type=click.Path(exists=True, path_type=Path), default=None,
+              help="A training instance folder ('trailtrack train'), or a policy in one "
+                   "(INSTANCE/best.zip): play it (with the sensors it was trained with) "
+                   "instead of a rule.")
 @click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default=None,
               help="Sensed quantity. [default: speed; odor in the plumes]")
 @click.option("--reading", type=click.Choice(READINGS), default=None,
@@ -386,16 +386,21 @@ def train_command(agent, flow, quantity, reading, instances, episodes, n_envs, t
               default=None, help="Write the report (one run: its keys at the top) here.")
 @click.option("--converged", type=click.FloatRange(0, 1), default=0.8,
               help="Success over an instance's last 1000 episodes that counts as converged.")
-def train_report_command(runs, json_path, converged) -> None:
+@click.option("--model", type=click.Choice(["final", "best"]), default="final",
+              help="Which policy of each instance to classify: the final one, or the best "
+                   "(best.zip: the checkpoint with the highest success over its last 1000 "
+                   "episodes).")
+def train_report_command(runs, json_path, converged, model) -> None:
     """Classify the policies of training runs (one run per sensory cue): a table, and per run
-    a figure of learning curves and policy maps (RUN/report.png)."""
+    a figure of learning curves and policy maps (RUN/report.png, or RUN/report-best.png)."""
     from train.report import markdown, plot, report, write
 
     reports = []
     for run in runs:
-        result = report(run, converged)
-        plot(run, result, run / "report.png")
-        click.echo(f"wrote {run / 'report.png'}")
+        result = report(run, converged, model)
+        figure = run / ("report.png" if model == "final" else f"report-{model}.png")
+        plot(run, result, figure)
+        click.echo(f"wrote {figure}")
         reports.append(result)
     click.echo(markdown(reports))
     if json_path is not None:
@@ -465,8 +470,9 @@ def _log_floats(ctx, param, value: str) -> tuple[float, ...]:
               help="Units of --offset.")
 @click.option("--omega", type=float, default=3.0, help="The rules' turn rate Omega, in U/L.")
 @click.option("--policy", "policies", multiple=True,
-              type=click.Path(file_okay=False, exists=True, path_type=Path),
-              help="A training instance folder trained in --flow (repeat for several).")
+              type=click.Path(exists=True, path_type=Path),
+              help="A training instance folder trained in --flow, or a policy in one "
+                   "(INSTANCE/best.zip); repeat for several.")
 @click.option("--dts", default="0.05,0.1,0.2,0.3,0.4,0.5", callback=_floats,
               help="Decision steps, in T.")
 @click.option("--thresholds", default="0,0.0001,0.001,0.01,0.1", callback=_floats,

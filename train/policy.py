@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -53,43 +54,54 @@ class PolicyController:
         return {"name": "PPO policy", "omega": self.omega, "observation_scale": self.scale}
 
 
-def model_path(folder: Path) -> Path:
-    """The instance's final model, or its last checkpoint while it trains."""
+def instance_files(policy: str | Path) -> tuple[Path, Path]:
+    """``(folder, model)`` of ``policy``: a training instance folder (its final model, or its
+    last checkpoint while it trains) or one of the policies in it (``best.zip``)."""
+    policy = Path(policy)
+    if policy.is_file():
+        return policy.parent, policy
     for name in ("model.zip", "checkpoint.zip"):
-        if (folder / name).exists():
-            return folder / name
-    raise ParameterError(f"{folder} holds no trained policy (model.zip or checkpoint.zip); "
-                         "point --policy at an instance folder of 'trailtrack train'")
+        if (policy / name).exists():
+            return policy, policy / name
+    raise ParameterError(f"{policy} holds no trained policy (model.zip or checkpoint.zip); "
+                         "point --policy at an instance folder of 'trailtrack train' or at a "
+                         "policy in one (best.zip)")
 
 
-def load_instance(folder: str | Path):
-    """``(config, model)`` of a training instance folder."""
+def load_instance(policy: str | Path):
+    """``(config, model)`` of a training instance folder or of a policy in one."""
     from stable_baselines3 import PPO
 
-    folder = Path(folder)
+    folder, model = instance_files(policy)
     config_path = folder / "config.json"
     if not config_path.exists():
         raise ParameterError(f"{folder} is not a training instance (no config.json)")
     config = TrainConfig.from_json(json.loads(config_path.read_text()))
-    return config, PPO.load(model_path(folder), device="cpu")
+    try:
+        return config, PPO.load(model, device="cpu")
+    except (ValueError, KeyError, OSError, zipfile.BadZipFile) as error:
+        raise ParameterError(f"{model} is not a policy saved by 'trailtrack train' "
+                             f"({error})") from error
 
 
-def load_controller(folder: str | Path) -> tuple[TrainConfig, PolicyController]:
-    """``(config, controller)`` of a training instance folder: its policy on raw readings."""
-    config, model = load_instance(folder)
+def load_controller(policy: str | Path) -> tuple[TrainConfig, PolicyController]:
+    """``(config, controller)`` of a training instance folder (or of a policy in one): the
+    policy on raw readings."""
+    config, model = load_instance(policy)
     return config, PolicyController(model, config.omega, len(config.offsets),
-                                    saved_scale(folder))
+                                    saved_scale(instance_files(policy)[0]))
 
 
-def fish_actor(folder: str | Path):
-    """``(config, act)`` of a fish training instance: ``act(observation)`` maps the fish task's
-    flat observation (readings, joint angles and velocities) to the policy's deterministic
-    joint targets, the readings compressed as in training."""
-    config, model = load_instance(folder)
+def fish_actor(policy: str | Path):
+    """``(config, act)`` of a fish training instance (or of a policy in one):
+    ``act(observation)`` maps the fish task's flat observation (readings, joint angles and
+    velocities) to the policy's deterministic joint targets, the readings compressed as in
+    training."""
+    config, model = load_instance(policy)
     if config.agent != "fish":
-        raise ParameterError(f"{folder} trained the {config.agent}, not the fish; render it "
+        raise ParameterError(f"{policy} trained the {config.agent}, not the fish; render it "
                              f"with --domain {config.agent}")
-    scale = saved_scale(folder)
+    scale = saved_scale(instance_files(policy)[0])
 
     def act(observation: np.ndarray) -> np.ndarray:
         seen = compress_observation(np.asarray(observation, np.float32), scale,
@@ -100,11 +112,12 @@ def fish_actor(folder: str | Path):
     return config, act
 
 
-def policy_swimmer(folder: str | Path) -> tuple[TrainConfig, Swimmer]:
-    """The swimmer a training instance learned: its sensors, speed and policy."""
-    config, controller = load_controller(folder)
+def policy_swimmer(policy: str | Path) -> tuple[TrainConfig, Swimmer]:
+    """The swimmer a training instance (or a policy in one) learned: its sensors, speed and
+    policy."""
+    config, controller = load_controller(policy)
     if config.agent != "unicycle":
-        raise ParameterError(f"{folder} trained the {config.agent}, not the unicycle that "
+        raise ParameterError(f"{policy} trained the {config.agent}, not the unicycle that "
                              "the evaluator drives; render it with 'trailtrack render --domain "
                              f"{config.agent}'")
     sensors = tuple(Sensor(config.quantity, config.reading, o) for o in config.offsets)

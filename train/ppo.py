@@ -14,7 +14,10 @@ One instance writes into its own folder: ``config.json`` (every parameter),
 episode: episode, return, length, success), ``checkpoint.zip`` with ``state.json`` every
 ``checkpoint_episodes`` episodes, at the end ``model.zip``, and TensorBoard logs in
 ``tensorboard/`` when tensorboard is installed; every file is written atomically, and a killed
-instance resumes from its last checkpoint.
+instance resumes from its last checkpoint. ``best.zip`` keeps the policy of the checkpoint
+with the highest success over its last 1000 episodes (``state.json``: ``best_success``,
+``best_episode``): PPO's progress is not monotone, and in the foil wake a policy can learn a
+rule within a few thousand episodes and lose it over the next twenty thousand.
 """
 
 from __future__ import annotations
@@ -246,12 +249,16 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
 
     def save_checkpoint(done: bool) -> None:
         _write_rows(folder / "progress.csv", rows)
-        target = folder / ("model.zip" if done else "checkpoint.zip")
-        with atomic_path(target, suffix=".zip") as tmp:
-            model.save(tmp)
+        recent = float(np.mean([r[3] for r in rows[-1000:]])) if rows else 0.0
+        targets = ["model.zip" if done else "checkpoint.zip"]
+        if rows and recent > state.get("best_success", -1.0):
+            targets.append("best.zip")
+            state.update(best_success=recent, best_episode=len(rows))
+        for name in targets:
+            with atomic_path(folder / name, suffix=".zip") as tmp:
+                model.save(tmp)
         state.update(episodes=len(rows), timesteps=int(model.num_timesteps), done=done,
-                     recent_success=float(np.mean([r[3] for r in rows[-1000:]])) if rows
-                     else 0.0)
+                     recent_success=recent)
         write_json(state_path, state)
 
     class Bookkeeping(BaseCallback):

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from flows.named import build_field
-from trailtrack.validation import ParameterError
+from trailtrack.validation import ParameterError, choice
 from train.classify import classify, policy_map
 from train.policy import load_controller
 
@@ -37,8 +37,31 @@ def _recent_and_peak(success: np.ndarray, window: int = 1000) -> tuple[float, fl
     return float(success[-window:].mean()), float(moving.max())
 
 
-def report(run: str | Path, converged: float = CONVERGED) -> dict:
-    """Classify every instance of ``run`` (a folder of ``instance-NN`` folders)."""
+MODELS = ("final", "best")
+"""Which policy of an instance the report classifies: its final one (``model.zip``, or its
+last checkpoint while it trains), or its best (``best.zip``, the checkpoint with the highest
+success over its last 1000 episodes)."""
+
+
+def _policy(folder: Path, model: str) -> tuple[Path, float | None]:
+    """The policy file of ``folder`` to classify, with the recent success it was saved at
+    (None for the final policy: its recent success is the learning curve's end)."""
+    if model == "final":
+        return folder, None
+    state = folder / "state.json"
+    best = json.loads(state.read_text()).get("best_success") if state.exists() else None
+    if best is None or not (folder / "best.zip").exists():
+        raise ParameterError(f"{folder} keeps no best policy (best.zip; trained before "
+                             "'trailtrack train' kept them); report its final one with "
+                             "--model final")
+    return folder / "best.zip", float(best)
+
+
+def report(run: str | Path, converged: float = CONVERGED, model: str = "final") -> dict:
+    """Classify the ``model`` policy (see :data:`MODELS`) of every instance of ``run`` (a
+    folder of ``instance-NN`` folders). An instance counts as converged when its success over
+    the last 1000 episodes before that policy reached ``converged``."""
+    choice("model", model, MODELS)
     run = Path(run)
     folders = sorted(p for p in run.glob("instance-*") if p.is_dir())
     if not folders:
@@ -46,23 +69,25 @@ def report(run: str | Path, converged: float = CONVERGED) -> dict:
     instances = []
     scales: dict[tuple[str, str], float] = {}  # one per flow and cue: a run's maps share axes
     for folder in folders:
-        config, controller = load_controller(folder)
+        policy, recent_before = _policy(folder, model)
+        config, controller = load_controller(policy)
         if config.agent != "unicycle":
             raise ParameterError(f"{folder} trained the {config.agent}: the report classifies "
                                  "the unicycle's turn-rate policies (a fish run's learning "
                                  "curve is its progress.csv)")
         progress = _progress(folder)
         recent, peak = _recent_and_peak(progress[:, 1])
+        at_policy = recent if recent_before is None else recent_before
         key = (config.flow, config.quantity)
         if key not in scales:
             scales[key] = build_field(config.flow, seed=config.seed,
                                       duration=10.0).gradient_scale(config.quantity)
         scale = scales[key]
         mapped = policy_map(controller, scale)
-        label = classify(mapped.tail_response, recent >= converged)
-        instances.append({"name": folder.name, "seed": config.seed,
+        label = classify(mapped.tail_response, at_policy >= converged)
+        instances.append({"name": folder.name, "policy": str(policy), "seed": config.seed,
                           "episodes": int(progress.shape[0]), "recent_success": recent,
-                          "peak_success": peak,
+                          "peak_success": peak, "policy_success": at_policy,
                           "tail_response": mapped.tail_response, "class": label,
                           "quantity": config.quantity, "flow": config.flow,
                           "signal_scale": scale})
@@ -73,6 +98,7 @@ def report(run: str | Path, converged: float = CONVERGED) -> dict:
 
     return {
         "run": str(run),
+        "model": model,
         "converged_threshold": converged,
         "convergence_fraction": len(done) / len(instances),
         "ever_converged_fraction": sum(i["peak_success"] >= converged for i in instances)
@@ -84,15 +110,18 @@ def report(run: str | Path, converged: float = CONVERGED) -> dict:
 
 
 def markdown(reports: list[dict]) -> str:
-    """One row per run (per sensory cue): instances, convergence and class fractions."""
-    lines = ["| cue | flow | instances | converged | excitatory | inhibitory | "
-             "recent success, min / median / max | ever converged |", "|---" * 8 + "|"]
+    """One row per run (per sensory cue): instances, convergence and class fractions, and the
+    success over the last 1000 training episodes before each classified policy."""
+    lines = ["| cue | flow | policy | instances | converged | excitatory | inhibitory | "
+             "training success at the policy, min / median / max | ever converged |",
+             "|---" * 9 + "|"]
     for r in reports:
         first = r["instances"][0]
-        recent = np.array([i["recent_success"] for i in r["instances"]])
+        recent = np.array([i["policy_success"] for i in r["instances"]])
         ex, inh = ("-" if f is None else f"{f:.0%}"
                    for f in (r["excitatory_fraction"], r["inhibitory_fraction"]))
-        lines.append(f"| {first['quantity']} | {first['flow']} | {len(r['instances'])} | "
+        lines.append(f"| {first['quantity']} | {first['flow']} | {r['model']} | "
+                     f"{len(r['instances'])} | "
                      f"{r['convergence_fraction']:.0%} | {ex} | {inh} | "
                      f"{100 * recent.min():.0f} / "
                      f"{100 * np.median(recent):.0f} / {100 * recent.max():.0f} % | "
@@ -125,7 +154,7 @@ def plot(run: str | Path, result: dict, out: str | Path, window: int = 200) -> N
     curves.legend(loc="lower right", fontsize=8)
     for k, entry in enumerate(result["instances"]):
         ax = fig.add_subplot(grid[1 + k // cols, k % cols])
-        _, controller = load_controller(run / entry["name"])
+        _, controller = load_controller(entry["policy"])
         mapped = policy_map(controller, entry["signal_scale"])
         image = ax.imshow(mapped.action.T, origin="lower", extent=(-1, 1, -1, 1),
                           cmap="RdBu_r", vmin=-1, vmax=1)
