@@ -230,8 +230,10 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
                                  "--out or delete it")
     else:
         write_json(config_path, config.to_json())
+    # best_success None: no best policy yet; a run begun before best policies were kept
+    # (no such key) keeps none, since the best of its earlier checkpoints is gone
     state = json.loads(state_path.read_text()) if state_path.exists() else {
-        "episodes": 0, "timesteps": 0, "done": False}
+        "episodes": 0, "timesteps": 0, "done": False, "best_success": None}
     if state["done"]:
         return state
     rows = _read_rows(folder / "progress.csv", state["episodes"])
@@ -251,7 +253,8 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
         _write_rows(folder / "progress.csv", rows)
         recent = float(np.mean([r[3] for r in rows[-1000:]])) if rows else 0.0
         targets = ["model.zip" if done else "checkpoint.zip"]
-        if rows and recent > state.get("best_success", -1.0):
+        if rows and "best_success" in state and (state["best_success"] is None
+                                                 or recent > state["best_success"]):
             targets.append("best.zip")
             state.update(best_success=recent, best_episode=len(rows))
         for name in targets:
