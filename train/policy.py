@@ -68,8 +68,9 @@ def instance_files(policy: str | Path) -> tuple[Path, Path]:
                          "policy in one (best.zip)")
 
 
-def load_instance(policy: str | Path):
-    """``(config, model)`` of a training instance folder or of a policy in one."""
+def _load(policy: str | Path):
+    """``(config, model, scale)`` of a training instance folder or of a policy in one (scale:
+    the readings' scale it learned with)."""
     from stable_baselines3 import PPO
 
     folder, model = instance_files(policy)
@@ -78,18 +79,24 @@ def load_instance(policy: str | Path):
         raise ParameterError(f"{folder} is not a training instance (no config.json)")
     config = TrainConfig.from_json(json.loads(config_path.read_text()))
     try:
-        return config, PPO.load(model, device="cpu")
+        learner = PPO.load(model, device="cpu")
     except (ValueError, KeyError, OSError, zipfile.BadZipFile) as error:
         raise ParameterError(f"{model} is not a policy saved by 'trailtrack train' "
                              f"({error})") from error
+    return config, learner, saved_scale(folder)
+
+
+def load_instance(policy: str | Path):
+    """``(config, model)`` of a training instance folder or of a policy in one."""
+    config, model, _ = _load(policy)
+    return config, model
 
 
 def load_controller(policy: str | Path) -> tuple[TrainConfig, PolicyController]:
     """``(config, controller)`` of a training instance folder (or of a policy in one): the
     policy on raw readings."""
-    config, model = load_instance(policy)
-    return config, PolicyController(model, config.omega, len(config.offsets),
-                                    saved_scale(instance_files(policy)[0]))
+    config, model, scale = _load(policy)
+    return config, PolicyController(model, config.omega, len(config.offsets), scale)
 
 
 def fish_actor(policy: str | Path):
@@ -97,11 +104,10 @@ def fish_actor(policy: str | Path):
     ``act(observation)`` maps the fish task's flat observation (readings, joint angles and
     velocities) to the policy's deterministic joint targets, the readings compressed as in
     training."""
-    config, model = load_instance(policy)
+    config, model, scale = _load(policy)
     if config.agent != "fish":
         raise ParameterError(f"{policy} trained the {config.agent}, not the fish; render it "
                              f"with --domain {config.agent}")
-    scale = saved_scale(instance_files(policy)[0])
 
     def act(observation: np.ndarray) -> np.ndarray:
         seen = compress_observation(np.asarray(observation, np.float32), scale,

@@ -206,7 +206,7 @@ def use_one_core() -> None:
     can be torch's, and its first parallel region (the readings' scale samples 20,000 points)
     would give torch every core again; two instances, each with every core, spin in OpenMP
     barriers (measured in the foil wake, two instances on two cores: 5,000-8,000 steps/s per
-    instance so, 110,000 on one thread each)."""
+    instance that way, about 105,000 on one thread each)."""
     import numba
     import torch
 
