@@ -34,7 +34,7 @@ def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse
     from flows.named import build_field
     from tasks.evaluation import evaluate
     from tasks.protocol import protocol_trials
-    from train.policy import policy_swimmer
+    from train.policy import policy_label, policy_swimmer
 
     if any(not 0 < dt <= 1 for dt in dts):
         raise ParameterError(f"decision steps must lie in (0, 1] periods (got {list(dts)})")
@@ -50,9 +50,7 @@ def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse
         config, swimmer = policy_swimmer(folder)
         if config.flow != flow:
             raise ParameterError(f"{folder} was trained in {config.flow}, not {flow}")
-        name = Path(folder).name if Path(folder).is_dir() else \
-            f"{Path(folder).parent.name}/{Path(folder).name}"
-        subjects[f"policy {name}"] = swimmer
+        subjects[f"policy {policy_label(folder)}"] = swimmer
     parameters = {"flow": flow, "field": field.describe(), "quantity": quantity,
                   "reading": reading, "offset": offset, "offset_units": offset_units,
                   "omega": omega, "speed": speed, "subjects": list(subjects),

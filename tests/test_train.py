@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 
+from train.policy import policy_label
 from train.ppo import TrainConfig, train_instance
 
 TINY = TrainConfig(episodes=60, checkpoint_episodes=20, n_envs=16, time_limit=20.0)
@@ -190,6 +191,8 @@ def test_the_report_counts_converged_instances_and_their_rules(tmp_path):
                                        "instance-02" / "best.zip"), "--trials", "100",
                                        "--time-limit", "20", "--no-progress"])
     assert result.exit_code == 0, result.output
+    assert policy_label(tmp_path / "run" / "instance-02") == "instance-02"
+    assert policy_label(tmp_path / "run" / "instance-02" / "best.zip") == "instance-02/best.zip"
 
 
 def test_a_saved_policy_reloads_to_the_same_actions_and_evaluates(tmp_path):

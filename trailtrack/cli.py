@@ -15,6 +15,7 @@ from flows.catalogue import CATALOGUE, DEFAULT_WAKE, cached_path, open_wake
 from flows.named import ANALYTIC_FLOWS, build_field
 from swimmer import READINGS, STRATEGIES, Sensor, make_swimmer
 from trailtrack.validation import ParameterError
+from train.ppo import AGENTS, MODELS
 
 
 class _Command(click.Command):
@@ -327,7 +328,7 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
 
 
 @main.command("train")
-@click.option("--agent", type=click.Choice(["unicycle", "fish"]), default="unicycle",
+@click.option("--agent", type=click.Choice(AGENTS), default="unicycle",
               help="Body: the unicycle (batched environment), or the three-link fish (the "
                    "suite's fish task; observations add the joint angles and velocities, "
                    "actions are the joint targets).")
@@ -386,7 +387,7 @@ def train_command(agent, flow, quantity, reading, instances, episodes, n_envs, t
               default=None, help="Write the report (one run: its keys at the top) here.")
 @click.option("--converged", type=click.FloatRange(0, 1), default=0.8,
               help="Success over an instance's last 1000 episodes that counts as converged.")
-@click.option("--model", type=click.Choice(["final", "best"]), default="final",
+@click.option("--model", type=click.Choice(MODELS), default="final",
               help="Which policy of each instance to classify: the final one, or the best "
                    "(best.zip: the checkpoint with the highest success over its last 1000 "
                    "episodes).")

@@ -1,1 +1,3 @@
-"""Reinforcement-learning training of trail-following policies (PPO); filled by a later issue."""
+"""Reinforcement learning of trail-following policies (SPEC section 4): PPO on the batched
+unicycle environment or the suite's fish task (:mod:`train.ppo`), many independent instances,
+and the classification of what they learned (:mod:`train.classify`, :mod:`train.report`)."""

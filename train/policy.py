@@ -68,6 +68,13 @@ def instance_files(policy: str | Path) -> tuple[Path, Path]:
                          "policy in one (best.zip)")
 
 
+def policy_label(policy: str | Path) -> str:
+    """How records name a policy: its instance folder (``instance-03``), with the file when
+    it is one of the instance's other policies (``instance-03/best.zip``)."""
+    policy = Path(policy)
+    return f"{policy.parent.name}/{policy.name}" if policy.is_file() else policy.name
+
+
 def _load(policy: str | Path):
     """``(config, model, scale)`` of a training instance folder or of a policy in one (scale:
     the readings' scale it learned with)."""

@@ -100,6 +100,12 @@ class TrainConfig:
 
 
 AGENTS = ("unicycle", "fish")
+"""The bodies an instance trains: the batched unicycle, or the suite's three-link fish."""
+
+MODELS = ("final", "best")
+"""The policies an instance keeps: its final one (``model.zip``, or its last checkpoint while
+it trains), and its best (``best.zip``, the checkpoint with the highest success over its last
+1000 episodes)."""
 
 
 def make_env(config: TrainConfig, scale: float | None = None):

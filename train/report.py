@@ -13,6 +13,7 @@ from flows.named import build_field
 from trailtrack.validation import ParameterError, choice
 from train.classify import classify, policy_map
 from train.policy import load_controller
+from train.ppo import MODELS
 
 CONVERGED = 0.8
 """Success over an instance's last 1000 training episodes that counts as converged."""
@@ -35,12 +36,6 @@ def _recent_and_peak(success: np.ndarray, window: int = 1000) -> tuple[float, fl
     window = min(window, success.size)
     moving = np.convolve(success, np.ones(window) / window, mode="valid")
     return float(success[-window:].mean()), float(moving.max())
-
-
-MODELS = ("final", "best")
-"""Which policy of an instance the report classifies: its final one (``model.zip``, or its
-last checkpoint while it trains), or its best (``best.zip``, the checkpoint with the highest
-success over its last 1000 episodes)."""
 
 
 def _policy(folder: Path, model: str) -> tuple[Path, float | None]:
