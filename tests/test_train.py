@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 
+from trailtrack.validation import ParameterError
 from train.policy import policy_label
 from train.ppo import TrainConfig, train_instance
 
@@ -52,6 +53,27 @@ def test_a_killed_instance_resumes_without_losing_or_repeating_episodes(tmp_path
     # a finished instance is not trained again
     again = train_instance(TINY, folder)
     assert again == final
+
+
+def test_the_learning_rate_anneals_over_the_episode_budget(tmp_path):
+    from dataclasses import replace
+
+    from stable_baselines3 import PPO
+
+    from train.ppo import PPOSettings
+
+    def last_rate(config, name):
+        train_instance(config, tmp_path / name)
+        model = PPO.load(tmp_path / name / "model.zip", device="cpu")
+        return model.policy.optimizer.param_groups[0]["lr"]  # that of the last update
+
+    rate = PPOSettings().learning_rate
+    assert last_rate(TINY, "constant") == pytest.approx(rate)
+    annealed = replace(TINY, ppo=PPOSettings(final_learning_rate=0.0))
+    # the last update comes after more than half of the 60 episodes and before the last one
+    assert rate / 60 <= last_rate(annealed, "annealed") < rate / 2
+    with pytest.raises(ParameterError, match="final_learning_rate must be >= 0"):
+        PPOSettings(final_learning_rate=-1e-4)
 
 
 def test_an_instance_keeps_torch_on_one_core_after_numba_runs_in_parallel():

@@ -351,7 +351,8 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
                    "tenth of the median reading over the start region, or the raw readings.")
 @click.option("--ppo", "ppo_settings", multiple=True, callback=_ppo_settings,
               metavar="KEY=VALUE",
-              help="A PPO hyperparameter (repeat for several): learning_rate, n_steps, "
+              help="A PPO hyperparameter (repeat for several): learning_rate, "
+                   "final_learning_rate (anneal linearly over the episodes to it), n_steps, "
                    "batch_size, n_epochs, gamma, gae_lambda, clip_range, ent_coef, vf_coef, "
                    "max_grad_norm, log_std_init. [defaults: train/ppo.py PPOSettings]")
 @click.option("--seed", type=int, default=0, help="Seed of instance 0 (instance i: seed + i).")

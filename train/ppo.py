@@ -39,9 +39,12 @@ class PPOSettings:
     of training episodes on the traveling wave within about 500 episodes (~20 s), and in the
     foil wake at Re 5000 within 1000-2000 (~60 s for 3000). 256 agents x 64 steps learn as
     64 x 256 do per episode and collect 2.5x faster (the environment's and the policy's
-    per-step overheads are shared by more agents)."""
+    per-step overheads are shared by more agents). ``final_learning_rate`` anneals the
+    learning rate linearly over the episode budget to that value (None: constant): PPO at a
+    constant rate can learn a rule and lose it again."""
 
     learning_rate: float = 3e-4
+    final_learning_rate: float | None = None
     n_steps: int = 64
     batch_size: int = 4096
     n_epochs: int = 5
@@ -59,6 +62,8 @@ class PPOSettings:
             positive(name, getattr(self, name))
         for name in ("ent_coef", "vf_coef"):
             non_negative(name, getattr(self, name))
+        if self.final_learning_rate is not None:
+            non_negative("final_learning_rate", self.final_learning_rate)
         in_range("gamma", self.gamma, 0.0, 1.0)
         in_range("gae_lambda", self.gae_lambda, 0.0, 1.0)
         finite("log_std_init", self.log_std_init)
@@ -225,6 +230,7 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
     state: episodes, timesteps, done, and the success rate of its last 1000 episodes."""
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.utils import ConstantSchedule
 
     use_one_core()  # instances run side by side
     folder = Path(folder)
@@ -280,6 +286,14 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
                     if len(rows) % config.checkpoint_episodes == 0:
                         save_checkpoint(False)
             return len(rows) < config.episodes
+
+        def _on_rollout_end(self) -> None:
+            # annealed over episodes, which SB3's schedules (over timesteps) cannot see
+            p = config.ppo
+            if p.final_learning_rate is not None:
+                done = min(len(rows) / config.episodes, 1.0)
+                self.model.lr_schedule = ConstantSchedule(
+                    p.learning_rate + (p.final_learning_rate - p.learning_rate) * done)
 
     model.learn(total_timesteps=10**12, callback=Bookkeeping(), tb_log_name="ppo",
                 reset_num_timesteps=not checkpoint.exists(), progress_bar=False)
