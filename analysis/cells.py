@@ -1,7 +1,7 @@
 """Grids of protocol runs: cells in worker processes, a record saved after every batch.
 
 A study (a sweep, the temporal strategies, the fish controller) is a list of cells, each a few
-keys that say what to run. Finished cells live in a record (``trailtrack.records``), rewritten
+keys that say what to run. Finished cells live in a record (``trailtrack.core.records``), rewritten
 atomically as results come in, so an interrupted study resumes with only the missing cells.
 Workers are spawned processes with one numba thread each; a worker takes a batch of cells at a
 time, since its field's kernels compile once per process.
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from trailtrack.records import write_json
+from trailtrack.core.records import write_json
 
 Cell = dict
 Worker = Callable[[dict, list[Cell]], list[dict]]
@@ -79,7 +79,7 @@ def use_threads(job: dict) -> None:
 @functools.cache
 def cached_field(flow: str, seed: int, duration: float = 201.0):
     """The field of a study, built (a wake: read from disk) once per process."""
-    from flows.named import build_field
+    from trailtrack.flows.named import build_field
 
     return build_field(flow, seed=seed, duration=duration)
 

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from trailtrack.records import atomic_path
-from trailtrack.validation import ParameterError, non_negative, positive
+from trailtrack.core.records import atomic_path
+from trailtrack.core.validation import ParameterError, non_negative, positive
 
 DATA = Path(__file__).parent / "data"
 DESIGN_SWEEP = DATA / "design-sweep.json"
@@ -81,7 +81,7 @@ def load_sweep(path: str | Path | None = None) -> dict:
 
 def success_map(record: dict, strategy: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(offsets l / L, radii, success (radii, offsets))`` of one strategy of a sweep."""
-    from analysis.sweep import grid_of
+    from trailtrack.analysis.sweep import grid_of
 
     p = record["parameters"]
     if strategy not in p["strategies"]:

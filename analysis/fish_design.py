@@ -24,9 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.cells import cached_field, cell_grid, run_cells, save, use_threads
-from trailtrack.records import atomic_path, resumed_record
-from trailtrack.validation import ParameterError, choice, finite
+from trailtrack.analysis.cells import cached_field, cell_grid, run_cells, save, use_threads
+from trailtrack.core.records import atomic_path, resumed_record
+from trailtrack.core.validation import ParameterError, choice, finite
 
 STRATEGIES = ("excitatory", "inhibitory")
 AXES = ("gain", "amplitude", "frequency", "offset_L")
@@ -54,8 +54,8 @@ def fish_design(flow: str = "traveling-wave", *, gains=(0.4, 0.8, 1.2), amplitud
     joint to the next, ``trials`` protocol trials per cell (seeded), ``time_limit`` in periods
     T. ``model``: a user's MJCF swimmer, with the ``sensor_site`` its rule reads and the
     ``joints`` its gait drives (head to tail); by default the three-link fish."""
-    from swimmer import Sensor
-    from tasks.protocol import protocol_trials
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.swimmer import Sensor
 
     choice("strategy", strategy, STRATEGIES)
     axes = {"gain": gains, "amplitude": amplitudes, "frequency": frequencies,
@@ -101,7 +101,7 @@ def fish_design(flow: str = "traveling-wave", *, gains=(0.4, 0.8, 1.2), amplitud
 
 
 def _swimmer(model, sensor_site, joints):
-    from models import THREE_LINK_FISH, load_swimmer
+    from trailtrack.models import THREE_LINK_FISH, load_swimmer
 
     if model is None:
         if sensor_site is not None or joints is not None:
@@ -115,10 +115,10 @@ def _swimmer(model, sensor_site, joints):
 
 def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
     """Run ``cells`` (gain, amplitude, frequency, offset in L) in this process."""
-    from swimmer import Sensor
-    from swimmer.fish import BraitenbergGait, Gait
-    from tasks.protocol import protocol_trials
-    from tasks.school import evaluate_fish
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.dynamics.school import evaluate_fish
+    from trailtrack.swimmer import Sensor
+    from trailtrack.swimmer.fish import BraitenbergGait, Gait
 
     use_threads(job)
     field = cached_field(job["flow"], job["seed"], job["time_limit"] + 1.0)
@@ -138,8 +138,8 @@ def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
 
 
 def figures(result) -> dict:
-    """A cell's numbers from its :class:`tasks.evaluation.Evaluation`."""
-    from tasks.evaluation import OUTCOMES
+    """A cell's numbers from its :class:`dynamics.evaluation.Evaluation`."""
+    from trailtrack.dynamics.evaluation import OUTCOMES
 
     ok = result.success
     elapsed = np.where(ok, result.arrival_time, result.steps * CONTROL_TIMESTEP)

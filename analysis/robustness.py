@@ -14,10 +14,10 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from swimmer import Sensor, Swimmer, make_swimmer
-from tasks.evaluation import DEFAULT_DT
-from trailtrack.records import atomic_path, resumed_record, write_json
-from trailtrack.validation import ParameterError
+from trailtrack.core.records import atomic_path, resumed_record, write_json
+from trailtrack.core.validation import ParameterError
+from trailtrack.dynamics.evaluation import DEFAULT_DT
+from trailtrack.swimmer import Sensor, Swimmer, make_swimmer
 
 RULES = ("excitatory", "inhibitory")
 
@@ -31,10 +31,10 @@ def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse
                progress: bool = True) -> dict:
     """Success of both rules (one sensor at ``offset``) and of each trained policy in
     ``policies`` (instance folders, trained in ``flow``) at every ``dt`` and ``s_min``."""
-    from flows.named import build_field
-    from tasks.evaluation import evaluate
-    from tasks.protocol import protocol_trials
-    from train.policy import policy_label, policy_swimmer
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.flows.named import build_field
+    from trailtrack.train.policy import policy_label, policy_swimmer
 
     if any(not 0 < dt <= 1 for dt in dts):
         raise ParameterError(f"decision steps must lie in (0, 1] periods (got {list(dts)})")

@@ -26,8 +26,8 @@ import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
-from trailtrack.records import atomic_path, resumed_record, write_json
-from trailtrack.validation import ParameterError, choice, positive
+from trailtrack.core.records import atomic_path, resumed_record, write_json
+from trailtrack.core.validation import ParameterError, choice, positive
 
 READINGS = ("transverse", "longitudinal")
 ATTRACTORS = ("upstream", "downstream", "neither")
@@ -143,10 +143,10 @@ def basin_map(offsets: np.ndarray, omegas: np.ndarray, *, reading: str = "transv
     from ``trials`` protocol starts (success: reaching the source, so upstream motion). With
     ``path`` the record is rewritten atomically after each cell, and a record made with the
     same parameters resumes."""
-    from flows import TravelingWave
-    from swimmer import Sensor, make_swimmer
-    from tasks.evaluation import evaluate
-    from tasks.protocol import protocol_trials
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.flows import TravelingWave
+    from trailtrack.swimmer import Sensor, make_swimmer
 
     parameters = {"offsets": [float(v) for v in offsets], "omegas": [float(v) for v in omegas],
                   "reading": reading, "sign": sign, "speed": speed, "starts": starts,

@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.cells import save
-from trailtrack.records import atomic_path, resumed_record
-from trailtrack.validation import ParameterError, positive
+from trailtrack.analysis.cells import save
+from trailtrack.core.records import atomic_path, resumed_record
+from trailtrack.core.validation import ParameterError, positive
 
 ANGLE_BINS = 36
 
@@ -33,10 +33,10 @@ def trajectory_statistics(flow: str, *, quantity: str = "speed", reading: str = 
                           path: str | Path | None = None, progress: bool = True) -> dict:
     """The two parts of the statistics for the swimmer of ``strategy`` in the field ``flow``
     (``tau``: the temporal-difference interval, in periods)."""
-    from flows.named import build_field
-    from swimmer import Sensor, make_swimmer
-    from tasks.evaluation import evaluate
-    from tasks.protocol import protocol_trials
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.flows.named import build_field
+    from trailtrack.swimmer import Sensor, make_swimmer
 
     positive("grid spacing", grid_spacing)
     if int(phases) != phases or phases < 1 or int(path_trials) != path_trials or path_trials < 1:

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.cells import cached_field, cell_grid, percent_table, run_cells, use_threads
-from trailtrack.records import atomic_path, resumed_record
-from trailtrack.validation import ParameterError, choice
+from trailtrack.analysis.cells import cached_field, cell_grid, percent_table, run_cells, use_threads
+from trailtrack.core.records import atomic_path, resumed_record
+from trailtrack.core.validation import ParameterError, choice
 
 STRATEGIES = ("excitatory", "inhibitory")
 TRAINING_POINT = {"offsets_L": (-0.25, 0.25), "radius": 0.25 / 3.0}
@@ -68,9 +68,9 @@ def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
 
 def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
     """Run ``cells`` (strategy, offset in wavelengths, radius) in this process."""
-    from swimmer import Sensor, make_swimmer
-    from tasks.evaluation import evaluate
-    from tasks.protocol import protocol_trials
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.swimmer import Sensor, make_swimmer
 
     use_threads(job)
     field = cached_field(job["flow"], job["seed"])

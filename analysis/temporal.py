@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from analysis.cells import cached_field, cell_grid, percent_table, run_cells, use_threads
-from trailtrack.records import atomic_path, resumed_record
-from trailtrack.validation import ParameterError, choice
+from trailtrack.analysis.cells import cached_field, cell_grid, percent_table, run_cells, use_threads
+from trailtrack.core.records import atomic_path, resumed_record
+from trailtrack.core.validation import ParameterError, choice
 
 TEMPORAL_DIFFERENCE = ("temporal-difference", "temporal-difference-inverse")
 TIME_DELAY = ("excitatory", "inhibitory")
@@ -71,9 +71,9 @@ def temporal_study(flow: str, *, quantity: str | None = None, reading: str = "tr
 
 
 def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
-    from swimmer import Sensor, make_swimmer
-    from tasks.evaluation import evaluate
-    from tasks.protocol import protocol_trials
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.swimmer import Sensor, make_swimmer
 
     use_threads(job)
     field = cached_field(job["flow"], job["seed"], job["time_limit"] + 1.0)

@@ -20,10 +20,10 @@ import numba
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
 
-from flows import Field, GriddedWake, TravelingWave
-from swimmer import Sensor, make_swimmer
-from tasks.evaluation import evaluate
-from tasks.protocol import Trials, protocol_trials
+from trailtrack.dynamics.evaluation import evaluate
+from trailtrack.dynamics.protocol import Trials, protocol_trials
+from trailtrack.flows import Field, GriddedWake, TravelingWave
+from trailtrack.swimmer import Sensor, make_swimmer
 
 Reading = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 FlowAt = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -192,7 +192,7 @@ def main() -> None:
         results.append(measure("wave", wave, wave_reading(wave, offset), None, "speed", args,
                                args.repeat))
     if args.case in ("wake", "all"):
-        from flows.catalogue import DEFAULT_WAKE, open_wake
+        from trailtrack.flows.catalogue import DEFAULT_WAKE, open_wake
 
         wake = open_wake(args.wake or DEFAULT_WAKE)
         offset = args.offset * (wake.wavelength if args.offset_units == "lambda" else 1.0)

@@ -1,7 +1,7 @@
 """Benchmark: the 3D agent's 90,000-start protocol in the traveling wave, the compiled kernel
 against a plain vectorized-numpy rollout of the same agents measured in the same run.
 
-The baseline does step for step what the kernel does (:mod:`tasks.evaluation3d`): read both
+The baseline does step for step what the kernel does (:mod:`dynamics.evaluation3d`): read both
 gradients at the sensor, turn by the Braitenberg rule, take the exact step with the rates held
 (closed form), wrap the angles, stop on leaving the box or reaching the source. The JSON printed
 holds agent-steps per second of each, their ratio and the protocol's wall time.
@@ -18,8 +18,8 @@ import time
 import numba
 import numpy as np
 
-from flows.volume import TravelingWave3D
-from tasks.evaluation3d import Trials3D, evaluate_3d, random_starts_3d
+from trailtrack.dynamics.evaluation3d import Trials3D, evaluate_3d, random_starts_3d
+from trailtrack.flows.volume import TravelingWave3D
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:

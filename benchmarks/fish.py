@@ -17,9 +17,9 @@ import time
 import mujoco
 import numpy as np
 
-from flows.named import build_field
-from models import school_model
-from swimmer.fish import FlowForcing, Gait, LinkForces
+from trailtrack.flows.named import build_field
+from trailtrack.models import school_model
+from trailtrack.swimmer.fish import FlowForcing, Gait, LinkForces
 
 
 def run(field, n_fish: int, seconds: float, forced: bool) -> float:

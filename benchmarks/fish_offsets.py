@@ -14,12 +14,12 @@ import argparse
 import json
 from pathlib import Path
 
-from flows import TravelingWave
-from swimmer import Sensor, make_swimmer
-from swimmer.fish import BraitenbergGait
-from tasks.evaluation import evaluate
-from tasks.protocol import protocol_trials
-from tasks.school import evaluate_fish
+from trailtrack.dynamics.evaluation import evaluate
+from trailtrack.dynamics.protocol import protocol_trials
+from trailtrack.dynamics.school import evaluate_fish
+from trailtrack.flows import TravelingWave
+from trailtrack.swimmer import Sensor, make_swimmer
+from trailtrack.swimmer.fish import BraitenbergGait
 
 
 def main() -> None:

@@ -24,7 +24,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 
 def gym_rate(flow_task: str, steps: int) -> float:
-    import tasks
+    from trailtrack import tasks
 
     env = tasks.make_gym("unicycle", flow_task, time_limit=100.0)
     env.reset(seed=0)
@@ -38,7 +38,7 @@ def gym_rate(flow_task: str, steps: int) -> float:
 
 
 def batched_rate(config, steps: int) -> float:
-    from train.ppo import make_env
+    from trailtrack.train.ppo import make_env
 
     env = make_env(config)
     env.seed(0)
@@ -53,13 +53,13 @@ def batched_rate(config, steps: int) -> float:
 def time_to_success(config, trials: int, every: int, target: float, budget: int) -> dict:
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from flows.named import build_field
-    from swimmer import Swimmer
-    from tasks.evaluation import evaluate
-    from tasks.protocol import protocol_trials
-    from tasks.suite import make_sensors
-    from train.policy import PolicyController
-    from train.ppo import make_env, new_model, use_one_core
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.flows.named import build_field
+    from trailtrack.swimmer import Swimmer
+    from trailtrack.tasks.suite import make_sensors
+    from trailtrack.train.policy import PolicyController
+    from trailtrack.train.ppo import make_env, new_model, use_one_core
 
     use_one_core()  # as a training instance runs
     field = build_field(config.flow)
@@ -97,7 +97,7 @@ def time_to_success(config, trials: int, every: int, target: float, budget: int)
 
 
 def main() -> None:
-    from train.ppo import TrainConfig
+    from trailtrack.train.ppo import TrainConfig
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--flow", default="traveling-wave")
@@ -108,7 +108,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the PPO instance")
     args = parser.parse_args()
     config = TrainConfig(flow=args.flow, n_envs=args.agents, seed=args.seed)
-    from tasks.suite import FLOWS
+    from trailtrack.tasks.suite import FLOWS
 
     task = {flow: name for name, flow in FLOWS.items()}[args.flow]
     gym = gym_rate(task, 3000)

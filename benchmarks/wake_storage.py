@@ -18,10 +18,10 @@ import json
 import tempfile
 from pathlib import Path
 
-from flows.catalogue import open_wake
-from flows.gridded import GriddedWake
-from tasks.protocol import protocol_trials
-from tasks.survey import survey
+from trailtrack.analysis.survey import survey
+from trailtrack.dynamics.protocol import protocol_trials
+from trailtrack.flows.catalogue import open_wake
+from trailtrack.flows.gridded import GriddedWake
 
 
 def stored(wake: GriddedWake, stride: int, precision: str, folder: Path) -> GriddedWake:

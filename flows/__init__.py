@@ -1,13 +1,21 @@
 """Signal fields sampled at many points at once: values and spatial gradients of flow speed,
 pressure, vorticity and odor."""
 
-from flows.base import QUANTITIES, Bounds, Field, FieldKernel, Flow, MissingQuantityError, Sample
-from flows.gridded import GriddedWake, WakeFileError
-from flows.laminar_plume import LaminarPlume
-from flows.traveling_wave import TravelingWave
-from flows.turbulent_plume import TurbulentPlume
-from flows.uniform import UniformFlow
-from flows.volume import GriddedVolume, TravelingWave3D, VolumeField, VolumeFileError
+from trailtrack.flows.base import (
+    QUANTITIES,
+    Bounds,
+    Field,
+    FieldKernel,
+    Flow,
+    MissingQuantityError,
+    Sample,
+)
+from trailtrack.flows.gridded import GriddedWake, WakeFileError
+from trailtrack.flows.laminar_plume import LaminarPlume
+from trailtrack.flows.traveling_wave import TravelingWave
+from trailtrack.flows.turbulent_plume import TurbulentPlume
+from trailtrack.flows.uniform import UniformFlow
+from trailtrack.flows.volume import GriddedVolume, TravelingWave3D, VolumeField, VolumeFileError
 
 __all__ = [
     "QUANTITIES",

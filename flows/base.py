@@ -16,7 +16,7 @@ from typing import Any, Generic, NamedTuple, TypeVar
 import numba as nb
 import numpy as np
 
-from trailtrack.validation import ParameterError, finite, finite_array
+from trailtrack.core.validation import ParameterError, finite, finite_array
 
 QUANTITIES: tuple[str, ...] = ("speed", "pressure", "vorticity", "odor")
 """Sensed scalars: flow speed |u|, pressure p, vorticity magnitude |omega|, odor concentration c."""

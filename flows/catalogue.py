@@ -11,7 +11,7 @@ from typing import Any
 
 import platformdirs
 
-from flows.gridded import GriddedWake, WakeFileError
+from trailtrack.flows.gridded import GriddedWake, WakeFileError
 
 DEFAULT_WAKE = Path(__file__).parent / "data" / "cylinder-re200.npz"
 """The wake shipped with the package (see its metadata for the command that made it)."""
@@ -34,7 +34,7 @@ class WakeRecipe:
 
     def generate(self, progress: bool = True, **overrides) -> GriddedWake:
         """Run the simulation (minutes) and return the wake, its command recorded."""
-        from flows import lbm
+        from trailtrack.flows import cfd as lbm
 
         options = {"reynolds": self.reynolds, "cells_per_length": self.cells_per_length,
                    **self.options, "progress": progress, **overrides}

@@ -45,9 +45,9 @@ from typing import Any, NoReturn
 import numba as nb
 import numpy as np
 
-from flows.base import Bounds, Field, FieldKernel
-from trailtrack.records import atomic_path
-from trailtrack.validation import ParameterError
+from trailtrack.core.records import atomic_path
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows.base import Bounds, Field, FieldKernel
 
 FORMAT = "trailtrack-wake"
 VERSION = 1

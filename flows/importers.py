@@ -17,8 +17,8 @@ from scipy.interpolate import LinearNDInterpolator
 from scipy.spatial import Delaunay
 from tqdm.auto import tqdm
 
-from flows.gridded import GriddedWake, WakeFileError
-from trailtrack.validation import ParameterError, positive
+from trailtrack.core.validation import ParameterError, positive
+from trailtrack.flows.gridded import GriddedWake, WakeFileError
 
 
 def _component(point_data: dict, spec: str, path: Path) -> np.ndarray:

@@ -15,8 +15,8 @@ import numba as nb
 import numpy as np
 from numba.extending import get_cython_function_address
 
-from flows.base import EMPTY_DATA, Bounds, ConvectiveField, FieldKernel, no_flow
-from trailtrack.validation import positive
+from trailtrack.core.validation import positive
+from trailtrack.flows.base import EMPTY_DATA, Bounds, ConvectiveField, FieldKernel, no_flow
 
 _unary_double = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_double)
 _k0e = _unary_double(get_cython_function_address("scipy.special.cython_special", "k0e"))

@@ -3,13 +3,13 @@ the wakes (shipped, catalogued or from a file)."""
 
 from __future__ import annotations
 
-from flows.base import Field
-from flows.catalogue import CATALOGUE, is_wake_name, open_wake
-from flows.laminar_plume import LaminarPlume
-from flows.traveling_wave import TravelingWave
-from flows.turbulent_plume import TurbulentPlume
-from flows.uniform import UniformFlow
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows.base import Field
+from trailtrack.flows.catalogue import CATALOGUE, is_wake_name, open_wake
+from trailtrack.flows.laminar_plume import LaminarPlume
+from trailtrack.flows.traveling_wave import TravelingWave
+from trailtrack.flows.turbulent_plume import TurbulentPlume
+from trailtrack.flows.uniform import UniformFlow
 
 ANALYTIC_FLOWS = ("traveling-wave", "laminar-plume", "turbulent-plume", "uniform")
 

@@ -7,8 +7,8 @@ import math
 import numba as nb
 import numpy as np
 
-from flows.base import EMPTY_DATA, QUANTITIES, Bounds, Field, FieldKernel, no_flow
-from trailtrack.validation import positive
+from trailtrack.core.validation import positive
+from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, Bounds, Field, FieldKernel, no_flow
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")

@@ -35,9 +35,9 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from flows.base import Bounds, ConvectiveField, FieldKernel, default_bounds, no_flow
-from trailtrack.validation import finite, in_range, non_negative, positive
-from trailtrack.validation import seed as check_seed
+from trailtrack.core.validation import finite, in_range, non_negative, positive
+from trailtrack.core.validation import seed as check_seed
+from trailtrack.flows.base import Bounds, ConvectiveField, FieldKernel, default_bounds, no_flow
 
 _CUTOFF = 3.0
 """A puff contributes only within this many radii of its centre."""

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from flows.base import EMPTY_DATA, QUANTITIES, Bounds, ConvectiveField, FieldKernel
-from trailtrack.validation import positive
+from trailtrack.core.validation import positive
+from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, Bounds, ConvectiveField, FieldKernel
 
 
 @nb.njit(cache=True, inline="always")

@@ -4,7 +4,7 @@ wave in a box, and a gridded, time-periodic volume with its file format.
 A volume field is the 3D sibling of :class:`flows.base.Field` (both are
 :class:`flows.base.SignalField`): it is backed by a compiled scalar function
 ``sample(params, data, x, y, z, t, q) -> (g, dg/dx, dg/dy, dg/dz)`` that the Python method
-:meth:`VolumeField.sample` and the 3D evaluator (:mod:`tasks.evaluation3d`) both
+:meth:`VolumeField.sample` and the 3D evaluator (:mod:`dynamics.evaluation3d`) both
 call, so they cannot disagree about the physics.
 
 Volume file format (version 1): a compressed numpy ``.npz`` archive, like the 2D wake files
@@ -48,10 +48,10 @@ from typing import Any, NamedTuple
 import numba as nb
 import numpy as np
 
-from flows.base import EMPTY_DATA, PARALLEL_POINTS, QUANTITIES, SignalField
-from flows.gridded import GriddedWake, check_frames, locate_axis, locate_time
-from trailtrack.records import atomic_path
-from trailtrack.validation import ParameterError, finite, finite_array, positive
+from trailtrack.core.records import atomic_path
+from trailtrack.core.validation import ParameterError, finite, finite_array, positive
+from trailtrack.flows.base import EMPTY_DATA, PARALLEL_POINTS, QUANTITIES, SignalField
+from trailtrack.flows.gridded import GriddedWake, check_frames, locate_axis, locate_time
 
 FORMAT = "trailtrack-volume"
 VERSION = 1
@@ -436,7 +436,7 @@ def open_volume(name: str) -> VolumeField:
     if name == "wave3d":
         return TravelingWave3D()
     if name == "extruded-default":
-        from flows.catalogue import open_wake
+        from trailtrack.flows.catalogue import open_wake
 
         return GriddedVolume.extruded(open_wake("default"), EXTRUDED_Z, EXTRUDED_WIDTH)
     if name.endswith(".npz") or Path(name).exists():

@@ -12,7 +12,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
 
 MODELS_DIR = Path(__file__).parent
 
@@ -101,7 +101,7 @@ def school_model(n_fish: int, sensor_offsets: tuple[float, ...],
 
 @dataclass(frozen=True)
 class SwimmerModel:
-    """An articulated swimmer that a school replicates (:func:`tasks.school.evaluate_fish`):
+    """An articulated swimmer that a school replicates (:func:`dynamics.school.evaluate_fish`):
     its MJCF file (None: the three-link fish), its root body (slide x, slide y, hinge heading;
     the body's origin is the swimmer's centre, which must reach the source), the site of the
     sensor its rule reads and the joints its gait drives, head to tail. Build one for a file

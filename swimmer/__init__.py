@@ -1,9 +1,9 @@
 """Swimmers and what they carry: the batched kinematic unicycle, body sensors and controllers."""
 
-from swimmer.agent import STRATEGIES, Swimmer, make_swimmer
-from swimmer.controllers import Braitenberg, Controller, Proportional, TemporalDifference
-from swimmer.sensors import READINGS, Sensor
-from swimmer.unicycle import arc_step, arc_steps
+from trailtrack.swimmer.agent import STRATEGIES, Swimmer, make_swimmer
+from trailtrack.swimmer.controllers import Braitenberg, Controller, Proportional, TemporalDifference
+from trailtrack.swimmer.sensors import READINGS, Sensor
+from trailtrack.swimmer.unicycle import arc_step, arc_steps
 
 __all__ = [
     "READINGS",

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from swimmer.controllers import Braitenberg, Controller, Proportional, TemporalDifference
-from swimmer.sensors import Sensor
-from trailtrack.validation import ParameterError, choice, positive
+from trailtrack.core.validation import ParameterError, choice, positive
+from trailtrack.swimmer.controllers import Braitenberg, Controller, Proportional, TemporalDifference
+from trailtrack.swimmer.sensors import Sensor
 
 STRATEGIES: tuple[str, ...] = (
     "excitatory",

@@ -16,7 +16,7 @@ from typing import Protocol, runtime_checkable
 import numba as nb
 import numpy as np
 
-from trailtrack.validation import ParameterError, positive
+from trailtrack.core.validation import ParameterError, positive
 
 BRAITENBERG, TEMPORAL_DIFFERENCE, PROPORTIONAL = 0, 1, 2
 

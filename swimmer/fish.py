@@ -24,7 +24,7 @@ import math
 import numba as nb
 import numpy as np
 
-from trailtrack.validation import choice
+from trailtrack.core.validation import choice
 
 _EPS = 1e-15  # MuJoCo's mjMINVAL
 

@@ -19,8 +19,8 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from flows.base import QUANTITIES
-from trailtrack.validation import ParameterError, choice, finite, non_negative
+from trailtrack.core.validation import ParameterError, choice, finite, non_negative
+from trailtrack.flows.base import QUANTITIES
 
 READINGS: tuple[str, ...] = ("transverse", "longitudinal", "raw")
 TRANSVERSE, LONGITUDINAL, RAW = 0, 1, 2

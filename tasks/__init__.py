@@ -2,8 +2,8 @@
 suite of MuJoCo tasks (``load``, ``ALL_TASKS``) with its Gymnasium adapter (``make_gym``),
 imported on first use (they bring in dm_control)."""
 
-from tasks.evaluation import OUTCOMES, Evaluation, evaluate
-from tasks.protocol import FULL_TRIALS, Trials, protocol_trials
+from trailtrack.dynamics.evaluation import OUTCOMES, Evaluation, evaluate
+from trailtrack.dynamics.protocol import FULL_TRIALS, Trials, protocol_trials
 
 __all__ = ["ALL_TASKS", "FULL_TRIALS", "OUTCOMES", "Evaluation", "Trials", "evaluate", "load",
            "make_gym", "protocol_trials"]
@@ -11,11 +11,11 @@ __all__ = ["ALL_TASKS", "FULL_TRIALS", "OUTCOMES", "Evaluation", "Trials", "eval
 
 def __getattr__(name: str):
     if name in ("load", "ALL_TASKS"):
-        from tasks import suite
+        from trailtrack.tasks import suite
 
         return getattr(suite, name)
     if name == "make_gym":
-        from tasks.gym import make_gym
+        from trailtrack.tasks.gym import make_gym
 
         return make_gym
     raise AttributeError(f"module 'tasks' has no attribute {name!r}")

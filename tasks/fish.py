@@ -21,13 +21,13 @@ from dm_control import mujoco
 from dm_control.rl import control
 from dm_env import specs
 
-from flows.base import Field
-from models import fish_model
-from swimmer.fish import FlowForcing, LinkForces
-from swimmer.sensors import Sensor
-from tasks.evaluation import DEFAULT_TIME_LIMIT
-from tasks.trail import TrailFollowing, step_outcome
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.dynamics.evaluation import DEFAULT_TIME_LIMIT
+from trailtrack.flows.base import Field
+from trailtrack.models import fish_model
+from trailtrack.swimmer.fish import FlowForcing, LinkForces
+from trailtrack.swimmer.sensors import Sensor
+from trailtrack.tasks.trail import TrailFollowing, step_outcome
 
 _DIVERGENCE = (mj.mjtWarning.mjWARN_BADQACC, mj.mjtWarning.mjWARN_BADQPOS,
                mj.mjtWarning.mjWARN_BADQVEL)

@@ -14,8 +14,8 @@ import gymnasium as gym
 import numpy as np
 from dm_control.rl import control
 
-from tasks.evaluation import SUCCESS
-from tasks.suite import load
+from trailtrack.dynamics.evaluation import SUCCESS
+from trailtrack.tasks.suite import load
 
 _NUMERIC_LIMIT = np.float32(np.finfo(np.float32).max)
 

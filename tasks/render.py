@@ -19,8 +19,8 @@ import numpy as np
 from dm_control.rl import control
 from tqdm.auto import tqdm
 
-from trailtrack.records import atomic_path
-from trailtrack.validation import ParameterError
+from trailtrack.core.records import atomic_path
+from trailtrack.core.validation import ParameterError
 
 FORMATS = (".mp4", ".gif", ".png")
 

@@ -12,7 +12,7 @@ which takes minutes). Task kwargs choose the sensors and the swimmer:
 - unicycle: ``omega``, ``speed``, ``dt``; fish: ``control_timestep`` (time units),
   ``forcing`` (``disturbance`` or ``full``), ``heading_window``, ``density``, ``viscosity``;
 - ``time_limit`` (periods T), ``starts`` (fixed initial
-  conditions, a :class:`tasks.protocol.Trials`), ``noise_seed``, ``seed`` (the turbulent
+  conditions, a :class:`dynamics.protocol.Trials`), ``noise_seed``, ``seed`` (the turbulent
   plume's), and ``random`` (a seed or a ``numpy.random.RandomState``) as in dm_control.
 """
 
@@ -26,13 +26,13 @@ if not os.environ.get("DISPLAY"):
 
 from dm_control.rl import control
 
-from flows.base import Field
-from flows.catalogue import CATALOGUE, cached_path
-from flows.named import build_field
-from swimmer.sensors import Sensor
-from tasks import fish, unicycle
-from tasks.evaluation import DEFAULT_TIME_LIMIT
-from trailtrack.validation import ParameterError, choice
+from trailtrack.core.validation import ParameterError, choice
+from trailtrack.dynamics.evaluation import DEFAULT_TIME_LIMIT
+from trailtrack.flows.base import Field
+from trailtrack.flows.catalogue import CATALOGUE, cached_path
+from trailtrack.flows.named import build_field
+from trailtrack.swimmer.sensors import Sensor
+from trailtrack.tasks import fish, unicycle
 
 FLOWS: dict[str, str] = {
     "traveling_wave": "traveling-wave",

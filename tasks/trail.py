@@ -18,10 +18,10 @@ import numpy as np
 from dm_control.suite import base
 from dm_env import specs
 
-from flows.base import Field
-from swimmer.sensors import READINGS, Sensor, impair, reading_of
-from tasks.evaluation import DEFAULT_DT, LEFT_DOMAIN, RUNNING, SUCCESS, clip_turn
-from tasks.protocol import Trials, draw_starts
+from trailtrack.dynamics.evaluation import DEFAULT_DT, LEFT_DOMAIN, RUNNING, SUCCESS, clip_turn
+from trailtrack.dynamics.protocol import Trials, draw_starts
+from trailtrack.flows.base import Field
+from trailtrack.swimmer.sensors import READINGS, Sensor, impair, reading_of
 
 BONUS = 50.0
 """Terminal bonus ``50 exp(-y^2)`` for reaching the source (SPEC section 4)."""
@@ -35,7 +35,7 @@ def distance_to_source(field: Field, x: np.ndarray, y: np.ndarray) -> np.ndarray
 
 def step_outcome(field: Field, x_previous, x, y) -> tuple[np.ndarray, np.ndarray]:
     """How a step from ``x_previous`` to ``(x, y)`` ended, for bodies that MuJoCo moves (the
-    unicycle's compiled step, :func:`tasks.evaluation.advance`, applies the same rule):
+    unicycle's compiled step, :func:`dynamics.evaluation.advance`, applies the same rule):
     ``LEFT_DOMAIN`` outside the domain, else ``SUCCESS`` on or past the goal line ``x =
     source x``, with the fraction of the step at the crossing, else ``RUNNING``."""
     x_previous, x, y = (np.asarray(a, dtype=np.float64) for a in (x_previous, x, y))

@@ -2,7 +2,7 @@
 
 The swimmer is not pushed by the flow and has no inertia, so MuJoCo integrates nothing here:
 each decision step the task moves the body along the exact arc of :mod:`swimmer.unicycle`
-(through :func:`tasks.evaluation.advance`, the evaluator's own step), and MuJoCo supplies the
+(through :func:`dynamics.evaluation.advance`, the evaluator's own step), and MuJoCo supplies the
 frames of the sensor sites, from which the sensors read, and the rendering.
 """
 
@@ -14,12 +14,12 @@ import numpy as np
 from dm_control import mujoco
 from dm_control.rl import control
 
-from flows.base import Field
-from models import unicycle_model
-from swimmer.sensors import Sensor
-from swimmer.unicycle import arc_chord
-from tasks.evaluation import DEFAULT_DT, DEFAULT_TIME_LIMIT, advance
-from tasks.trail import TurnRateTask
+from trailtrack.dynamics.evaluation import DEFAULT_DT, DEFAULT_TIME_LIMIT, advance
+from trailtrack.flows.base import Field
+from trailtrack.models import unicycle_model
+from trailtrack.swimmer.sensors import Sensor
+from trailtrack.swimmer.unicycle import arc_chord
+from trailtrack.tasks.trail import TurnRateTask
 
 
 class Physics(mujoco.Physics):

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import VecMonitor
 
-import tasks
-from tasks import suite
-from train.batched_env import BatchedTrailEnv
+from trailtrack import tasks
+from trailtrack.tasks import suite
+from trailtrack.train.batched_env import BatchedTrailEnv
 
 KWARGS = {"offsets": (0.25, -0.25), "time_limit": 30.0}
 

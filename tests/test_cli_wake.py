@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from flows.gridded import GriddedWake
 from trailtrack.cli import main
+from trailtrack.flows.gridded import GriddedWake
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +81,7 @@ def test_wake_commands_report_bad_input_in_one_line(arguments, message):
 
 
 def test_wake_list_names_every_recipe(tmp_path, monkeypatch):
-    from flows.catalogue import CATALOGUE
+    from trailtrack.flows.catalogue import CATALOGUE
 
     monkeypatch.setenv("TRAILTRACK_CACHE", str(tmp_path))
     result = CliRunner().invoke(main, ["wake", "list"])
@@ -101,8 +101,8 @@ def test_wake_list_names_every_recipe(tmp_path, monkeypatch):
 ])
 def test_foil_recipes_pass_the_spec_parameters(name, expected, monkeypatch, wake_file):
     """Each recipe runs the foil simulation with SPEC section 1's parameters (St = f A)."""
-    from flows import lbm
-    from flows.catalogue import CATALOGUE
+    from trailtrack.flows import cfd as lbm
+    from trailtrack.flows.catalogue import CATALOGUE
 
     seen = {}
     street = GriddedWake.load(wake_file)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flows.catalogue import DEFAULT_WAKE, open_wake
-from swimmer import Sensor, make_swimmer
-from tasks.evaluation import evaluate
-from tasks.protocol import protocol_trials
+from trailtrack.dynamics.evaluation import evaluate
+from trailtrack.dynamics.protocol import protocol_trials
+from trailtrack.flows.catalogue import DEFAULT_WAKE, open_wake
+from trailtrack.swimmer import Sensor, make_swimmer
 
 
 @pytest.fixture(scope="module")

@@ -8,10 +8,18 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from analysis.design import Body, load_sweep, offset_ranges, organisms, plot_map, predict, recommend
-from analysis.sweep import sweep
+from trailtrack.analysis.design import (
+    Body,
+    load_sweep,
+    offset_ranges,
+    organisms,
+    plot_map,
+    predict,
+    recommend,
+)
+from trailtrack.analysis.sweep import sweep
 from trailtrack.cli import main
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
 
 
 def _record(rows: list[list[float]], offsets=(0.0, 1.0, 2.0, 3.0), radii=(0.1, 0.4)) -> dict:

@@ -10,12 +10,19 @@ import numba as nb
 import numpy as np
 import pytest
 
-from flows import Field, FieldKernel, LaminarPlume, TravelingWave, TurbulentPlume, UniformFlow
-from flows.base import EMPTY_DATA, QUANTITIES, no_flow
-from swimmer import Sensor, make_swimmer
-from tasks.evaluation import OUTCOMES, evaluate
-from tasks.protocol import FULL_TRIALS, protocol_trials
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.dynamics.evaluation import OUTCOMES, evaluate
+from trailtrack.dynamics.protocol import FULL_TRIALS, protocol_trials
+from trailtrack.flows import (
+    Field,
+    FieldKernel,
+    LaminarPlume,
+    TravelingWave,
+    TurbulentPlume,
+    UniformFlow,
+)
+from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, no_flow
+from trailtrack.swimmer import Sensor, make_swimmer
 
 
 def test_protocol_grid_is_the_spec_grid():

@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import special
 
-from flows import LaminarPlume, MissingQuantityError, TravelingWave, UniformFlow
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows import LaminarPlume, MissingQuantityError, TravelingWave, UniformFlow
 
 
 def _central_difference(field, quantity, points, t, h=1e-6):

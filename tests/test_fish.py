@@ -7,13 +7,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from flows import TravelingWave, UniformFlow
-from flows.named import build_field
-from models import fish_model, read_model
-from swimmer.fish import BraitenbergGait, FlowForcing, Gait, LinkForces
-from tasks import suite
-from tasks.fish import FishDiverged, Physics
-from tasks.protocol import Trials
+from trailtrack.dynamics.protocol import Trials
+from trailtrack.flows import TravelingWave, UniformFlow
+from trailtrack.flows.named import build_field
+from trailtrack.models import fish_model, read_model
+from trailtrack.swimmer.fish import BraitenbergGait, FlowForcing, Gait, LinkForces
+from trailtrack.tasks import suite
+from trailtrack.tasks.fish import FishDiverged, Physics
 
 
 def _model():
@@ -175,8 +175,8 @@ def test_braitenberg_gait_follows_the_wave_upstream():
 
 def test_school_evaluation_agrees_with_the_fish_task():
     """The batched school and the dm_control task give the same fish the same fate."""
-    from swimmer import Sensor
-    from tasks.school import evaluate_fish
+    from trailtrack.dynamics.school import evaluate_fish
+    from trailtrack.swimmer import Sensor
 
     wave = TravelingWave()
     starts = Trials(np.array([-3.0, -4.5, -2.5]), np.array([0.4, -0.6, 0.0]),
@@ -201,9 +201,9 @@ def test_school_evaluation_agrees_with_the_fish_task():
 
 
 def test_unknown_forcing_is_refused_by_the_task_and_the_school():
-    from swimmer import Sensor
-    from tasks.school import evaluate_fish
-    from trailtrack.validation import ParameterError
+    from trailtrack.core.validation import ParameterError
+    from trailtrack.dynamics.school import evaluate_fish
+    from trailtrack.swimmer import Sensor
 
     field = UniformFlow()
     physics = Physics.from_xml_string(fish_model((), field.bounds.as_tuple(), field.source))

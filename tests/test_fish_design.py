@@ -11,12 +11,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from analysis.fish_design import AXES, fish_design, grid_of, markdown, plot
-from flows import TravelingWave
-from models import MODELS_DIR, THREE_LINK_FISH, check_swimmer, fish_model, load_swimmer
-from swimmer.fish import Gait, LinkForces
+from trailtrack.analysis.fish_design import AXES, fish_design, grid_of, markdown, plot
 from trailtrack.cli import main
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows import TravelingWave
+from trailtrack.models import MODELS_DIR, THREE_LINK_FISH, check_swimmer, fish_model, load_swimmer
+from trailtrack.swimmer.fish import Gait, LinkForces
 
 FOUR_LINK = MODELS_DIR / "four_link_swimmer.xml"
 FOUR_JOINTS = ("neck", "waist", "peduncle")
@@ -66,7 +66,7 @@ def test_in_the_wave_the_gait_swims_and_a_sensor_behind_the_centre_tracks(tmp_pa
 
 
 def test_an_interrupted_study_resumes_without_recomputing(tmp_path, monkeypatch):
-    import analysis.fish_design as study
+    import trailtrack.analysis.fish_design as study
 
     path = tmp_path / "fish-design.json"
     settings = dict(gains=(0.4, 0.8), amplitudes=(0.5,), frequencies=(2.0,),
@@ -155,10 +155,10 @@ def test_the_gait_drives_any_number_of_joints_and_the_fish_passes_the_model_chec
     fish = mujoco.MjModel.from_xml_string(fish_model((0.0,), wave.bounds.as_tuple(),
                                                      wave.source))
     assert check_swimmer(fish, "sensor_0", THREE_LINK_FISH.joints) == THREE_LINK_FISH.root
-    from swimmer import Sensor
-    from swimmer.fish import BraitenbergGait
-    from tasks.protocol import protocol_trials
-    from tasks.school import evaluate_fish
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.dynamics.school import evaluate_fish
+    from trailtrack.swimmer import Sensor
+    from trailtrack.swimmer.fish import BraitenbergGait
 
     with pytest.raises(ParameterError, match="the gait drives 3 joints, the swimmer has 2"):
         evaluate_fish(wave, Sensor(), BraitenbergGait(1, gait), protocol_trials(wave).take(
@@ -227,7 +227,7 @@ def test_the_design_command_runs_the_fish_study_resumes_and_refuses_bad_input(tm
     def not_again(job, cells):
         raise AssertionError("a finished cell was computed again")
 
-    monkeypatch.setattr("analysis.fish_design._run_cells", not_again)
+    monkeypatch.setattr("trailtrack.analysis.fish_design._run_cells", not_again)
     again = CliRunner().invoke(main, args)
     assert again.exit_code == 0, again.output
     assert json.loads((out / "fish-design.json").read_text())["cells"] == saved["cells"]

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flows.lbm import FoilMotion
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows.cfd import FoilMotion
 
 
 def _states(motion: FoilMotion, n: int = 4000) -> tuple[np.ndarray, np.ndarray]:

@@ -10,11 +10,11 @@ import zipfile
 import numpy as np
 import pytest
 
-from flows import TravelingWave
-from flows.gridded import GriddedWake, WakeFileError, centreline_wavelength
-from swimmer import Sensor, make_swimmer
-from tasks.evaluation import evaluate
-from tasks.protocol import protocol_trials
+from trailtrack.dynamics.evaluation import evaluate
+from trailtrack.dynamics.protocol import protocol_trials
+from trailtrack.flows import TravelingWave
+from trailtrack.flows.gridded import GriddedWake, WakeFileError, centreline_wavelength
+from trailtrack.swimmer import Sensor, make_swimmer
 
 K = 2 * np.pi  # wavenumber of the test wave (lambda = 1)
 

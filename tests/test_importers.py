@@ -6,8 +6,8 @@ import meshio
 import numpy as np
 import pytest
 
-from flows.gridded import WakeFileError
-from flows.importers import import_meshio
+from trailtrack.flows.gridded import WakeFileError
+from trailtrack.flows.importers import import_meshio
 
 
 def _flow(x, y, t):

@@ -13,8 +13,8 @@ import pytest
 
 pytest.importorskip("pylbm")
 
-from flows.gridded import GriddedWake
-from flows.lbm import WakeFrames, far_field_noise, simulate_cylinder
+from trailtrack.flows.cfd import WakeFrames, far_field_noise, simulate_cylinder
+from trailtrack.flows.gridded import GriddedWake
 
 FRAMES_PER_PERIOD = 40
 
@@ -101,7 +101,7 @@ def test_frames_load_as_a_gridded_wake(wake, tmp_path):
 
 def _foil(**options) -> WakeFrames:
     """A coarse, short pitching-foil run (40 cells per chord, Mach 0.1, small box)."""
-    from flows.lbm import simulate_foil
+    from trailtrack.flows.cfd import simulate_foil
 
     defaults = {"reynolds": 500.0, "frequency": 1.25, "amplitude": 0.2, "cells_per_length": 40,
                 "box": (-5.0, 1.6, -2.0, 2.0), "mach": 0.1, "transient": 8.0,
@@ -206,7 +206,7 @@ def test_burst_and_coast_stops_shedding_while_coasting():
 
 
 def test_turning_source_lays_a_curved_trail():
-    from flows.lbm import FoilMotion
+    from trailtrack.flows.cfd import FoilMotion
 
     frames = _variant(turn=0.5, cycle_periods=8)
     assert frames.cycle == pytest.approx(6.4) and frames.metadata["variant"] == "turning"

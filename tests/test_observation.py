@@ -7,10 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from flows import TravelingWave
-from tasks.suite import make_sensors
-from train.batched_env import BatchedTrailEnv
-from train.observation import MEDIAN_FRACTION, CompressedReadings, compress, reading_scale
+from trailtrack.flows import TravelingWave
+from trailtrack.tasks.suite import make_sensors
+from trailtrack.train.batched_env import BatchedTrailEnv
+from trailtrack.train.observation import (
+    MEDIAN_FRACTION,
+    CompressedReadings,
+    compress,
+    reading_scale,
+)
 
 
 def test_reading_scale_is_the_median_of_the_waves_gradient():

@@ -6,8 +6,8 @@ import imageio.v2 as imageio
 import numpy as np
 import pytest
 
-from tasks import suite
-from tasks.render import FloorPainter, render_rollout
+from trailtrack.tasks import suite
+from trailtrack.tasks.render import FloorPainter, render_rollout
 
 
 @pytest.mark.parametrize(("domain", "task"), [("unicycle", "wake"), ("fish", "traveling_wave")])

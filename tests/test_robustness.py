@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis.robustness import curves, robustness
-from flows import TravelingWave
-from tasks.protocol import protocol_trials
+from trailtrack.analysis.robustness import curves, robustness
+from trailtrack.dynamics.protocol import protocol_trials
+from trailtrack.flows import TravelingWave
 
 
 def _straight_successes(trials: int) -> float:
@@ -38,15 +38,15 @@ def test_rules_are_robust_at_the_default_step_and_blind_above_every_gradient(tmp
     def not_again(*args, **kwargs):
         raise AssertionError("a finished cell was computed again")
 
-    monkeypatch.setattr("tasks.evaluation.evaluate", not_again)
+    monkeypatch.setattr("trailtrack.dynamics.evaluation.evaluate", not_again)
     again = robustness("traveling-wave", dts=(0.05, 0.5), thresholds=(0.0, 1.5), trials=500,
                        path=path, progress=False)
     assert again["cells"] == record["cells"]
 
 
 def test_trained_policies_join_the_rules_on_the_same_trials(tmp_path):
-    from trailtrack.validation import ParameterError
-    from train.ppo import TrainConfig, train_instance
+    from trailtrack.core.validation import ParameterError
+    from trailtrack.train.ppo import TrainConfig, train_instance
 
     folder = tmp_path / "instance-00"
     train_instance(TrainConfig(episodes=16, checkpoint_episodes=16, n_envs=8, time_limit=10.0),

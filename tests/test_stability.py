@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from analysis.stability import WaveSwimmer, basin_map, basins
+from trailtrack.analysis.stability import WaveSwimmer, basin_map, basins
 
 
 @pytest.mark.parametrize("reading", ["transverse", "longitudinal"])
@@ -55,7 +55,7 @@ def test_basin_map_agrees_with_the_evaluator_and_resumes(tmp_path, monkeypatch):
     def not_again(*args, **kwargs):
         raise AssertionError("a finished cell was computed again")
 
-    monkeypatch.setattr("analysis.stability.basins", not_again)
+    monkeypatch.setattr("trailtrack.analysis.stability.basins", not_again)
     again = basin_map(np.array([-0.25, 0.25]), np.array([1.0]), starts=300, trials=400,
                       path=path, progress=False)
     assert again["cells"] == saved["cells"]

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from analysis.stats import part, plot, trajectory_statistics
-from flows import UniformFlow
-from tasks.protocol import protocol_trials
+from trailtrack.analysis.stats import part, plot, trajectory_statistics
+from trailtrack.dynamics.protocol import protocol_trials
+from trailtrack.flows import UniformFlow
 
 
 def test_a_swimmer_that_never_turns_has_the_thrust_of_its_heading(tmp_path):
@@ -53,7 +53,7 @@ def test_gradient_directions_in_the_wave_lie_along_the_stream_and_the_run_resume
     def not_again(*args, **kwargs):
         raise AssertionError("a finished part was computed again")
 
-    monkeypatch.setattr("tasks.evaluation.evaluate", not_again)
+    monkeypatch.setattr("trailtrack.dynamics.evaluation.evaluate", not_again)
     again = trajectory_statistics("traveling-wave", trials=1000, path_trials=40, path=path,
                                   progress=False)
     assert again == record

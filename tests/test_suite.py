@@ -8,10 +8,10 @@ import itertools
 import numpy as np
 import pytest
 
-import tasks
-from tasks import suite
-from tasks.evaluation import LEFT_DOMAIN, SUCCESS, evaluate
-from tasks.protocol import Trials, protocol_trials
+from trailtrack import tasks
+from trailtrack.dynamics.evaluation import LEFT_DOMAIN, SUCCESS, evaluate
+from trailtrack.dynamics.protocol import Trials, protocol_trials
+from trailtrack.tasks import suite
 
 AVAILABLE = [pair for pair in tasks.ALL_TASKS if suite.is_available(pair[1])]
 SHORT = {"time_limit": 3.0}  # periods T; the turbulent plume is simulated for this long only
@@ -102,7 +102,7 @@ def test_model_components_are_named_and_there_are_two_cameras():
 @pytest.mark.parametrize("task", ["traveling_wave", "wake"])
 def test_unicycle_task_and_batched_evaluator_agree(task):
     """The same starts and rule give the same trajectories, outcomes and arrival steps."""
-    from swimmer import make_swimmer
+    from trailtrack.swimmer import make_swimmer
 
     field = suite.build_field(suite.FLOWS[task])
     sensors = suite.make_sensors(field, "speed", offsets=(-0.25,), offset_units="lambda")

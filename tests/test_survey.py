@@ -7,10 +7,9 @@ import json
 import numpy as np
 import pytest
 
-import tasks.survey
-from flows import TravelingWave
-from tasks.protocol import protocol_trials
-from tasks.survey import markdown_table, survey
+from trailtrack.analysis.survey import markdown_table, survey
+from trailtrack.dynamics.protocol import protocol_trials
+from trailtrack.flows import TravelingWave
 
 
 def test_survey_of_the_traveling_wave_resumes_from_its_record(tmp_path, monkeypatch):
@@ -27,7 +26,7 @@ def test_survey_of_the_traveling_wave_resumes_from_its_record(tmp_path, monkeypa
     assert json.loads(path.read_text()) == json.loads(json.dumps(record))
 
     calls = []
-    monkeypatch.setattr(tasks.survey, "evaluate", lambda *a, **k: calls.append(a))
+    monkeypatch.setattr("trailtrack.analysis.survey.evaluate", lambda *a, **k: calls.append(a))
     again = survey(wave, trials, readings=("transverse",), path=path, progress=False)
     assert calls == [] and again == json.loads(json.dumps(record))
 
@@ -49,7 +48,7 @@ def test_atomic_files_get_the_usual_permissions(tmp_path):
     import os
     import stat
 
-    from trailtrack.records import write_json
+    from trailtrack.core.records import write_json
 
     umask = os.umask(0o022)
     try:

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from analysis.sweep import grid_of, plot, sweep
+from trailtrack.analysis.sweep import grid_of, plot, sweep
 
 
 def test_sweep_in_the_wave_follows_the_sensor_side_and_resumes(tmp_path, monkeypatch):
@@ -28,7 +28,7 @@ def test_sweep_in_the_wave_follows_the_sensor_side_and_resumes(tmp_path, monkeyp
     def not_again(*args, **kwargs):
         raise AssertionError("a finished cell was computed again")
 
-    monkeypatch.setattr("analysis.sweep._run_cells", not_again)
+    monkeypatch.setattr("trailtrack.analysis.sweep._run_cells", not_again)
     again = sweep("traveling-wave", offsets=np.array([-0.25, 0.25]),
                   radii=np.array([0.05, 0.2]), trials=600, workers=1, path=path,
                   progress=False)
@@ -38,7 +38,7 @@ def test_sweep_in_the_wave_follows_the_sensor_side_and_resumes(tmp_path, monkeyp
 
 
 def test_sweep_refuses_bad_input():
-    from trailtrack.validation import ParameterError
+    from trailtrack.core.validation import ParameterError
 
     with pytest.raises(ParameterError, match="turning radii"):
         sweep("traveling-wave", radii=np.array([0.0, 0.1]), trials=10, progress=False)

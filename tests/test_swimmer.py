@@ -10,8 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from flows import TravelingWave
-from swimmer import (
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows import TravelingWave
+from trailtrack.swimmer import (
     Braitenberg,
     Proportional,
     Sensor,
@@ -21,8 +22,7 @@ from swimmer import (
     arc_steps,
     make_swimmer,
 )
-from swimmer.sensors import gaussian, impair, reading_of, sensor_position
-from trailtrack.validation import ParameterError
+from trailtrack.swimmer.sensors import gaussian, impair, reading_of, sensor_position
 
 
 @pytest.mark.parametrize("turn_rate", [3.0, -1.7, 1e-9, 0.0, 40.0])

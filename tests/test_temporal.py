@@ -7,8 +7,8 @@ import json
 import numpy as np
 import pytest
 
-from analysis.temporal import grid_of, plot, temporal_study
-from trailtrack.validation import ParameterError
+from trailtrack.analysis.temporal import grid_of, plot, temporal_study
+from trailtrack.core.validation import ParameterError
 
 
 def test_a_delay_turns_the_neutral_centre_sensor_into_a_trailing_one(tmp_path, monkeypatch):
@@ -28,7 +28,7 @@ def test_a_delay_turns_the_neutral_centre_sensor_into_a_trailing_one(tmp_path, m
     def not_again(*args, **kwargs):
         raise AssertionError("a finished cell was computed again")
 
-    monkeypatch.setattr("analysis.temporal._run_cells", not_again)
+    monkeypatch.setattr("trailtrack.analysis.temporal._run_cells", not_again)
     again = temporal_study("traveling-wave", strategies=("excitatory", "temporal-difference"),
                            taus=(0.05, 0.2), omegas=(3.0,), trials=800, workers=1, path=path,
                            progress=False)
@@ -51,10 +51,10 @@ def test_the_two_temporal_difference_signs_are_mirror_images_in_a_symmetric_plum
     """The laminar plume is symmetric about its axis: a reflection turns every left turn into a
     right one, so the rule from a start and its inverse from the mirror-image start (y -> -y,
     heading -> -heading) end alike, trial by trial."""
-    from flows import LaminarPlume
-    from swimmer import Sensor, make_swimmer
-    from tasks.evaluation import evaluate
-    from tasks.protocol import Trials, protocol_trials
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import Trials, protocol_trials
+    from trailtrack.flows import LaminarPlume
+    from trailtrack.swimmer import Sensor, make_swimmer
 
     plume = LaminarPlume()
     starts = protocol_trials(plume, nx=6, ny=5, n_phases=1)

@@ -12,9 +12,9 @@ import time
 import numpy as np
 import pytest
 
-from trailtrack.validation import ParameterError
-from train.policy import policy_label
-from train.ppo import TrainConfig, train_instance
+from trailtrack.core.validation import ParameterError
+from trailtrack.train.policy import policy_label
+from trailtrack.train.ppo import TrainConfig, train_instance
 
 TINY = TrainConfig(episodes=60, checkpoint_episodes=20, n_envs=16, time_limit=20.0)
 
@@ -60,7 +60,7 @@ def test_the_learning_rate_anneals_over_the_episode_budget(tmp_path):
 
     from stable_baselines3 import PPO
 
-    from train.ppo import PPOSettings
+    from trailtrack.train.ppo import PPOSettings
 
     def last_rate(config, name):
         train_instance(config, tmp_path / name)
@@ -105,7 +105,7 @@ class _Rule:
 
 
 def test_classification_of_hand_made_rules():
-    from train.classify import classify, policy_map
+    from trailtrack.train.classify import classify, policy_map
 
     excitatory = policy_map(_Rule(+1.0), scale=6.3)
     inhibitory = policy_map(_Rule(-1.0), scale=6.3)
@@ -124,8 +124,8 @@ def _hand_made_instance(folder, sign: float, success: np.ndarray,
     whose learning curve has the given successes; ``best``: (sign, success) of its best.zip."""
     import torch
 
-    from trailtrack.records import write_json
-    from train.ppo import make_env, new_model, observation_record
+    from trailtrack.core.records import write_json
+    from trailtrack.train.ppo import make_env, new_model, observation_record
 
     config = TrainConfig(episodes=success.size, n_envs=4, time_limit=10.0)
     env = make_env(config)
@@ -222,8 +222,8 @@ def test_a_saved_policy_reloads_to_the_same_actions_and_evaluates(tmp_path):
     from stable_baselines3 import PPO
 
     from trailtrack.cli import main
-    from train.policy import policy_swimmer
-    from train.ppo import make_env
+    from trailtrack.train.policy import policy_swimmer
+    from trailtrack.train.ppo import make_env
 
     config = TrainConfig(episodes=20, checkpoint_episodes=10, n_envs=8, time_limit=10.0)
     folder = tmp_path / "instance-00"
@@ -257,12 +257,12 @@ def test_a_short_training_run_learns_to_follow_the_wave(tmp_path):
     """A few hundred thousand steps take the policy from chance to nearly every start (how
     soon varies with the seed: seeds 1 and 2 pass 80 % of training episodes within 400
     episodes, seed 0 after about 700)."""
-    from flows import TravelingWave
-    from swimmer import Swimmer
-    from tasks.evaluation import evaluate
-    from tasks.protocol import protocol_trials
-    from train.policy import PolicyController, policy_swimmer
-    from train.ppo import make_env, new_model
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.flows import TravelingWave
+    from trailtrack.swimmer import Swimmer
+    from trailtrack.train.policy import PolicyController, policy_swimmer
+    from trailtrack.train.ppo import make_env, new_model
 
     config = TrainConfig(episodes=600, checkpoint_episodes=300, seed=1)
     train_instance(config, tmp_path / "run")
@@ -280,11 +280,11 @@ def test_a_short_training_run_learns_to_follow_the_wave(tmp_path):
 def test_fish_training_runs_end_to_end_and_render_plays_its_policy(tmp_path):
     from click.testing import CliRunner
 
-    from tasks import suite
-    from tasks.gym import flatten_observation
     from trailtrack.cli import main
-    from train.observation import compress
-    from train.policy import fish_actor, load_instance
+    from trailtrack.tasks import suite
+    from trailtrack.tasks.gym import flatten_observation
+    from trailtrack.train.observation import compress
+    from trailtrack.train.policy import fish_actor, load_instance
 
     run = tmp_path / "fish"
     result = CliRunner().invoke(main, ["train", "--agent", "fish", "--instances", "1",

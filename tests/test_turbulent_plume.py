@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from flows import TurbulentPlume
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows import TurbulentPlume
 
 DURATION = 20.0
 

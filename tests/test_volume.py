@@ -10,12 +10,9 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from flows import TravelingWave
-from flows.catalogue import open_wake
-from flows.volume import GriddedVolume, TravelingWave3D, VolumeBounds, VolumeFileError
-from swimmer import Sensor, make_swimmer
-from tasks.evaluation import LEFT_DOMAIN, SUCCESS, evaluate
-from tasks.evaluation3d import (
+from trailtrack.cli import main
+from trailtrack.dynamics.evaluation import LEFT_DOMAIN, SUCCESS, evaluate
+from trailtrack.dynamics.evaluation3d import (
     PATH_TRIALS,
     Trials3D,
     evaluate_3d,
@@ -23,8 +20,11 @@ from tasks.evaluation3d import (
     turn_constants,
     turn_move,
 )
-from tasks.protocol import protocol_trials
-from trailtrack.cli import main
+from trailtrack.dynamics.protocol import protocol_trials
+from trailtrack.flows import TravelingWave
+from trailtrack.flows.catalogue import open_wake
+from trailtrack.flows.volume import GriddedVolume, TravelingWave3D, VolumeBounds, VolumeFileError
+from trailtrack.swimmer import Sensor, make_swimmer
 
 K = 2 * np.pi  # wavenumber of the test wave (lambda = 1)
 

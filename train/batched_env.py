@@ -2,9 +2,9 @@
 
 The training counterpart of the suite's unicycle task (:mod:`tasks.unicycle`): the same
 episodes, with every agent advanced by the evaluator's compiled batch functions
-(:func:`tasks.evaluation.rollout_kernels`: the sensors' reading and impairments, the exact arc,
+(:func:`dynamics.evaluation.rollout_kernels`: the sensors' reading and impairments, the exact arc,
 the goal line and the domain), the reward and its terminal bonus from :mod:`tasks.trail`, and the
-starts drawn as the task draws them (:func:`tasks.protocol.draw_starts`, one seeded random
+starts drawn as the task draws them (:func:`dynamics.protocol.draw_starts`, one seeded random
 stream per agent). A test checks that it gives the Gymnasium adapter's episodes for the same
 seeds and actions. Episodes end as dm_control ends them: on reaching the source or leaving the
 domain (terminated), or at the time limit (truncated, which takes precedence on its step).
@@ -18,12 +18,18 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
-from flows.base import PARALLEL_POINTS, Field
-from swimmer.sensors import Sensor, SensorTable
-from tasks.evaluation import DEFAULT_DT, DEFAULT_TIME_LIMIT, RUNNING, SUCCESS, rollout_kernels
-from tasks.protocol import draw_starts
-from tasks.trail import distance_to_source, step_reward
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.dynamics.evaluation import (
+    DEFAULT_DT,
+    DEFAULT_TIME_LIMIT,
+    RUNNING,
+    SUCCESS,
+    rollout_kernels,
+)
+from trailtrack.dynamics.protocol import draw_starts
+from trailtrack.flows.base import PARALLEL_POINTS, Field
+from trailtrack.swimmer.sensors import Sensor, SensorTable
+from trailtrack.tasks.trail import distance_to_source, step_reward
 
 
 class BatchedTrailEnv(VecEnv):

@@ -16,9 +16,9 @@ from __future__ import annotations
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from flows.base import Field
-from tasks.protocol import draw_starts
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.dynamics.protocol import draw_starts
+from trailtrack.flows.base import Field
 
 MEDIAN_FRACTION = 0.1
 """``s0`` as a fraction of the median reading: the median maps to ``asinh(10) = 3``."""

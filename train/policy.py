@@ -8,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from swimmer import Sensor, Swimmer
-from trailtrack.validation import ParameterError
-from train.observation import compress, compress_observation
-from train.ppo import TrainConfig, saved_scale
+from trailtrack.core.validation import ParameterError
+from trailtrack.swimmer import Sensor, Swimmer
+from trailtrack.train.observation import compress, compress_observation
+from trailtrack.train.ppo import TrainConfig, saved_scale
 
 
 class PolicyController:

@@ -29,8 +29,15 @@ from pathlib import Path
 
 import numpy as np
 
-from trailtrack.records import atomic_path, write_json
-from trailtrack.validation import ParameterError, choice, finite, in_range, non_negative, positive
+from trailtrack.core.records import atomic_path, write_json
+from trailtrack.core.validation import (
+    ParameterError,
+    choice,
+    finite,
+    in_range,
+    non_negative,
+    positive,
+)
 
 
 @dataclass(frozen=True)
@@ -116,9 +123,9 @@ it trains), and its best (``best.zip``, the checkpoint with the highest success 
 def make_env(config: TrainConfig, scale: float | None = None):
     """The training environment of ``config`` (a ``VecEnv`` of ``n_envs`` agents), its readings
     compressed (:mod:`train.observation`) with ``scale``, by default the field's."""
-    from flows.named import build_field
-    from tasks.suite import make_sensors
-    from train.observation import OBSERVATIONS, CompressedReadings, reading_scale
+    from trailtrack.flows.named import build_field
+    from trailtrack.tasks.suite import make_sensors
+    from trailtrack.train.observation import OBSERVATIONS, CompressedReadings, reading_scale
 
     choice("agent", config.agent, AGENTS)
     choice("observation", config.observation, OBSERVATIONS)
@@ -134,7 +141,7 @@ def make_env(config: TrainConfig, scale: float | None = None):
 
 
 def _unicycle_env(config: TrainConfig, field_, sensors):
-    from train.batched_env import BatchedTrailEnv
+    from trailtrack.train.batched_env import BatchedTrailEnv
 
     return BatchedTrailEnv(field_, sensors, config.n_envs, omega=config.omega,
                            speed=config.speed, dt=config.dt, time_limit=config.time_limit)
@@ -146,8 +153,8 @@ def _fish_envs(config: TrainConfig, field_, sensors):
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from tasks import fish
-    from tasks.gym import DmControlEnv
+    from trailtrack.tasks import fish
+    from trailtrack.tasks.gym import DmControlEnv
 
     def make():  # seeded through the VecEnv's seed(), as the batched environment is
         return Monitor(DmControlEnv(fish.make_environment(field_, sensors,

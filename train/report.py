@@ -9,11 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
-from flows.named import build_field
-from trailtrack.validation import ParameterError, choice
-from train.classify import classify, policy_map
-from train.policy import load_controller
-from train.ppo import MODELS
+from trailtrack.core.validation import ParameterError, choice
+from trailtrack.flows.named import build_field
+from trailtrack.train.classify import classify, policy_map
+from trailtrack.train.policy import load_controller
+from trailtrack.train.ppo import MODELS
 
 CONVERGED = 0.8
 """Success over an instance's last 1000 training episodes that counts as converged."""
@@ -162,7 +162,7 @@ def plot(run: str | Path, result: dict, out: str | Path, window: int = 200) -> N
 
 def write(reports: list[dict], path: str | Path) -> None:
     """One run's report at the top level, several under ``runs``, with the Markdown table."""
-    from trailtrack.records import write_json
+    from trailtrack.core.records import write_json
 
     data = dict(reports[0]) if len(reports) == 1 else {"runs": reports}
     data["table"] = markdown(reports)

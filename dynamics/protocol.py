@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flows.base import Field
-from trailtrack.validation import ParameterError, positive
-from trailtrack.validation import seed as check_seed
+from trailtrack.core.validation import ParameterError, positive
+from trailtrack.core.validation import seed as check_seed
+from trailtrack.flows.base import Field
 
 FULL_TRIALS = 76_500
 

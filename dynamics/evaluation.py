@@ -24,14 +24,14 @@ import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
-from flows.base import Field
-from swimmer.agent import Swimmer
-from swimmer.controllers import CompiledRule, control
-from swimmer.sensors import SensorTable, impair, reading_of, sensor_position
-from swimmer.unicycle import arc_chord, arc_move, wrap_angle
-from tasks.protocol import Trials
-from trailtrack.validation import ParameterError, positive
-from trailtrack.validation import seed as check_seed
+from trailtrack.core.validation import ParameterError, positive
+from trailtrack.core.validation import seed as check_seed
+from trailtrack.dynamics.protocol import Trials
+from trailtrack.flows.base import Field
+from trailtrack.swimmer.agent import Swimmer
+from trailtrack.swimmer.controllers import CompiledRule, control
+from trailtrack.swimmer.sensors import SensorTable, impair, reading_of, sensor_position
+from trailtrack.swimmer.unicycle import arc_chord, arc_move, wrap_angle
 
 # Kernels made around a field's compiled functions are compiled once per process (a few
 # seconds); numba cannot cache closures on disk.

@@ -84,8 +84,8 @@ from typing import Any
 import numba as nb
 import numpy as np
 
-from flows.gridded import GriddedWake, centreline_wavelength
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows.gridded import GriddedWake, centreline_wavelength
 
 __all__ = [
     "WakeFrames",

@@ -23,7 +23,7 @@ a step needs are computed once per run), which lets them drift from unit length 
 step, as in 2D.
 
 Each agent's whole trajectory runs in registers inside one numba kernel, parallel over agents, with
-the outcome codes and goal-line crossing of :mod:`tasks.evaluation`: success when the centre
+the outcome codes and goal-line crossing of :mod:`dynamics.evaluation`: success when the centre
 reaches the source streamwise (``x >= source x``) within the time limit without leaving the box.
 """
 
@@ -39,10 +39,10 @@ import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
-from flows.volume import VolumeField
-from swimmer.controllers import BRAITENBERG, Braitenberg, control
-from swimmer.unicycle import arc_chord, arc_move, wrap_angle
-from tasks.evaluation import (
+from trailtrack.core.records import atomic_path
+from trailtrack.core.validation import ParameterError, choice, finite, finite_array, positive
+from trailtrack.core.validation import seed as check_seed
+from trailtrack.dynamics.evaluation import (
     DEFAULT_DT,
     DEFAULT_TIME_LIMIT,
     INVALID,
@@ -56,9 +56,9 @@ from tasks.evaluation import (
     histogram,
     statistics,
 )
-from trailtrack.records import atomic_path
-from trailtrack.validation import ParameterError, choice, finite, finite_array, positive
-from trailtrack.validation import seed as check_seed
+from trailtrack.flows.volume import VolumeField
+from trailtrack.swimmer.controllers import BRAITENBERG, Braitenberg, control
+from trailtrack.swimmer.unicycle import arc_chord, arc_move, wrap_angle
 
 FULL_TRIALS_3D = 90_000
 STRATEGIES_3D = ("excitatory", "inhibitory")
@@ -112,7 +112,7 @@ def turn_move(x, y, z, cos_theta, sin_theta, cos_psi, sin_psi, pitch_sign, yaw_s
 @functools.cache
 def rollout_kernel_3d(sample):
     """The compiled 3D rollout around one volume field's ``sample`` (a closure, so that numba
-    inlines the field; see :func:`tasks.evaluation.rollout_kernels`)."""
+    inlines the field; see :func:`dynamics.evaluation.rollout_kernels`)."""
 
     @nb.njit(parallel=True, error_model="numpy")
     def rollout(
@@ -249,7 +249,7 @@ def random_starts_3d(field: VolumeField, n: int = FULL_TRIALS_3D, seed: int = 0,
 class Evaluation3D(Outcomes):
     """Per-trial results of a 3D rollout, with the parameters that produced them.
 
-    ``outcome`` codes index :data:`tasks.evaluation.OUTCOMES`; ``arrival_time`` (``t_f - t_0``)
+    ``outcome`` codes index :data:`dynamics.evaluation.OUTCOMES`; ``arrival_time`` (``t_f - t_0``)
     and the terminal ``y`` and ``z`` (where the centre crossed the goal plane) are NaN for
     trials that did not succeed.
     """
@@ -411,7 +411,7 @@ def plot_trajectories_3d(field: VolumeField, evaluation: Evaluation3D, path: str
     and the goal plane through it; save a PNG atomically."""
     from matplotlib.figure import Figure
 
-    from tasks.plots import OUTCOME_COLORS
+    from trailtrack.tasks.plots import OUTCOME_COLORS
 
     paths = evaluation.paths
     if paths is None:

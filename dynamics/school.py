@@ -20,15 +20,15 @@ import mujoco
 import numpy as np
 from tqdm.auto import tqdm
 
-from flows.base import Field
-from models import THREE_LINK_FISH, SwimmerModel, joint_servos
-from swimmer.fish import BraitenbergGait, FlowForcing, LinkForces
-from swimmer.sensors import READINGS, Sensor, impair_batch, read_batch
-from tasks.evaluation import LEFT_DOMAIN, SUCCESS, TIMEOUT, Evaluation
-from tasks.fish import check_divergence
-from tasks.protocol import Trials
-from tasks.trail import step_outcome
-from trailtrack.validation import ParameterError
+from trailtrack.core.validation import ParameterError
+from trailtrack.dynamics.evaluation import LEFT_DOMAIN, SUCCESS, TIMEOUT, Evaluation
+from trailtrack.dynamics.protocol import Trials
+from trailtrack.flows.base import Field
+from trailtrack.models import THREE_LINK_FISH, SwimmerModel, joint_servos
+from trailtrack.swimmer.fish import BraitenbergGait, FlowForcing, LinkForces
+from trailtrack.swimmer.sensors import READINGS, Sensor, impair_batch, read_batch
+from trailtrack.tasks.fish import check_divergence
+from trailtrack.tasks.trail import step_outcome
 
 
 def evaluate_fish(field: Field, sensor: Sensor, controller: BraitenbergGait, trials: Trials, *,

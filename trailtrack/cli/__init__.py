@@ -3,19 +3,18 @@
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
 import click
 import numpy as np
 
-from flows import QUANTITIES
-from flows.catalogue import CATALOGUE, DEFAULT_WAKE, cached_path, open_wake
-from flows.named import ANALYTIC_FLOWS, build_field
-from swimmer import READINGS, STRATEGIES, Sensor, make_swimmer
-from trailtrack.validation import ParameterError
-from train.ppo import AGENTS, MODELS
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows import QUANTITIES
+from trailtrack.flows.catalogue import CATALOGUE, DEFAULT_WAKE, cached_path, open_wake
+from trailtrack.flows.named import ANALYTIC_FLOWS, build_field
+from trailtrack.swimmer import READINGS, STRATEGIES, Sensor, make_swimmer
+from trailtrack.train.ppo import AGENTS, MODELS
 
 
 class _Command(click.Command):
@@ -49,7 +48,7 @@ def _ppo_settings(ctx, param, values: tuple[str, ...]) -> dict:
     """``KEY=VALUE`` pairs naming fields of :class:`train.ppo.PPOSettings`."""
     from dataclasses import fields
 
-    from train.ppo import PPOSettings
+    from trailtrack.train.ppo import PPOSettings
 
     types = {f.name: f.type for f in fields(PPOSettings)}
     settings = {}
@@ -154,15 +153,15 @@ def evaluate(flow, policy, quantity, reading, strategy, offset, offset_units, ag
     """
     import numba
 
-    from tasks.evaluation import evaluate as run_protocol
-    from tasks.protocol import protocol_trials
-    from trailtrack.records import write_json
+    from trailtrack.core.records import write_json
+    from trailtrack.dynamics.evaluation import evaluate as run_protocol
+    from trailtrack.dynamics.protocol import protocol_trials
 
     if threads is not None:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     trained = None
     if policy is not None:
-        from train.policy import policy_swimmer
+        from trailtrack.train.policy import policy_swimmer
 
         trained, learned = policy_swimmer(policy)
         flow = flow or trained.flow
@@ -203,7 +202,7 @@ def evaluate(flow, policy, quantity, reading, strategy, offset, offset_units, ag
         write_json(json_path, record)
         click.echo(f"wrote {json_path}")
     if plot_path is not None:
-        from tasks.plots import plot_trajectories
+        from trailtrack.tasks.plots import plot_trajectories
 
         sample = chosen.subset(min(plot_trials, len(chosen)), seed)
         shown = run_protocol(field, swimmer, sample, dt=dt, time_limit=time_limit, seed=seed,
@@ -218,9 +217,9 @@ def _evaluate_fish(field, flow, quantity, reading, strategy, offset, offset_unit
                    threshold, noise, delay, time_limit, chosen, trials, seed, json_path,
                    progress) -> None:
     """``trailtrack evaluate --agent fish``: the protocol for a school of MuJoCo fish."""
-    from swimmer.fish import BraitenbergGait
-    from tasks.school import evaluate_fish
-    from trailtrack.records import write_json
+    from trailtrack.core.records import write_json
+    from trailtrack.dynamics.school import evaluate_fish
+    from trailtrack.swimmer.fish import BraitenbergGait
 
     if strategy not in ("excitatory", "inhibitory"):
         raise ParameterError(f"the fish runs the Braitenberg rules only (excitatory or "
@@ -276,8 +275,8 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
                    offset_units, show, camera, seconds, seed, out, progress) -> None:
     """Render a rollout of a Braitenberg swimmer (or a trained policy) in a suite task
     offscreen (MuJoCo, EGL)."""
-    from tasks import suite
-    from tasks.render import render_rollout
+    from trailtrack.tasks import suite
+    from trailtrack.tasks.render import render_rollout
 
     kwargs = {"random": seed, "offsets": (offset,), "offset_units": offset_units,
               "time_limit": 1e6}
@@ -288,11 +287,11 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
     learned = None
     if policy is not None:
         if domain == "fish":
-            from train.policy import fish_actor
+            from trailtrack.train.policy import fish_actor
 
             trained, learned = fish_actor(policy)
         else:
-            from train.policy import policy_swimmer
+            from trailtrack.train.policy import policy_swimmer
 
             trained, learned = policy_swimmer(policy)
             kwargs.update(omega=trained.omega, speed=trained.speed, dt=trained.dt)
@@ -301,7 +300,7 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
     env = suite.load(domain, task_name, task_kwargs=kwargs)
     sign = 1 if controller == "excitatory" else -1
     if learned is not None and domain == "fish":
-        from tasks.gym import flatten_observation
+        from trailtrack.tasks.gym import flatten_observation
 
         def act(timestep):
             return learned(flatten_observation(timestep.observation))
@@ -309,7 +308,7 @@ def render_command(domain, task_name, controller, policy, quantity, reading, off
         def act(timestep):
             return learned.controller(timestep.observation["sensors"][None, :])
     elif domain == "fish":
-        from swimmer.fish import BraitenbergGait
+        from trailtrack.swimmer.fish import BraitenbergGait
 
         gait = BraitenbergGait(sign)
 
@@ -367,7 +366,7 @@ def train_command(agent, flow, quantity, reading, instances, episodes, n_envs, t
     resumes from its checkpoints, finished instances are kept."""
     from dataclasses import replace
 
-    from train.ppo import PPOSettings, TrainConfig, train_instances
+    from trailtrack.train.ppo import PPOSettings, TrainConfig, train_instances
 
     build_field(flow)  # a clear error for an unknown field, before any worker starts
     config = TrainConfig(agent=agent, flow=flow, quantity=quantity, reading=reading,
@@ -395,7 +394,7 @@ def train_command(agent, flow, quantity, reading, instances, episodes, n_envs, t
 def train_report_command(runs, json_path, converged, model) -> None:
     """Classify the policies of training runs (one run per sensory cue): a table, and per run
     a figure of learning curves and policy maps (RUN/report.png, or RUN/report-best.png)."""
-    from train.report import markdown, plot, report, write
+    from trailtrack.train.report import markdown, plot, report, write
 
     reports = []
     for run in runs:
@@ -427,8 +426,8 @@ def survey_command(flow, trials, omega, speed, threshold, relative_threshold, se
                    json_path) -> None:
     """Both Braitenberg rules with every sensed quantity, transverse and longitudinal readings,
     the sensor a quarter wavelength behind and ahead: a table of success rates."""
-    from tasks.protocol import protocol_trials
-    from tasks.survey import markdown_table, survey
+    from trailtrack.analysis.survey import markdown_table, survey
+    from trailtrack.dynamics.protocol import protocol_trials
 
     field = build_field(flow, seed=seed)
     grid = protocol_trials(field)
@@ -489,7 +488,7 @@ def robustness_command(flow, quantity, reading, offset, offset_units, omega, pol
                        thresholds, trials, seed, out, progress) -> None:
     """Success of both Braitenberg rules and of trained policies against the decision step and
     the detection threshold, on the same trials; resumes."""
-    from analysis.robustness import curves, plot, robustness
+    from trailtrack.analysis.robustness import curves, plot, robustness
 
     out.mkdir(parents=True, exist_ok=True)
     record = robustness(flow, quantity=quantity, reading=reading, offset=offset,
@@ -536,7 +535,7 @@ def sweep_command(flow, quantity, reading, strategy, offsets, offset_units, radi
     """Success rate over sensor offset by turning radius (SPEC section 5), a heatmap per rule
     with the RL training point marked; cells run in parallel and an interrupted sweep
     resumes."""
-    from analysis.sweep import STRATEGIES, markdown, plot, sweep
+    from trailtrack.analysis.sweep import STRATEGIES, markdown, plot, sweep
 
     strategies = STRATEGIES if strategy == "both" else (strategy,)
     out.mkdir(parents=True, exist_ok=True)
@@ -583,7 +582,7 @@ def stats_command(flow, quantity, reading, strategy, offset, offset_units, omega
                   trials, path_trials, seed, out, progress) -> None:
     """Histograms of terminal y/L, arrival time, flow agreement and thrust of the successful
     trials, and the gradient's direction on a grid of the field against along the paths."""
-    from analysis.stats import part, plot, trajectory_statistics
+    from trailtrack.analysis.stats import part, plot, trajectory_statistics
 
     quantity = quantity or ("odor" if flow.endswith("plume") else "speed")
     reading = reading or ("raw" if strategy.startswith("temporal") else "transverse")
@@ -639,7 +638,7 @@ def temporal_command(flow, quantity, reading, strategies, taus, omegas, trials, 
                      workers, out, progress) -> None:
     """Success of the temporal-difference rules (raw value now against tau ago) and of the
     Braitenberg rules with a sense-to-response delay tau, over tau by Omega; resumes."""
-    from analysis.temporal import markdown, plot, temporal_study
+    from trailtrack.analysis.temporal import markdown, plot, temporal_study
 
     out.mkdir(parents=True, exist_ok=True)
     record = temporal_study(flow, quantity=quantity, reading=reading,
@@ -723,8 +722,8 @@ def design_command(ctx, agent, length, speed, turn_radius, delay, sensor_offset,
     (or sensor position), and recommend the sensor offsets that reach the target success.
     Fish: success and swimming speed over the articulated swimmer's turning gain, gait and
     sensor offset, a table and heatmaps, and the settings that track best; resumes."""
-    from analysis.design import Body, load_sweep, organisms, plot_map, recommend
-    from trailtrack.records import write_json
+    from trailtrack.analysis.design import Body, load_sweep, organisms, plot_map, recommend
+    from trailtrack.core.records import write_json
 
     _options_of_agent(ctx, agent)
     if agent == "fish":
@@ -786,7 +785,7 @@ def _design_fish(flow, quantity, strategy, gains, amplitudes, frequencies, offse
                  time_limit, model, sensor_site, joints, seed, workers, out, progress) -> None:
     """``trailtrack design --agent fish``: the controller design study, its table, heatmaps
     and recommendation (:mod:`analysis.fish_design`)."""
-    from analysis.fish_design import fish_design, markdown, plot
+    from trailtrack.analysis.fish_design import fish_design, markdown, plot
 
     if out is None:
         raise ParameterError("--agent fish needs --out, the folder for fish-design.json and "
@@ -881,9 +880,9 @@ def evaluate3d_command(flow, strategy, offset, offset_units, omega, speed, dt, t
     starts (SPEC section 5, 3D: 90,000 over position, two angles and phase); a trial succeeds
     when the agent reaches the source streamwise within the time limit without leaving the box.
     """
-    from flows.volume import open_volume
-    from tasks.evaluation3d import evaluate_3d, plot_trajectories_3d, random_starts_3d
-    from trailtrack.records import write_json
+    from trailtrack.core.records import write_json
+    from trailtrack.dynamics.evaluation3d import evaluate_3d, plot_trajectories_3d, random_starts_3d
+    from trailtrack.flows.volume import open_volume
 
     field = open_volume(flow)
     scale = field.wavelength if offset_units == "lambda" else 1.0
@@ -942,8 +941,8 @@ def stability_command(out, omega, speed, strategy, offsets, map_offsets, map_ome
                       starts, trials, seed, progress) -> None:
     """Phase portraits of the reduced dynamics in the traveling wave (SPEC section 6), and which
     equilibrium attracts over (l, Omega), checked against the evaluator; resumes."""
-    from analysis.stability import basin_map, plot_basins, plot_portraits
-    from trailtrack.records import write_json
+    from trailtrack.analysis.stability import basin_map, plot_basins, plot_portraits
+    from trailtrack.core.records import write_json
 
     sign = 1 if strategy == "excitatory" else -1
     out.mkdir(parents=True, exist_ok=True)
@@ -1049,7 +1048,7 @@ def wake_info(name: str, as_json: bool) -> None:
 def wake_show(name: str, out: Path, phase: float) -> None:
     """Draw vorticity, speed, pressure and odor of the wake NAME at one time, each with its
     signal along the line through the source beneath it."""
-    from tasks.plots import plot_wake_frame
+    from trailtrack.tasks.plots import plot_wake_frame
 
     field = open_wake(name)
     plot_wake_frame(field, phase * field.period, out, title=f"{name} at t = {phase:g} T")
@@ -1086,7 +1085,7 @@ def wake_import(files, out, cycle, period, spacing, box, velocity, pressure, vor
                 flip_x, trailing_edge, wavelength) -> None:
     """Import CFD frames (VTK, VTU, XDMF, anything meshio reads; one file per frame, in time
     order) onto a regular grid as a wake file."""
-    from flows.importers import import_meshio
+    from trailtrack.flows.importers import import_meshio
 
     components = tuple(velocity.split(","))
     if len(components) != 2:
@@ -1139,6 +1138,3 @@ def _print_summary(record: dict) -> None:
                  f"{record['wall_time_s']:.2f} s ({rate_text})")
     click.echo("\n".join(lines))
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -8,11 +8,11 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from flows.base import Field
-from swimmer import Sensor, make_swimmer
-from tasks.evaluation import evaluate
-from tasks.protocol import Trials
-from trailtrack.records import resumed_record, write_json
+from trailtrack.core.records import resumed_record, write_json
+from trailtrack.dynamics.evaluation import evaluate
+from trailtrack.dynamics.protocol import Trials
+from trailtrack.flows.base import Field
+from trailtrack.swimmer import Sensor, make_swimmer
 
 STRATEGIES = ("excitatory", "inhibitory")
 

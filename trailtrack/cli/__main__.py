@@ -1,0 +1,5 @@
+"""``python -m trailtrack.cli``: the ``trailtrack`` command."""
+
+from trailtrack.cli import main
+
+main()
