@@ -80,7 +80,7 @@ def flow_terms(v, vorticity, sin_theta, turn_rate, speed):
 
 
 @functools.cache
-def rollout_kernels(sample, flow, parallel: bool = True):
+def rollout_kernels(sample, velocity, parallel: bool = True):
     """The compiled rollout and the stepwise batch functions for one field's kernel.
 
     Made around the field's functions (closures) so that numba inlines them into the loops; see
@@ -97,7 +97,7 @@ def rollout_kernels(sample, flow, parallel: bool = True):
 
     @nb.njit(parallel=True, error_model="numpy")
     def rollout(
-        has_flow, params, data, x0, y0, heading0, t0, trial_id,
+        has_velocity, params, data, x0, y0, heading0, t0, trial_id,
         s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
         code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
     ):  # fmt: skip
@@ -138,8 +138,8 @@ def rollout_kernels(sample, flow, parallel: bool = True):
                 if a != a_chord:  # the arc's shape depends on the turn rate only
                     chord, cos_half, sin_half = arc_chord(a, speed, dt)
                     a_chord = a
-                if has_flow:
-                    _, v, vorticity = flow(params, data, x, y, t)
+                if has_velocity:
+                    _, v, vorticity = velocity(params, data, x, y, t)
                     da, dp = flow_terms(v, vorticity, sin_theta, a, speed)
                     agree += da * dt
                     push += dp * dt
@@ -184,7 +184,7 @@ def rollout_kernels(sample, flow, parallel: bool = True):
         return raw, impaired
 
     @nb.njit(parallel=parallel)
-    def advance_batch(has_flow, params, data, x, y, theta, cos_theta, sin_theta, t,
+    def advance_batch(has_velocity, params, data, x, y, theta, cos_theta, sin_theta, t,
                       turn_rate, speed, omega, dt, goal_x, xmin, xmax, ymin, ymax):
         n = x.size
         x_new, y_new, theta_new = np.empty(n), np.empty(n), np.empty(n)
@@ -193,8 +193,8 @@ def rollout_kernels(sample, flow, parallel: bool = True):
         fraction, agree, push = np.empty(n), np.zeros(n), np.zeros(n)
         for i in nb.prange(n):
             a = clip_turn(turn_rate[i], omega)
-            if has_flow:
-                _, v, vorticity = flow(params, data, x[i], y[i], t[i])
+            if has_velocity:
+                _, v, vorticity = velocity(params, data, x[i], y[i], t[i])
                 da, dp = flow_terms(v, vorticity, sin_theta[i], a, speed)
                 agree[i] = da * dt
                 push[i] = dp * dt
@@ -363,14 +363,14 @@ def evaluate(
     if compiled and record_paths:
         raise ParameterError("paths are recorded by the stepwise rollout; use compiled=False")
 
-    with_flow = field.has_flow and flow_parameters
+    with_velocity = field.has_velocity and flow_parameters
 
     def run(batch: Trials, n_steps: int, show: bool, record: list | None = None):
         if compiled:
             return _run_compiled(field, swimmer, batch, table, step, n_steps, seed, show,
-                                 with_flow)
+                                 with_velocity)
         return _run_stepwise(field, swimmer, batch, table, step, n_steps, seed, show, record,
-                             with_flow)
+                             with_velocity)
 
     start = time.perf_counter()
     run(trials.take(slice(0, 1)), 1, False)  # compiles the kernels, so wall_time_s excludes it
@@ -385,7 +385,7 @@ def evaluate(
     ok = outcome == SUCCESS
     with np.errstate(invalid="ignore", divide="ignore"):
         duration = steps * step
-        flow_ok = ok & with_flow
+        flow_ok = ok & with_velocity
         agreement = np.where(flow_ok, agreement / (duration * swimmer.omega**2), np.nan)
         thrust = np.where(flow_ok, thrust / (duration * swimmer.speed**2), np.nan)
     parameters = {
@@ -395,7 +395,7 @@ def evaluate(
         "time_limit_periods": time_limit,
         "seed": seed,
         "kernel": "compiled" if compiled else "stepwise",
-        "flow_parameters": with_flow,
+        "flow_parameters": with_velocity,
         "compile_s": compile_s,
     }
     return Evaluation(
@@ -458,9 +458,9 @@ def _geometry(field: Field) -> tuple:
     return field.source[0], b.xmin, b.xmax, b.ymin, b.ymax
 
 
-def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress, with_flow):
+def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress, with_velocity):
     k = field.kernel
-    rollout, _, _ = rollout_kernels(k.sample, k.flow)
+    rollout, _, _ = rollout_kernels(k.sample, k.velocity)
     controller = swimmer.controller
     n = len(trials)
     chunk = max(4096, -(-n // 50))
@@ -469,7 +469,7 @@ def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress
         for lo in range(0, n, chunk):
             part = trials.take(slice(lo, lo + chunk))
             parts.append(rollout(
-                with_flow, k.params, k.data,
+                with_velocity, k.params, k.data,
                 part.x, part.y, part.heading, part.phase, part.trial_id,
                 table.offset, table.quantity, table.reading, table.threshold, table.noise,
                 table.delay_steps, controller.code, controller.params, swimmer.speed,
@@ -480,9 +480,9 @@ def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress
 
 
 def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress,
-                  record: list | None, with_flow: bool):
+                  record: list | None, with_velocity: bool):
     k = field.kernel
-    _, sense_batch, advance_batch = rollout_kernels(k.sample, k.flow)
+    _, sense_batch, advance_batch = rollout_kernels(k.sample, k.velocity)
     n, channels = len(trials), table.offset.size
     depth = int(table.delay_steps.max()) + 1
     x, y, t = trials.x.copy(), trials.y.copy(), trials.phase.copy()
@@ -521,7 +521,7 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
                 )
             x_new, y_new, theta_new, cos_new, sin_new, status, fraction, agree, push = (
                 advance_batch(
-                    with_flow, k.params, k.data, a_x, a_y, a_theta, a_cos, a_sin,
+                    with_velocity, k.params, k.data, a_x, a_y, a_theta, a_cos, a_sin,
                     a_t, np.nan_to_num(turn_rate), swimmer.speed, swimmer.omega, step, *geometry,
                 )
             )

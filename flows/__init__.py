@@ -6,9 +6,9 @@ from trailtrack.flows.base import (
     Bounds,
     Field,
     FieldKernel,
-    Flow,
     MissingQuantityError,
     Sample,
+    VelocitySample,
 )
 from trailtrack.flows.gridded import GriddedWake, WakeFileError
 from trailtrack.flows.laminar_plume import LaminarPlume
@@ -22,7 +22,6 @@ __all__ = [
     "Bounds",
     "Field",
     "FieldKernel",
-    "Flow",
     "GriddedVolume",
     "GriddedWake",
     "LaminarPlume",
@@ -32,6 +31,7 @@ __all__ = [
     "TravelingWave3D",
     "TurbulentPlume",
     "UniformFlow",
+    "VelocitySample",
     "VolumeField",
     "VolumeFileError",
     "WakeFileError",

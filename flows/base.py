@@ -61,7 +61,7 @@ class Sample(NamedTuple):
     gradient: np.ndarray
 
 
-class Flow(NamedTuple):
+class VelocitySample(NamedTuple):
     """The flow at N points: ``velocity`` (N, 2) and signed vorticity (N,)."""
 
     velocity: np.ndarray
@@ -71,21 +71,21 @@ class Flow(NamedTuple):
 class FieldKernel(NamedTuple):
     """What compiled code needs to evaluate a field.
 
-    ``sample(params, data, x, y, t, q) -> (g, gx, gy)`` and ``flow(params, data, x, y, t) ->
+    ``sample(params, data, x, y, t, q) -> (g, gx, gy)`` and ``velocity(params, data, x, y, t) ->
     (u, v, omega)`` are numba-compiled scalar functions, best declared ``inline="always"`` (see
     :func:`point_samplers`); ``params`` is a float64 array and ``data`` a tuple of arrays
     (gridded or particle data), both passed back unchanged.
     """
 
     sample: Any
-    flow: Any
+    velocity: Any
     params: np.ndarray
     data: tuple
 
 
 @nb.njit(cache=True, inline="always")
-def no_flow(params, data, x, y, t):
-    """The ``flow`` function of fields that carry no velocity."""
+def no_velocity(params, data, x, y, t):
+    """The ``velocity`` function of fields that carry no velocity."""
     return np.nan, np.nan, np.nan
 
 
@@ -173,12 +173,12 @@ class Field(SignalField[FieldKernel, Bounds]):
     """A signal field in the plane: values and spatial gradients of its quantities, sampled in
     batches.
 
-    Subclasses set ``quantities`` (which of :data:`QUANTITIES` they carry) and ``has_flow``, pass
-    their compiled kernel, source and domain to ``__init__`` (the domain defaults to the reference
-    CFD box around the source), and give their wavelength, period and parameters.
+    Subclasses set ``quantities`` (which of :data:`QUANTITIES` they carry) and ``has_velocity``,
+    pass their compiled kernel, source and domain to ``__init__`` (the domain defaults to the
+    reference CFD box around the source), and give their wavelength, period and parameters.
     """
 
-    has_flow: bool = False
+    has_velocity: bool = False
 
     @staticmethod
     def _domain_around(source: tuple[float, ...]) -> Bounds:
@@ -214,19 +214,19 @@ class Field(SignalField[FieldKernel, Bounds]):
         q = self.quantity_id(quantity)
         x, y, times = _points_and_times(points, t)
         k = self.kernel
-        sample_points, _ = point_samplers(k.sample, k.flow, x.size >= PARALLEL_POINTS)
+        sample_points, _ = point_samplers(k.sample, k.velocity, x.size >= PARALLEL_POINTS)
         value, gradient = sample_points(k.params, k.data, x, y, times, q)
         return Sample(value, gradient)
 
-    def flow(self, points: np.ndarray, t: float | np.ndarray) -> Flow:
+    def velocity(self, points: np.ndarray, t: float | np.ndarray) -> VelocitySample:
         """Velocity and signed vorticity at ``points`` (N x 2) and time(s) ``t``."""
-        if not self.has_flow:
+        if not self.has_velocity:
             raise MissingQuantityError(f"{type(self).__name__} carries no velocity field")
         x, y, times = _points_and_times(points, t)
         k = self.kernel
-        _, flow_points = point_samplers(k.sample, k.flow, x.size >= PARALLEL_POINTS)
-        velocity, vorticity = flow_points(k.params, k.data, x, y, times)
-        return Flow(velocity, vorticity)
+        _, velocity_points = point_samplers(k.sample, k.velocity, x.size >= PARALLEL_POINTS)
+        velocity, vorticity = velocity_points(k.params, k.data, x, y, times)
+        return VelocitySample(velocity, vorticity)
 
 
 class ConvectiveField(Field):
@@ -269,8 +269,8 @@ worker threads costs more than a few thousand samples, and far more on a busy ma
 
 
 @functools.cache
-def point_samplers(sample, flow, parallel: bool = True):
-    """Batched samplers of one field's compiled functions: ``(sample_points, flow_points)``,
+def point_samplers(sample, velocity, parallel: bool = True):
+    """Batched samplers of one field's compiled functions: ``(sample_points, velocity_points)``,
     on all cores (``parallel``) or on one.
 
     Compiled code calls a field through functions made here around its kernel (closures), not
@@ -291,18 +291,18 @@ def point_samplers(sample, flow, parallel: bool = True):
         return value, gradient
 
     @nb.njit(parallel=parallel)
-    def flow_points(params, data, x, y, t):
+    def velocity_points(params, data, x, y, t):
         n = x.size
         velocity = np.empty((n, 2))
         vorticity = np.empty(n)
         for i in nb.prange(n):
-            u, v, w = flow(params, data, x[i], y[i], t[i])
+            u, v, w = velocity(params, data, x[i], y[i], t[i])
             velocity[i, 0] = u
             velocity[i, 1] = v
             vorticity[i] = w
         return velocity, vorticity
 
-    return sample_points, flow_points
+    return sample_points, velocity_points
 
 
 def default_bounds(source: tuple[float, float]) -> Bounds:

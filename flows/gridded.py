@@ -137,7 +137,7 @@ def _sample(params, data, x, y, t, q):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def _flow(params, data, x, y, t):
+def _velocity(params, data, x, y, t):
     grid = data[0]
     cell = _cell(params, x, y, t)
     return (_interpolate(grid, cell, int(params[9]))[0],
@@ -149,7 +149,7 @@ class GriddedWake(Field):
     """A wake stored on a regular grid and a cycle of evenly spaced frames (see module doc)."""
 
     name = "gridded-wake"
-    has_flow = True
+    has_velocity = True
 
     def __init__(self, x: np.ndarray, y: np.ndarray, t: np.ndarray,
                  fields: dict[str, np.ndarray], metadata: dict[str, Any],
@@ -177,7 +177,7 @@ class GriddedWake(Field):
         params = np.array([x[0], 1.0 / (x[1] - x[0]), x.size, y[0], 1.0 / (y[1] - y[0]),
                            y.size, t[0], nt / metadata["cycle"], nt, *slots], dtype=np.float64)
         bounds = Bounds(float(x[0]), float(x[-1]), float(y[0]), float(y[-1]))
-        super().__init__(FieldKernel(_sample, _flow, params, (grid,)),
+        super().__init__(FieldKernel(_sample, _velocity, params, (grid,)),
                          tuple(metadata["trailing_edge"]), bounds)
 
     @classmethod

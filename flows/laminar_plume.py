@@ -16,7 +16,7 @@ import numpy as np
 from numba.extending import get_cython_function_address
 
 from trailtrack.core.validation import positive
-from trailtrack.flows.base import EMPTY_DATA, Bounds, ConvectiveField, FieldKernel, no_flow
+from trailtrack.flows.base import EMPTY_DATA, Bounds, ConvectiveField, FieldKernel, no_velocity
 
 _unary_double = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_double)
 _k0e = _unary_double(get_cython_function_address("scipy.special.cython_special", "k0e"))
@@ -63,7 +63,7 @@ class LaminarPlume(ConvectiveField):
         self.diffusivity = positive("diffusivity D", diffusivity)
         params = np.array([self.release_rate, self.free_stream, self.diffusivity, *source],
                           dtype=np.float64)
-        super().__init__(FieldKernel(_sample, no_flow, params, EMPTY_DATA), source, bounds)
+        super().__init__(FieldKernel(_sample, no_velocity, params, EMPTY_DATA), source, bounds)
         self._kernel.params[3:5] = self._source
 
     @property

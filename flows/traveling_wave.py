@@ -8,7 +8,7 @@ import numba as nb
 import numpy as np
 
 from trailtrack.core.validation import positive
-from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, Bounds, Field, FieldKernel, no_flow
+from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, Bounds, Field, FieldKernel, no_velocity
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -43,7 +43,7 @@ class TravelingWave(Field):
         # amplitude, wavenumber 2 pi / lambda, phase speed lambda f
         params = np.array([self.amplitude, 2.0 * math.pi / self._wavelength,
                            self._wavelength * self.frequency])
-        super().__init__(FieldKernel(_sample, no_flow, params, EMPTY_DATA), source, bounds)
+        super().__init__(FieldKernel(_sample, no_velocity, params, EMPTY_DATA), source, bounds)
 
     @property
     def wavelength(self) -> float:

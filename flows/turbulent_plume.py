@@ -37,7 +37,7 @@ import numpy as np
 
 from trailtrack.core.validation import finite, in_range, non_negative, positive
 from trailtrack.core.validation import seed as check_seed
-from trailtrack.flows.base import Bounds, ConvectiveField, FieldKernel, default_bounds, no_flow
+from trailtrack.flows.base import Bounds, ConvectiveField, FieldKernel, default_bounds, no_velocity
 
 _CUTOFF = 3.0
 """A puff contributes only within this many radii of its centre."""
@@ -121,7 +121,7 @@ class TurbulentPlume(ConvectiveField):
         self.spinup = non_negative("spinup", spinup)
         data = self._simulate(source, bounds)
         params = np.array([self.c0, self.r0, self.puff_dt, data[0].size - 1, self.duration])
-        super().__init__(FieldKernel(_sample, no_flow, params, data), source, bounds)
+        super().__init__(FieldKernel(_sample, no_velocity, params, data), source, bounds)
 
     def _simulate(self, source: tuple[float, float], bounds: Bounds) -> tuple[np.ndarray, ...]:
         """Run the puff model from ``-spinup`` and store the frames at t = k puff_dt >= 0."""

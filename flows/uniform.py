@@ -18,7 +18,7 @@ def _sample(params, data, x, y, t, q):
 
 
 @nb.njit(cache=True, inline="always")
-def _flow(params, data, x, y, t):
+def _velocity(params, data, x, y, t):
     return -params[0], 0.0, 0.0
 
 
@@ -31,7 +31,7 @@ class UniformFlow(ConvectiveField):
 
     name = "uniform"
     quantities = QUANTITIES
-    has_flow = True
+    has_velocity = True
 
     def __init__(
         self,
@@ -41,7 +41,7 @@ class UniformFlow(ConvectiveField):
     ) -> None:
         self.free_stream = positive("free-stream speed U", free_stream)
         params = np.array([self.free_stream])
-        super().__init__(FieldKernel(_sample, _flow, params, EMPTY_DATA), source, bounds)
+        super().__init__(FieldKernel(_sample, _velocity, params, EMPTY_DATA), source, bounds)
 
     @property
     def repeat_time(self) -> float:

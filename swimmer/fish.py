@@ -108,7 +108,7 @@ class FlowForcing:
         self.stream = getattr(field, "free_stream", 1.0) if forcing == "disturbance" else 0.0
         self._still = np.zeros((forces.geoms.size, 3))
         self._times = np.zeros(forces.geoms.size)
-        self._kernels = _forcing_kernels(field.kernel.flow) if field.has_flow else None
+        self._kernels = _forcing_kernels(field.kernel.velocity) if field.has_velocity else None
 
     def water(self, data, t: float | np.ndarray) -> np.ndarray:
         """The water velocity (n, 3) at the link centres at flow time(s) ``t``."""
@@ -230,15 +230,15 @@ def _apply(xmat, xpos, cvel, subtree_com, index, coef, xipos, water, rho, mu, xf
 
 
 @functools.cache
-def _forcing_kernels(flow):
-    """Compiled around one field's flow function (closures, so numba inlines the field):
+def _forcing_kernels(velocity):
+    """Compiled around one field's velocity function (closures, so numba inlines the field):
     ``water``, the water at every link centre, and ``step``, its forces into ``xfrc``."""
 
     @nb.njit
     def water(params, data, stream, times, xpos, index, out):
         for n in range(index.shape[0]):
             g = index[n, 0]
-            u, v, _ = flow(params, data, xpos[g, 0], xpos[g, 1], times[n])
+            u, v, _ = velocity(params, data, xpos[g, 0], xpos[g, 1], times[n])
             out[n, 0], out[n, 1] = u + stream, v
 
     @nb.njit
@@ -247,7 +247,7 @@ def _forcing_kernels(flow):
         xfrc[:] = 0.0
         for n in range(index.shape[0]):
             g = index[n, 0]
-            u, v, _ = flow(params, data, xpos[g, 0], xpos[g, 1], times[n])
+            u, v, _ = velocity(params, data, xpos[g, 0], xpos[g, 1], times[n])
             t0, t1, t2, f0, f1, f2 = _geom_wrench(n, xmat, xpos, cvel, subtree_com, index,
                                                   coef, u + stream, v, 0.0, rho, mu)
             _add_to_body(n, xmat, xpos, xipos, index, t0, t1, t2, f0, f1, f2, xfrc)

@@ -80,7 +80,7 @@ def plot_wake_frame(wake: Field, t: float, path: str | Path, title: str = "") ->
         top, bottom = row.subplots(2, 1, sharex=True, height_ratios=(9.0 * aspect, 1.4))
         values = wake.sample(quantity, np.column_stack([gx.ravel(), gy.ravel()]), t).value
         if quantity == "vorticity":  # show the signed field, which tells the street's rows
-            values = wake.flow(np.column_stack([gx.ravel(), gy.ravel()]), t).vorticity
+            values = wake.velocity(np.column_stack([gx.ravel(), gy.ravel()]), t).vorticity
             limit = np.percentile(np.abs(values), 99) or 1.0
             norm = {"vmin": -limit, "vmax": limit}
         else:

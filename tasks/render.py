@@ -53,7 +53,7 @@ class FloorPainter:
         ys = b.ymin + (np.arange(self.height) + 0.5) * (b.ymax - b.ymin) / self.height
         gx, gy = np.meshgrid(xs, ys)
         self.points = np.column_stack([gx.ravel(), gy.ravel()])
-        self.signed = quantity == "vorticity" and field.has_flow
+        self.signed = quantity == "vorticity" and field.has_velocity
         colormap = matplotlib.colormaps["RdBu_r" if self.signed else "viridis"]
         # a 256-entry lookup table: indexing it is ~5x faster than calling the colormap
         self.palette = (255 * colormap(np.linspace(0.0, 1.0, 256))).astype(np.uint8)
@@ -62,7 +62,7 @@ class FloorPainter:
 
     def values(self, t: float) -> np.ndarray:
         if self.signed:
-            return self.field.flow(self.points, t).vorticity
+            return self.field.velocity(self.points, t).vorticity
         return self.field.sample(self.quantity, self.points, t).value
 
     def paint(self, t: float) -> None:

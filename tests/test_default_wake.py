@@ -30,7 +30,7 @@ def test_it_sheds_at_the_cylinder_strouhal_number_with_a_wake_deficit(wake):
     assert wake.period == pytest.approx(1.0 / wake.metadata["strouhal"])
     x = np.linspace(-8.0, -2.0, 13)
     points = np.column_stack([x, np.zeros_like(x)])
-    mean_u = np.mean([wake.flow(points, t).velocity[:, 0] for t in wake.t], axis=0)
+    mean_u = np.mean([wake.velocity(points, t).velocity[:, 0] for t in wake.t], axis=0)
     assert np.all(mean_u > -0.95)  # the free stream is u = -1: a deficit on the centreline
     # the street's wavelength is its phase speed (a little under U) times the period
     assert 0.7 * wake.period < wake.wavelength < 1.0 * wake.period

@@ -21,7 +21,7 @@ from trailtrack.flows import (
     TurbulentPlume,
     UniformFlow,
 )
-from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, no_flow
+from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, no_velocity
 from trailtrack.swimmer import Sensor, make_swimmer
 
 
@@ -208,7 +208,7 @@ class _BrokenField(Field):
     quantities = QUANTITIES
 
     def __init__(self):
-        super().__init__(FieldKernel(_nan_beyond, no_flow, np.zeros(1), EMPTY_DATA), (0.0, 0.0),
+        super().__init__(FieldKernel(_nan_beyond, no_velocity, np.zeros(1), EMPTY_DATA), (0.0, 0.0),
                          None)
 
     wavelength = period = 1.0

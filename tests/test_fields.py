@@ -105,7 +105,7 @@ def test_uniform_flow_has_no_signal():
     for quantity in ("speed", "pressure", "vorticity", "odor"):
         np.testing.assert_array_equal(flow.sample(quantity, points, 1.0).gradient, 0.0)
     np.testing.assert_array_equal(flow.sample("speed", points, 0.0).value, 1.5)
-    velocity, vorticity = flow.flow(points, 0.0)
+    velocity, vorticity = flow.velocity(points, 0.0)
     np.testing.assert_array_equal(velocity, np.tile([-1.5, 0.0], (50, 1)))
     np.testing.assert_array_equal(vorticity, 0.0)
 
@@ -116,7 +116,7 @@ def test_a_missing_quantity_is_named():
     with pytest.raises(ParameterError, match="unknown quantity 'salinity'"):
         TravelingWave().sample("salinity", np.zeros((1, 2)), 0.0)
     with pytest.raises(MissingQuantityError, match="no velocity"):
-        TravelingWave().flow(np.zeros((1, 2)), 0.0)
+        TravelingWave().velocity(np.zeros((1, 2)), 0.0)
 
 
 @pytest.mark.parametrize(

@@ -83,7 +83,7 @@ def test_passive_fish_drifts_with_a_uniform_current():
         physics.step()
     # quadratic drag: the slip decays as 1 / t (measured: 3 % at t = 5, 1.7 % at t = 10)
     velocity = physics.named.data.qvel[["x", "y"]]
-    np.testing.assert_allclose(velocity, field.flow(np.zeros((1, 2)), 0.0).velocity[0],
+    np.testing.assert_allclose(velocity, field.velocity(np.zeros((1, 2)), 0.0).velocity[0],
                                atol=0.025)
     # the disturbance of a uniform stream is still water: the fish stays put
     physics.couple(field, forcing="disturbance")
@@ -105,7 +105,7 @@ def test_flow_forcing_applies_the_wakes_water_at_each_link(forcing):
     forcing_ = FlowForcing(forces, field, forcing)
     t = 1.3
     expected = np.zeros((forces.geoms.size, 3))
-    expected[:, :2] = field.flow(forces.centres(data)[:, :2], t).velocity
+    expected[:, :2] = field.velocity(forces.centres(data)[:, :2], t).velocity
     if forcing == "disturbance":
         expected[:, 0] += field.free_stream
     water = forcing_.water(data, t)

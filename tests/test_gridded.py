@@ -51,7 +51,7 @@ def test_a_bilinear_field_is_reproduced_exactly():
     np.testing.assert_allclose(sample.value, 1.5 + 2 * px - 3 * py + 0.5 * px * py, atol=1e-12)
     np.testing.assert_allclose(sample.gradient[:, 0], 2.0 + 0.5 * py, atol=1e-12)
     np.testing.assert_allclose(sample.gradient[:, 1], -3.0 + 0.5 * px, atol=1e-12)
-    velocity, vorticity = wake.flow(points, 0.1)
+    velocity, vorticity = wake.velocity(points, 0.1)
     np.testing.assert_allclose(velocity, np.tile([-1.0, 0.0], (200, 1)), atol=1e-15)
     np.testing.assert_allclose(vorticity, 0.0, atol=1e-12)
 

@@ -10,7 +10,7 @@ from trailtrack.flows.gridded import WakeFileError
 from trailtrack.flows.importers import import_meshio
 
 
-def _flow(x, y, t):
+def _velocity(x, y, t):
     """A smooth travelling pattern, streaming toward +x (as many solvers set it up)."""
     phase = 2 * np.pi * (x / 3.0 - t)
     u = 1.0 + 0.2 * np.cos(phase) * np.exp(-(y**2))
@@ -30,7 +30,7 @@ def _write_frames(folder, n=8):
     points = np.column_stack([xy, np.zeros(len(xy))])
     files = []
     for k in range(n):
-        u, v, p = _flow(xy[:, 0], xy[:, 1], k / n)
+        u, v, p = _velocity(xy[:, 0], xy[:, 1], k / n)
         mesh = meshio.Mesh(points, [("vertex", np.arange(len(xy))[:, None])],
                            point_data={"U": np.column_stack([u, v, np.zeros_like(u)]), "p": p})
         path = folder / f"frame{k:03d}.vtu"
@@ -47,7 +47,7 @@ def test_imported_frames_match_the_source_field(tmp_path):
     assert wake.fields["u"].shape == (8, 41, 61)
     k = 3
     X, Y = np.meshgrid(wake.x, wake.y)
-    u, v, p = _flow(-X, Y, k / 8)  # the SPEC frame mirrors x
+    u, v, p = _velocity(-X, Y, k / 8)  # the SPEC frame mirrors x
     np.testing.assert_allclose(wake.fields["u"][k], -u, atol=0.02)
     np.testing.assert_allclose(wake.fields["v"][k], v, atol=0.03)
     np.testing.assert_allclose(wake.fields["p"][k], p, atol=0.05)

@@ -116,7 +116,7 @@ def test_puffs_parameters_and_geometry(plume):
     params = plume.parameters()
     assert params["seed"] == 0 and params["release_rate"] == 1.0 and params["spinup"] == 24.0
     assert plume.describe()["quantities"] == ["odor"]
-    assert not plume.has_flow and plume.wavelength == 1.0 and plume.period == 1.0
+    assert not plume.has_velocity and plume.wavelength == 1.0 and plume.period == 1.0
 
 
 @pytest.mark.parametrize(

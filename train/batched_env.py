@@ -55,7 +55,7 @@ class BatchedTrailEnv(VecEnv):
             raise ParameterError("the batched environment has no sensor delay; use the "
                                  "suite's task for delayed sensors")
         kernel = field.kernel
-        _, self._sense, self._advance = rollout_kernels(kernel.sample, kernel.flow,
+        _, self._sense, self._advance = rollout_kernels(kernel.sample, kernel.velocity,
                                                         num_envs >= PARALLEL_POINTS)
         high = 1.0 if normalize_actions else self.omega
         action_space = spaces.Box(-high, high, (1,), np.float32)
@@ -113,7 +113,7 @@ class BatchedTrailEnv(VecEnv):
         t = self.phase + self.steps * self.step_time
         x0, y0 = self.x.copy(), self.y.copy()
         x, y, theta, _, _, status, fraction, _, _ = self._advance(
-            self.field.has_flow, k.params, k.data, x0, y0, self.theta, np.cos(self.theta),
+            self.field.has_velocity, k.params, k.data, x0, y0, self.theta, np.cos(self.theta),
             np.sin(self.theta), t, turn, self.speed, self.omega, self.step_time,
             self.field.source[0], b.xmin, b.xmax, b.ymin, b.ymax)
         won = status == SUCCESS
