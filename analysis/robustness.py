@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from trailtrack.core.constants import DT
 from trailtrack.core.records import atomic_path, resumed_record, write_json
 from trailtrack.core.validation import ParameterError
-from trailtrack.dynamics.evaluation import DEFAULT_DT
 from trailtrack.swimmer import Sensor, Swimmer, make_swimmer
 
 RULES = ("excitatory", "inhibitory")
@@ -62,7 +62,7 @@ def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse
     grid = protocol_trials(field)
     chosen = grid if trials is None else grid.subset(trials, seed)
     cells = [(name, dt, 0.0) for name in subjects for dt in dts] + \
-        [(name, DEFAULT_DT, t) for name in subjects for t in thresholds if t > 0]
+        [(name, DT, t) for name in subjects for t in thresholds if t > 0]
     for name, dt, fraction in tqdm(cells, desc="robustness", unit="cell",
                                    disable=not progress):
         if (name, dt, fraction) in done:
@@ -87,7 +87,7 @@ def curves(record: dict, subject: str) -> dict[str, np.ndarray]:
     cells = [c for c in record["cells"] if c["subject"] == subject]
     by_dt = sorted((c["dt"], c["success_rate"]) for c in cells if c["threshold_fraction"] == 0)
     by_threshold = sorted((c["threshold_fraction"], c["success_rate"]) for c in cells
-                          if c["dt"] == DEFAULT_DT)
+                          if c["dt"] == DT)
     return {"dt": np.array(by_dt).reshape(-1, 2), "threshold": np.array(by_threshold)
             .reshape(-1, 2)}
 
@@ -113,7 +113,7 @@ def plot(record: dict, out: str | Path) -> None:
              title="against the decision step (no threshold)")
     right.set(xscale="log", xlabel="s_min / largest gradient (left edge: none)",
               ylabel="success (%)", ylim=(-2, 102),
-              title=f"against the threshold (dt = {DEFAULT_DT:g} T)")
+              title=f"against the threshold (dt = {DT:g} T)")
     left.legend(fontsize=8)
     fig.suptitle(f"{p['flow']}: {p['quantity']} {p['reading']}, rules at l = {p['offset']:+g} "
                  f"{p['offset_units']}, {p['trials']} trials")

@@ -24,6 +24,7 @@ import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
+from trailtrack.core.constants import DT, TIME_LIMIT
 from trailtrack.core.validation import ParameterError, positive
 from trailtrack.core.validation import seed as check_seed
 from trailtrack.dynamics.protocol import Trials
@@ -39,10 +40,6 @@ from trailtrack.swimmer.unicycle import arc_chord, arc_move, wrap_angle
 RUNNING, SUCCESS, LEFT_DOMAIN, TIMEOUT, INVALID = -1, 0, 1, 2, 3
 OUTCOMES: tuple[str, ...] = ("success", "left-domain", "timeout")
 
-DEFAULT_DT = 0.05
-"""Decision step, in periods T."""
-DEFAULT_TIME_LIMIT = 200.0
-"""Time limit of a trial, in periods T."""
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -328,8 +325,8 @@ def evaluate(
     swimmer: Swimmer,
     trials: Trials,
     *,
-    dt: float = DEFAULT_DT,
-    time_limit: float = DEFAULT_TIME_LIMIT,
+    dt: float = DT,
+    time_limit: float = TIME_LIMIT,
     seed: int = 0,
     progress: bool = True,
     compiled: bool | None = None,

@@ -39,12 +39,11 @@ import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
+from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
 from trailtrack.core.records import atomic_path
 from trailtrack.core.validation import ParameterError, choice, finite, finite_array, positive
 from trailtrack.core.validation import seed as check_seed
 from trailtrack.dynamics.evaluation import (
-    DEFAULT_DT,
-    DEFAULT_TIME_LIMIT,
     INVALID,
     LEFT_DOMAIN,
     OUTCOMES,
@@ -291,11 +290,11 @@ def evaluate_3d(
     field: VolumeField,
     strategy: str = "excitatory",
     offset: float = -0.25,
-    omega: float = 3.0,
-    speed: float = 0.25,
+    omega: float = OMEGA,
+    speed: float = SPEED,
     trials: int | Trials3D = FULL_TRIALS_3D,
-    dt: float = DEFAULT_DT,
-    time_limit: float = DEFAULT_TIME_LIMIT,
+    dt: float = DT,
+    time_limit: float = TIME_LIMIT,
     seed: int = 0,
     progress: bool = True,
     record_paths: bool = False,

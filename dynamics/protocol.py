@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from trailtrack.core.constants import START_X, START_Y
 from trailtrack.core.validation import ParameterError, positive
 from trailtrack.core.validation import seed as check_seed
 from trailtrack.flows.base import Field
@@ -87,8 +88,8 @@ def draw_starts(field: Field, n: int, random: np.random.RandomState | np.random.
     rectangle the grid spans (``L`` to ``9.8 L`` downstream of the source, ``+-1.6 L`` across),
     headings in ``[0, 2 pi)`` and wake phases in ``[0, T)``."""
     sx, sy = field.source
-    x = sx - length * random.uniform(1.0, 9.8, size=n)
-    y = sy + length * random.uniform(-1.6, 1.6, size=n)
+    x = sx - length * random.uniform(*START_X, size=n)
+    y = sy + length * random.uniform(-START_Y, START_Y, size=n)
     heading = random.uniform(0.0, 2.0 * np.pi, size=n)
     phase = random.uniform(0.0, field.period, size=n)
     return Trials(x, y, heading, phase, np.full(n, -1, dtype=np.int64))

@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 from tqdm.auto import tqdm
 
+from trailtrack.core.constants import FISH_CONTROL_TIMESTEP, FISH_HEADING_WINDOW, TIME_LIMIT
 from trailtrack.core.validation import ParameterError
 from trailtrack.dynamics.evaluation import LEFT_DOMAIN, SUCCESS, TIMEOUT, Evaluation
 from trailtrack.dynamics.protocol import Trials
@@ -32,8 +33,9 @@ from trailtrack.tasks.trail import step_outcome
 
 
 def evaluate_fish(field: Field, sensor: Sensor, controller: BraitenbergGait, trials: Trials, *,
-                  time_limit: float = 200.0, control_timestep: float = 0.02,
-                  forcing: str = "disturbance", heading_window: float = 0.5,
+                  time_limit: float = TIME_LIMIT,
+                  control_timestep: float = FISH_CONTROL_TIMESTEP,
+                  forcing: str = "disturbance", heading_window: float = FISH_HEADING_WINDOW,
                   batch: int = 64, seed: int = 0, progress: bool = True,
                   swimmer: SwimmerModel = THREE_LINK_FISH) -> Evaluation:
     """Roll out a school of ``swimmer`` driven by ``controller`` from ``trials``;

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from trailtrack.core.constants import OMEGA, SPEED
 from trailtrack.core.validation import ParameterError, choice, positive
 from trailtrack.swimmer.controllers import Braitenberg, Controller, Proportional, TemporalDifference
 from trailtrack.swimmer.sensors import Sensor
@@ -23,7 +24,7 @@ class Swimmer:
 
     controller: Controller
     sensors: tuple[Sensor, ...]
-    speed: float = 0.25
+    speed: float = SPEED
 
     def __post_init__(self) -> None:
         positive("swimming speed V", self.speed)
@@ -51,8 +52,8 @@ class Swimmer:
 def make_swimmer(
     strategy: str,
     sensor: Sensor,
-    omega: float = 3.0,
-    speed: float = 0.25,
+    omega: float = OMEGA,
+    speed: float = SPEED,
     tau: float = 0.5,
     gain: float = 1.0,
 ) -> Swimmer:

@@ -21,8 +21,8 @@ from dm_control import mujoco
 from dm_control.rl import control
 from dm_env import specs
 
+from trailtrack.core.constants import FISH_CONTROL_TIMESTEP, FISH_HEADING_WINDOW, TIME_LIMIT
 from trailtrack.core.validation import ParameterError
-from trailtrack.dynamics.evaluation import DEFAULT_TIME_LIMIT
 from trailtrack.flows.base import Field
 from trailtrack.models import fish_model
 from trailtrack.swimmer.fish import FlowForcing, LinkForces
@@ -106,7 +106,7 @@ class FishFollowTrail(TrailFollowing):
     holds the sensor readings, the joint angles and the joint velocities."""
 
     def __init__(self, field: Field, sensors, *, control_timestep: float,
-                 heading_window: float = 0.5, **kwargs):
+                 heading_window: float = FISH_HEADING_WINDOW, **kwargs):
         super().__init__(field, sensors, dt=control_timestep / field.period, **kwargs)
         self._window = max(1, round(heading_window / control_timestep))
         self._headings: collections.deque = collections.deque(maxlen=self._window)
@@ -156,8 +156,9 @@ class FishFollowTrail(TrailFollowing):
 
 
 def make_environment(field: Field, sensors: tuple[Sensor, ...], *,
-                     control_timestep: float = 0.02, time_limit: float = DEFAULT_TIME_LIMIT,
-                     forcing: str = "disturbance", heading_window: float = 0.5,
+                     control_timestep: float = FISH_CONTROL_TIMESTEP,
+                     time_limit: float = TIME_LIMIT,
+                     forcing: str = "disturbance", heading_window: float = FISH_HEADING_WINDOW,
                      density: float = 1.0, viscosity: float = 0.0, starts=None,
                      noise_seed: int = 0, random=None,
                      environment_kwargs=None) -> control.Environment:

@@ -26,8 +26,8 @@ if not os.environ.get("DISPLAY"):
 
 from dm_control.rl import control
 
+from trailtrack.core.constants import TIME_LIMIT
 from trailtrack.core.validation import ParameterError, choice
-from trailtrack.dynamics.evaluation import DEFAULT_TIME_LIMIT
 from trailtrack.flows.base import Field
 from trailtrack.flows.catalogue import CATALOGUE, cached_path
 from trailtrack.flows.named import build_field
@@ -80,7 +80,7 @@ def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,
     choice("domain", domain_name, tuple(DOMAINS))
     choice("task", task_name, tuple(FLOWS))
     kwargs = dict(task_kwargs or {})
-    time_limit = kwargs.pop("time_limit", DEFAULT_TIME_LIMIT)
+    time_limit = kwargs.pop("time_limit", TIME_LIMIT)
     seed = kwargs.pop("seed", 0)
     field = build_field(FLOWS[task_name], seed=seed, duration=time_limit * 1.05 + 2.0)
     sensor_options = {k: kwargs.pop(k) for k in ("reading", "offsets", "offset_units",

@@ -18,7 +18,8 @@ import numpy as np
 from dm_control.suite import base
 from dm_env import specs
 
-from trailtrack.dynamics.evaluation import DEFAULT_DT, LEFT_DOMAIN, RUNNING, SUCCESS, clip_turn
+from trailtrack.core.constants import DT, OMEGA, SPEED
+from trailtrack.dynamics.evaluation import LEFT_DOMAIN, RUNNING, SUCCESS, clip_turn
 from trailtrack.dynamics.protocol import Trials, draw_starts
 from trailtrack.flows.base import Field
 from trailtrack.swimmer.sensors import READINGS, Sensor, impair, reading_of
@@ -105,7 +106,7 @@ class TrailFollowing(base.Task):
     (:meth:`sensor_frames`); this class keeps the bookkeeping every body shares.
     """
 
-    def __init__(self, field: Field, sensors: Sequence[Sensor], *, dt: float = DEFAULT_DT,
+    def __init__(self, field: Field, sensors: Sequence[Sensor], *, dt: float = DT,
                  starts: Trials | None = None, noise_seed: int = 0, random=None):
         """``dt``: the decision step in periods T; ``starts``: fixed initial conditions, one per
         episode in turn (default: drawn from the evaluation region with the task's random)."""
@@ -191,8 +192,8 @@ class TrailFollowing(base.Task):
 class TurnRateTask(TrailFollowing):
     """A trail-following task whose action is the turn rate, clipped to ``[-Omega, Omega]``."""
 
-    def __init__(self, field: Field, sensors: Sequence[Sensor], *, omega: float = 3.0,
-                 speed: float = 0.25, **kwargs):
+    def __init__(self, field: Field, sensors: Sequence[Sensor], *, omega: float = OMEGA,
+                 speed: float = SPEED, **kwargs):
         self.omega, self.speed = float(omega), float(speed)
         super().__init__(field, sensors, **kwargs)
 

@@ -14,7 +14,8 @@ import numpy as np
 from dm_control import mujoco
 from dm_control.rl import control
 
-from trailtrack.dynamics.evaluation import DEFAULT_DT, DEFAULT_TIME_LIMIT, advance
+from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
+from trailtrack.dynamics.evaluation import advance
 from trailtrack.flows.base import Field
 from trailtrack.models import unicycle_model
 from trailtrack.swimmer.sensors import Sensor
@@ -69,9 +70,9 @@ class FollowTrail(TurnRateTask):
         self.finish_step(x_new, y_new, status, fraction, x, y)
 
 
-def make_environment(field: Field, sensors: tuple[Sensor, ...], *, omega: float = 3.0,
-                     speed: float = 0.25, dt: float = DEFAULT_DT,
-                     time_limit: float = DEFAULT_TIME_LIMIT, starts=None, noise_seed: int = 0,
+def make_environment(field: Field, sensors: tuple[Sensor, ...], *, omega: float = OMEGA,
+                     speed: float = SPEED, dt: float = DT,
+                     time_limit: float = TIME_LIMIT, starts=None, noise_seed: int = 0,
                      random=None, environment_kwargs=None) -> control.Environment:
     """A unicycle in ``field``: decision step ``dt`` and ``time_limit`` in periods T."""
     xml = unicycle_model(tuple(s.offset for s in sensors), dt * field.period,

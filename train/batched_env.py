@@ -18,14 +18,9 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
+from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
 from trailtrack.core.validation import ParameterError
-from trailtrack.dynamics.evaluation import (
-    DEFAULT_DT,
-    DEFAULT_TIME_LIMIT,
-    RUNNING,
-    SUCCESS,
-    rollout_kernels,
-)
+from trailtrack.dynamics.evaluation import RUNNING, SUCCESS, rollout_kernels
 from trailtrack.dynamics.protocol import draw_starts
 from trailtrack.flows.base import PARALLEL_POINTS, Field
 from trailtrack.swimmer.sensors import Sensor, SensorTable
@@ -37,8 +32,8 @@ class BatchedTrailEnv(VecEnv):
     the turn rate, scaled to ``[-1, 1]`` (``normalize_actions``) or in ``[-Omega, Omega]``."""
 
     def __init__(self, field: Field, sensors: tuple[Sensor, ...], num_envs: int, *,
-                 omega: float = 3.0, speed: float = 0.25, dt: float = DEFAULT_DT,
-                 time_limit: float = DEFAULT_TIME_LIMIT, normalize_actions: bool = True,
+                 omega: float = OMEGA, speed: float = SPEED, dt: float = DT,
+                 time_limit: float = TIME_LIMIT, normalize_actions: bool = True,
                  noise_seed: int = 0):
         if num_envs < 1:
             raise ParameterError(f"num_envs must be at least 1 (got {num_envs})")

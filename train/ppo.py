@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from trailtrack.core.constants import OMEGA, SPEED
 from trailtrack.core.records import atomic_path, write_json
 from trailtrack.core.validation import (
     ParameterError,
@@ -87,8 +88,8 @@ class TrainConfig:
     quantity: str = "speed"
     reading: str = "transverse"
     offsets: tuple[float, ...] = (0.25, -0.25)
-    omega: float = 3.0
-    speed: float = 0.25
+    omega: float = OMEGA
+    speed: float = SPEED
     dt: float = 0.05
     time_limit: float = 100.0
     episodes: int = 30_000
