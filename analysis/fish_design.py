@@ -139,7 +139,7 @@ def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
 
 def figures(result) -> dict:
     """A cell's numbers from its :class:`dynamics.evaluation.Evaluation`."""
-    from trailtrack.dynamics.evaluation import OUTCOMES
+    from trailtrack.dynamics.rules import OUTCOMES
 
     ok = result.success
     elapsed = np.where(ok, result.arrival_time, result.steps * CONTROL_TIMESTEP)

@@ -57,7 +57,7 @@ def time_to_success(config, trials: int, every: int, target: float, budget: int)
     from trailtrack.dynamics.protocol import protocol_trials
     from trailtrack.flows.named import build_field
     from trailtrack.swimmer import Swimmer
-    from trailtrack.tasks.suite import make_sensors
+    from trailtrack.swimmer.sensors import make_sensors
     from trailtrack.train.policy import PolicyController
     from trailtrack.train.ppo import make_env, new_model, use_one_core
 

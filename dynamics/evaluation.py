@@ -25,49 +25,30 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from trailtrack.core.constants import DT, TIME_LIMIT
-from trailtrack.core.validation import ParameterError, positive
+from trailtrack.core.validation import ParameterError
 from trailtrack.core.validation import seed as check_seed
+from trailtrack.dynamics.delay import DelayLine, delayed
 from trailtrack.dynamics.protocol import Trials
+from trailtrack.dynamics.rules import (
+    INVALID,
+    OUTCOMES,
+    RUNNING,
+    SUCCESS,
+    TIMEOUT,
+    advance,
+    check_timing,
+    clip_turn,
+    crossing,
+    field_geometry,
+)
 from trailtrack.flows.base import Field
 from trailtrack.swimmer.agent import Swimmer
 from trailtrack.swimmer.controllers import CompiledRule, control
 from trailtrack.swimmer.sensors import SensorTable, impair, reading_of, sensor_position
-from trailtrack.swimmer.unicycle import arc_chord, arc_move, wrap_angle
+from trailtrack.swimmer.unicycle import arc_chord, wrap_angle
 
 # Kernels made around a field's compiled functions are compiled once per process (a few
 # seconds); numba cannot cache closures on disk.
-
-RUNNING, SUCCESS, LEFT_DOMAIN, TIMEOUT, INVALID = -1, 0, 1, 2, 3
-OUTCOMES: tuple[str, ...] = ("success", "left-domain", "timeout")
-
-
-
-@nb.njit(cache=True, error_model="numpy")
-def advance(x, y, theta, cos_theta, sin_theta, turn_rate, dt, chord, cos_half, sin_half,
-            goal_x, xmin, xmax, ymin, ymax):
-    """One decision step of one agent along its arc (see :func:`swimmer.unicycle.arc_chord`).
-
-    Returns the new ``(x, y, theta, cos theta, sin theta)``, the status (``RUNNING``, ``SUCCESS``
-    or ``LEFT_DOMAIN``) and the fraction of the step at which the agent crossed the goal line
-    ``x = goal_x``.
-    """
-    x_new, y_new, theta_new, cos_new, sin_new = arc_move(
-        x, y, theta, cos_theta, sin_theta, turn_rate, dt, chord, cos_half, sin_half
-    )
-    status, fraction = RUNNING, 1.0
-    if not (xmin <= x_new <= xmax and ymin <= y_new <= ymax):
-        status = LEFT_DOMAIN
-    elif x_new >= goal_x:
-        status = SUCCESS
-        fraction = (goal_x - x) / (x_new - x) if x_new > x else 1.0
-    return x_new, y_new, theta_new, cos_new, sin_new, status, fraction
-
-
-@nb.njit(cache=True)
-def clip_turn(turn_rate, omega):
-    """The turn rate limited to ``[-Omega, Omega]``."""
-    return min(max(turn_rate, -omega), omega)
-
 
 @nb.njit(cache=True)
 def flow_terms(v, vorticity, sin_theta, turn_rate, speed):
@@ -120,13 +101,7 @@ def rollout_kernels(sample, velocity, parallel: bool = True):
                               s_quantity[c], s_reading[c])
                     valid = valid and math.isfinite(s)
                     s = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
-                    if depth == 1:
-                        readings[c] = s
-                        continue
-                    history[slot, c] = s
-                    d = s_delay[c]
-                    past = slot - d if slot >= d else slot - d + depth
-                    readings[c] = history[past, c] if k >= d else 0.0
+                    readings[c] = delayed(history, slot, k, c, s, s_delay[c])
                 slot = slot + 1 if slot + 1 < depth else 0
                 if not valid:
                     status = INVALID
@@ -155,7 +130,7 @@ def rollout_kernels(sample, velocity, parallel: bool = True):
             outcome[i] = status
             if status == SUCCESS:
                 elapsed[i] = (k - 1 + fraction) * dt
-                y_end[i] = y_prev + fraction * (y - y_prev)
+                y_end[i] = crossing(y_prev, y, fraction)
                 x_end[i] = goal_x
             else:
                 elapsed[i] = k * dt
@@ -450,11 +425,6 @@ def _check_invalid(field, swimmer, trials, outcome, x_end, y_end, elapsed) -> No
         )
 
 
-def _geometry(field: Field) -> tuple:
-    b = field.bounds
-    return field.source[0], b.xmin, b.xmax, b.ymin, b.ymax
-
-
 def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress, with_velocity):
     k = field.kernel
     rollout, _, _ = rollout_kernels(k.sample, k.velocity)
@@ -470,7 +440,7 @@ def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress
                 part.x, part.y, part.heading, part.phase, part.trial_id,
                 table.offset, table.quantity, table.reading, table.threshold, table.noise,
                 table.delay_steps, controller.code, controller.params, swimmer.speed,
-                swimmer.omega, step, max_steps, *_geometry(field), seed,
+                swimmer.omega, step, max_steps, *field_geometry(field), seed,
             ))  # fmt: skip
             bar.update(len(part))
     return tuple(np.concatenate(column) for column in zip(*parts, strict=True))
@@ -480,18 +450,17 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
                   record: list | None, with_velocity: bool):
     k = field.kernel
     _, sense_batch, advance_batch = rollout_kernels(k.sample, k.velocity)
-    n, channels = len(trials), table.offset.size
-    depth = int(table.delay_steps.max()) + 1
+    n = len(trials)
     x, y, t = trials.x.copy(), trials.y.copy(), trials.phase.copy()
     theta = np.array([wrap_angle(h) for h in trials.heading])
     cos_theta, sin_theta = np.cos(theta), np.sin(theta)
-    history = np.zeros((n, depth, channels))
+    delay_line = DelayLine(table.delay_steps, n)
     outcome = np.full(n, TIMEOUT, np.int8)
     steps = np.zeros(n, np.int64)
     elapsed, x_end, y_end = np.empty(n), np.empty(n), np.empty(n)
     agreement, thrust = np.zeros(n), np.zeros(n)
     active = np.arange(n)
-    geometry = _geometry(field)
+    geometry = field_geometry(field)
     with tqdm(total=n, unit="trial", desc="evaluate", disable=not progress) as bar:
         if record is not None:
             record.append(np.column_stack([x, y]))
@@ -505,12 +474,9 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
                 np.full(active.size, step_index), table.offset, table.quantity, table.reading,
                 table.threshold, table.noise, seed,
             )
-            history[active, step_index % depth] = impaired
-            delayed = history[active[:, None], (step_index - table.delay_steps) % depth,
-                              np.arange(channels)]
-            delayed[:, table.delay_steps > step_index] = 0.0
+            readings = delay_line.push(impaired, step_index, active)
             invalid = ~np.isfinite(raw).all(axis=1)
-            turn_rate = np.asarray(swimmer.controller(delayed), dtype=np.float64).reshape(-1)
+            turn_rate = np.asarray(swimmer.controller(readings), dtype=np.float64).reshape(-1)
             if turn_rate.shape != (active.size,) or not np.isfinite(turn_rate[~invalid]).all():
                 raise ParameterError(
                     f"the controller must return {active.size} finite turn rates "
@@ -539,7 +505,7 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
             frac = np.where(success, fraction[done], 1.0)
             outcome[finished] = status[done]
             elapsed[finished] = (steps[finished] - 1.0 + frac) * step
-            y_end[finished] = np.where(success, a_y[done] + frac * (y_new[done] - a_y[done]),
+            y_end[finished] = np.where(success, crossing(a_y[done], y_new[done], frac),
                                        y_new[done])
             x_end[finished] = np.where(success, geometry[0], x_new[done])
             x[active], y[active], theta[active] = x_new, y_new, theta_new
@@ -555,12 +521,7 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
 
 def _prepare(field: Field, swimmer: Swimmer, trials: Trials, dt: float, time_limit: float):
     """Check the run's parameters; return the step (time units), step count and sensor table."""
-    positive("decision step dt", dt)
-    if dt > 1.0:
-        raise ParameterError(f"decision step dt must be at most one period T (got {dt:g} T)")
-    positive("time limit", time_limit)
-    if time_limit < dt:
-        raise ParameterError(f"time limit ({time_limit:g} T) must be at least one step dt")
+    check_timing(dt, time_limit)
     if not len(trials):
         raise ParameterError("there are no trials to evaluate")
     step = dt * field.period

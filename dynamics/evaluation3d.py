@@ -43,17 +43,16 @@ from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
 from trailtrack.core.records import atomic_path
 from trailtrack.core.validation import ParameterError, choice, finite, finite_array, positive
 from trailtrack.core.validation import seed as check_seed
-from trailtrack.dynamics.evaluation import (
+from trailtrack.dynamics.evaluation import Outcomes, finite_mean, histogram, statistics
+from trailtrack.dynamics.rules import (
     INVALID,
     LEFT_DOMAIN,
     OUTCOMES,
     RUNNING,
     SUCCESS,
     TIMEOUT,
-    Outcomes,
-    finite_mean,
-    histogram,
-    statistics,
+    crossing,
+    goal_rule,
 )
 from trailtrack.flows.volume import VolumeField
 from trailtrack.swimmer.controllers import BRAITENBERG, Braitenberg, control
@@ -165,20 +164,19 @@ def rollout_kernel_3d(sample):
                 k += 1
                 if i < n_paths:
                     paths[i, k, 0], paths[i, k, 1], paths[i, k, 2] = x, y, z
-                if not (xmin <= x <= xmax and ymin <= y <= ymax and zmin <= z <= zmax):
+                if not zmin <= z <= zmax:
                     status = LEFT_DOMAIN
                     break
-                if x >= goal_x:
-                    status = SUCCESS
-                    fraction = (goal_x - x_prev) / (x - x_prev) if x > x_prev else 1.0
+                status, fraction = goal_rule(x_prev, x, y, goal_x, xmin, xmax, ymin, ymax)
+                if status != RUNNING:
                     break
             steps[i] = k
             outcome[i] = TIMEOUT if status == RUNNING else status
             if status == SUCCESS:
                 elapsed[i] = (k - 1 + fraction) * dt
                 x_end[i] = goal_x
-                y_end[i] = y_prev + fraction * (y - y_prev)
-                z_end[i] = z_prev + fraction * (z - z_prev)
+                y_end[i] = crossing(y_prev, y, fraction)
+                z_end[i] = crossing(z_prev, z, fraction)
             else:
                 elapsed[i] = k * dt
                 x_end[i], y_end[i], z_end[i] = x, y, z
@@ -248,7 +246,7 @@ def random_starts_3d(field: VolumeField, n: int = FULL_TRIALS_3D, seed: int = 0,
 class Evaluation3D(Outcomes):
     """Per-trial results of a 3D rollout, with the parameters that produced them.
 
-    ``outcome`` codes index :data:`dynamics.evaluation.OUTCOMES`; ``arrival_time`` (``t_f - t_0``)
+    ``outcome`` codes index :data:`trailtrack.dynamics.rules.OUTCOMES`; ``arrival_time`` (``t_f - t_0``)
     and the terminal ``y`` and ``z`` (where the centre crossed the goal plane) are NaN for
     trials that did not succeed.
     """

@@ -22,14 +22,22 @@ from tqdm.auto import tqdm
 
 from trailtrack.core.constants import FISH_CONTROL_TIMESTEP, FISH_HEADING_WINDOW, TIME_LIMIT
 from trailtrack.core.validation import ParameterError
-from trailtrack.dynamics.evaluation import LEFT_DOMAIN, SUCCESS, TIMEOUT, Evaluation
+from trailtrack.dynamics.delay import DelayLine
+from trailtrack.dynamics.evaluation import Evaluation
+from trailtrack.dynamics.fish import HeadingAverage, control_substeps, step_fish
 from trailtrack.dynamics.protocol import Trials
+from trailtrack.dynamics.rules import (
+    LEFT_DOMAIN,
+    SUCCESS,
+    TIMEOUT,
+    crossing,
+    field_geometry,
+    goal_rules,
+)
 from trailtrack.flows.base import Field
 from trailtrack.models import THREE_LINK_FISH, SwimmerModel, joint_servos
 from trailtrack.swimmer.fish import BraitenbergGait, FlowForcing, LinkForces
 from trailtrack.swimmer.sensors import READINGS, Sensor, impair_batch, read_batch
-from trailtrack.tasks.fish import check_divergence
-from trailtrack.tasks.trail import step_outcome
 
 
 def evaluate_fish(field: Field, sensor: Sensor, controller: BraitenbergGait, trials: Trials, *,
@@ -92,10 +100,7 @@ def _school_rollout(field, swimmer, sensor, controller, trials, max_steps, contr
     m = len(trials)
     model = swimmer.school(m, sensor.offset, field.bounds.as_tuple(), field.source)
     data = mujoco.MjData(model)
-    substeps = round(control_timestep / model.opt.timestep)
-    if abs(substeps * model.opt.timestep - control_timestep) > 1e-9 or substeps < 1:
-        raise ParameterError(f"control timestep must be a whole multiple of "
-                             f"{model.opt.timestep:g} (got {control_timestep:g})")
+    substeps = control_substeps(control_timestep, model.opt.timestep)
     forces = LinkForces(model)
     water = FlowForcing(forces, field, forcing)
     roots = np.array([model.body(f"fish{i}/{swimmer.root}").id for i in range(m)])
@@ -110,11 +115,9 @@ def _school_rollout(field, swimmer, sensor, controller, trials, max_steps, contr
     data.qpos[pose], data.qpos[pose + 1] = trials.x - start[:, 0], trials.y - start[:, 1]
     data.qpos[pose + 2] = trials.heading
     mujoco.mj_forward(model, data)
-    window = max(1, round(heading_window / control_timestep))
-    headings = np.full((m, window), np.nan)  # the last cycle's headings, filling up
-    headings[:, 0] = trials.heading
-    delay = sensor.delay_steps(control_timestep)
-    history = np.zeros((m, delay + 1))
+    headings = HeadingAverage(m, round(heading_window / control_timestep))
+    headings.reset(trials.heading)
+    delay_line = DelayLine([sensor.delay_steps(control_timestep)], m)
     code = READINGS.index(sensor.reading)
     goal = field.source[0]
     controller.reset()
@@ -124,34 +127,27 @@ def _school_rollout(field, swimmer, sensor, controller, trials, max_steps, contr
     elapsed, x_end, y_end = np.full(m, np.nan), np.full(m, np.nan), np.full(m, np.nan)
     for k in range(max_steps):
         t = trials.phase + data.time
-        heading = np.arctan2(np.nansum(np.sin(headings), axis=1),
-                             np.nansum(np.cos(headings), axis=1))
+        heading = headings.mean()
         cos_h, sin_h = np.cos(heading), np.sin(heading)
         sample = field.sample(sensor.quantity, data.site_xpos[sites, :2], t)
         raw = read_batch(sample.value, sample.gradient[:, 0], sample.gradient[:, 1], cos_h,
                          sin_h, code)
-        history[:, k % (delay + 1)] = impair_batch(raw, sensor.threshold, sensor.noise, seed,
-                                                   trials.trial_id, k, 0)
-        reading = history[:, (k - delay) % (delay + 1)] if k >= delay else np.zeros(m)
+        impaired = impair_batch(raw, sensor.threshold, sensor.noise, seed, trials.trial_id, k, 0)
+        reading = delay_line.push(impaired[:, None], k)[:, 0]
         data.ctrl[servos] = controller(reading, data.time, control_timestep)
         before = data.xpos[roots, :2].copy()
-        for _ in range(substeps):
-            water.apply(data, trials.phase[fish_of_geom] + data.time)
-            # the kinematics stay current: finish this step, then start the next one
-            mujoco.mj_step2(model, data)
-            mujoco.mj_step1(model, data)
-            check_divergence(data)
-        headings[:, (k + 1) % window] = data.qpos[pose + 2]
+        step_fish(model, data, water, trials.phase[fish_of_geom], substeps)
+        headings.append(data.qpos[pose + 2])
         after = data.xpos[roots, :2]
         steps[active] += 1
         x, y = after[:, 0], after[:, 1]
-        status, fraction = step_outcome(field, before[:, 0], x, y)
+        status, fraction = goal_rules(before[:, 0], x, y, *field_geometry(field))
         out, won = active & (status == LEFT_DOMAIN), active & (status == SUCCESS)
         for mask, code_out in ((out, LEFT_DOMAIN), (won, SUCCESS)):
             outcome[mask] = code_out
             elapsed[mask] = (steps[mask] - 1 + fraction[mask]) * control_timestep
             x_end[mask] = np.where(code_out == SUCCESS, goal, x[mask])
-            y_end[mask] = before[mask, 1] + fraction[mask] * (y[mask] - before[mask, 1])
+            y_end[mask] = crossing(before[mask, 1], y[mask], fraction[mask])
         active &= ~(out | won)
         if not active.any():
             break

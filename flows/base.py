@@ -293,14 +293,14 @@ def point_samplers(sample, velocity, parallel: bool = True):
     @nb.njit(parallel=parallel)
     def velocity_points(params, data, x, y, t):
         n = x.size
-        velocity = np.empty((n, 2))
+        uv = np.empty((n, 2))
         vorticity = np.empty(n)
         for i in nb.prange(n):
             u, v, w = velocity(params, data, x[i], y[i], t[i])
-            velocity[i, 0] = u
-            velocity[i, 1] = v
+            uv[i, 0] = u
+            uv[i, 1] = v
             vorticity[i] = w
-        return velocity, vorticity
+        return uv, vorticity
 
     return sample_points, velocity_points
 

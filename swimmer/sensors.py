@@ -20,7 +20,7 @@ import numba as nb
 import numpy as np
 
 from trailtrack.core.validation import ParameterError, choice, finite, non_negative
-from trailtrack.flows.base import QUANTITIES
+from trailtrack.flows.base import QUANTITIES, Field
 
 READINGS: tuple[str, ...] = ("transverse", "longitudinal", "raw")
 TRANSVERSE, LONGITUDINAL, RAW = 0, 1, 2
@@ -86,6 +86,19 @@ class SensorTable:
             noise=np.array([s.noise for s in sensors], dtype=np.float64),
             delay_steps=np.array([s.delay_steps(dt) for s in sensors], dtype=np.int64),
         )
+
+
+def make_sensors(field: Field, quantity: str, reading: str = "transverse",
+                 offsets: tuple[float, ...] = (0.25, -0.25), offset_units: str = "L",
+                 threshold: float = 0.0, noise: float = 0.0,
+                 delay: float = 0.0) -> tuple[Sensor, ...]:
+    """One sensor per offset, all reading ``quantity`` the same way."""
+    choice("offset units", offset_units, ("L", "lambda"))
+    scale = field.wavelength if offset_units == "lambda" else 1.0
+    if not offsets:
+        raise ParameterError("a task needs at least one sensor offset")
+    return tuple(Sensor(quantity, reading, float(o) * scale, threshold, noise, delay)
+                 for o in offsets)
 
 
 @nb.njit(cache=True, error_model="numpy")

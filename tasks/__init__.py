@@ -2,8 +2,9 @@
 suite of MuJoCo tasks (``load``, ``ALL_TASKS``) with its Gymnasium adapter (``make_gym``),
 imported on first use (they bring in dm_control)."""
 
-from trailtrack.dynamics.evaluation import OUTCOMES, Evaluation, evaluate
+from trailtrack.dynamics.evaluation import Evaluation, evaluate
 from trailtrack.dynamics.protocol import FULL_TRIALS, Trials, protocol_trials
+from trailtrack.dynamics.rules import OUTCOMES
 
 __all__ = ["ALL_TASKS", "FULL_TRIALS", "OUTCOMES", "Evaluation", "Trials", "evaluate", "load",
            "make_gym", "protocol_trials"]

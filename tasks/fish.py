@@ -15,44 +15,27 @@ from __future__ import annotations
 
 import collections
 
-import mujoco as mj
 import numpy as np
 from dm_control import mujoco
 from dm_control.rl import control
 from dm_env import specs
 
 from trailtrack.core.constants import FISH_CONTROL_TIMESTEP, FISH_HEADING_WINDOW, TIME_LIMIT
-from trailtrack.core.validation import ParameterError
+from trailtrack.dynamics.fish import HeadingAverage, control_substeps, step_fish
+from trailtrack.dynamics.rules import field_geometry, goal_rule
 from trailtrack.flows.base import Field
 from trailtrack.models import fish_model
 from trailtrack.swimmer.fish import FlowForcing, LinkForces
 from trailtrack.swimmer.sensors import Sensor
-from trailtrack.tasks.trail import TrailFollowing, step_outcome
-
-_DIVERGENCE = (mj.mjtWarning.mjWARN_BADQACC, mj.mjtWarning.mjWARN_BADQPOS,
-               mj.mjtWarning.mjWARN_BADQVEL)
-
-
-class FishDiverged(control.PhysicsError):
-    """The simulation blew up (MuJoCo would silently reset it)."""
-
-
-def check_divergence(data, force: bool = False) -> None:
-    """Raise :class:`FishDiverged` if MuJoCo flagged the state as diverging (or ``force``),
-    rather than let it reset the simulation silently."""
-    warnings = data.warning
-    bad = [w.name for w in _DIVERGENCE if warnings[int(w)].number > 0]
-    if force or bad or not np.isfinite(data.qpos).all():
-        raise FishDiverged(
-            f"the fish simulation diverged at t = {data.time:.4g} "
-            f"({', '.join(bad) or 'non-finite state'}); MuJoCo would have reset it. Lower the "
-            "timestep, the gait's frequency or the servo gains, or check the flow field for NaN")
+from trailtrack.tasks.trail import TrailFollowing
 
 
 class Physics(mujoco.Physics):
     """The fish's links, joints and sensor sites, and the water's forces on its links."""
 
     _forcing: FlowForcing | None = None
+    phase = 0.0
+    """Flow time at the start of the episode (the wake's phase)."""
 
     def couple(self, field: Field, forcing: str = "disturbance", density: float = 1.0,
                viscosity: float = 0.0) -> None:
@@ -62,14 +45,7 @@ class Physics(mujoco.Physics):
         self.phase = 0.0
 
     def step(self, nstep: int = 1) -> None:
-        for _ in range(nstep):
-            if self._forcing is not None:
-                self._forcing.apply(self.data.ptr, self.phase + float(self.data.time))
-            try:
-                super().step(1)
-            except control.PhysicsError:  # dm_control's own check, on some of the warnings
-                check_divergence(self.data.ptr, force=True)
-            check_divergence(self.data.ptr)
+        step_fish(self.model.ptr, self.data.ptr, self._forcing, self.phase, nstep)
 
     def centre(self) -> tuple[float, float]:
         """The body centre: the mid link's origin."""
@@ -108,22 +84,19 @@ class FishFollowTrail(TrailFollowing):
     def __init__(self, field: Field, sensors, *, control_timestep: float,
                  heading_window: float = FISH_HEADING_WINDOW, **kwargs):
         super().__init__(field, sensors, dt=control_timestep / field.period, **kwargs)
-        self._window = max(1, round(heading_window / control_timestep))
-        self._headings: collections.deque = collections.deque(maxlen=self._window)
+        self._headings = HeadingAverage(1, round(heading_window / control_timestep))
         self._before = (0.0, 0.0)
 
     def set_start(self, physics: Physics, x: float, y: float, heading: float) -> None:
         physics.set_pose(x, y, heading)
         physics.phase = self.phase
-        self._headings.clear()
-        self._headings.append(heading)
+        self._headings.reset(heading)
 
     def centre(self, physics: Physics) -> tuple[float, float]:
         return physics.centre()
 
     def averaged_heading(self) -> float:
-        angles = np.asarray(self._headings)
-        return float(np.arctan2(np.sin(angles).mean(), np.cos(angles).mean()))
+        return float(self._headings.mean()[0])
 
     def sensor_frames(self, physics: Physics) -> tuple[np.ndarray, np.ndarray]:
         n = len(self.sensors)
@@ -139,8 +112,8 @@ class FishFollowTrail(TrailFollowing):
         self._headings.append(physics.heading())
         x0, y0 = self._before
         x, y = physics.centre()
-        status, fraction = step_outcome(self.field, x0, x, y)
-        self.finish_step(x, y, int(status), float(fraction), x0, y0)
+        status, fraction = goal_rule(x0, x, y, *field_geometry(self.field))
+        self.finish_step(x, y, status, fraction, x0, y0)
 
     def observation_spec(self, physics: Physics) -> collections.OrderedDict:
         spec = super().observation_spec(physics)
@@ -166,11 +139,7 @@ def make_environment(field: Field, sensors: tuple[Sensor, ...], *,
     2 ms physics step), ``time_limit`` in periods T."""
     xml = fish_model(tuple(s.offset for s in sensors), field.bounds.as_tuple(), field.source)
     physics = Physics.from_xml_string(xml)
-    substeps = control_timestep / physics.model.opt.timestep
-    if abs(substeps - round(substeps)) > 1e-6 or round(substeps) < 1:
-        raise ParameterError(f"the fish's control timestep must be a whole multiple of the "
-                             f"{physics.model.opt.timestep:g} physics step (got "
-                             f"{control_timestep:g})")
+    control_substeps(control_timestep, physics.model.opt.timestep)
     physics.couple(field, forcing, density, viscosity)
     task = FishFollowTrail(field, sensors, control_timestep=control_timestep,
                            heading_window=heading_window, starts=starts,

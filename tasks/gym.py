@@ -14,7 +14,7 @@ import gymnasium as gym
 import numpy as np
 from dm_control.rl import control
 
-from trailtrack.dynamics.evaluation import SUCCESS
+from trailtrack.dynamics.rules import SUCCESS
 from trailtrack.tasks.suite import load
 
 _NUMERIC_LIMIT = np.float32(np.finfo(np.float32).max)

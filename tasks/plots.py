@@ -8,7 +8,8 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
-from trailtrack.dynamics.evaluation import OUTCOMES, Evaluation
+from trailtrack.dynamics.evaluation import Evaluation
+from trailtrack.dynamics.rules import OUTCOMES
 from trailtrack.flows.base import Field
 
 OUTCOME_COLORS = {"success": "tab:green", "left-domain": "tab:red", "timeout": "tab:orange"}

@@ -27,11 +27,10 @@ if not os.environ.get("DISPLAY"):
 from dm_control.rl import control
 
 from trailtrack.core.constants import TIME_LIMIT
-from trailtrack.core.validation import ParameterError, choice
-from trailtrack.flows.base import Field
+from trailtrack.core.validation import choice
 from trailtrack.flows.catalogue import CATALOGUE, cached_path
 from trailtrack.flows.named import build_field
-from trailtrack.swimmer.sensors import Sensor
+from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.tasks import fish, unicycle
 
 FLOWS: dict[str, str] = {
@@ -59,19 +58,6 @@ def is_available(task_name: str) -> bool:
     """Whether the task's field loads without running a CFD simulation first."""
     flow = FLOWS.get(task_name)
     return flow is not None and (flow not in CATALOGUE or cached_path(flow).exists())
-
-
-def make_sensors(field: Field, quantity: str, reading: str = "transverse",
-                 offsets: tuple[float, ...] = (0.25, -0.25), offset_units: str = "L",
-                 threshold: float = 0.0, noise: float = 0.0,
-                 delay: float = 0.0) -> tuple[Sensor, ...]:
-    """One sensor per offset, all reading ``quantity`` the same way."""
-    choice("offset units", offset_units, ("L", "lambda"))
-    scale = field.wavelength if offset_units == "lambda" else 1.0
-    if not offsets:
-        raise ParameterError("a task needs at least one sensor offset")
-    return tuple(Sensor(quantity, reading, float(o) * scale, threshold, noise, delay)
-                 for o in offsets)
 
 
 def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,

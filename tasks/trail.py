@@ -1,11 +1,10 @@
 """What every trail-following task shares, whatever the body: where episodes start, how the
-body's sensor sites read the field, the reward of SPEC section 4 and when an episode ends.
+body's sensor sites read the field, the reward and when an episode ends.
 
-The reward of one decision step is the progress toward the source's trailing edge,
-``d(t - dt) - d(t)``, plus ``50 exp(-y^2)`` (``y`` the lateral offset from the source) once the
-swimmer reaches the source streamwise, which ends the episode; leaving the flow domain ends it
-too, without a bonus. These functions work on arrays of agents, so the batched environments
-of the training code and the MuJoCo tasks compute the same numbers.
+The step's rules, the reward and the delay line are the dynamics layer's
+(:mod:`trailtrack.dynamics.rules`, :mod:`trailtrack.dynamics.delay`), so the batched evaluator,
+the training environments and these MuJoCo tasks compute the same numbers. Reaching the source
+streamwise ends an episode with the bonus; leaving the flow domain ends it without.
 """
 
 from __future__ import annotations
@@ -19,43 +18,19 @@ from dm_control.suite import base
 from dm_env import specs
 
 from trailtrack.core.constants import DT, OMEGA, SPEED
-from trailtrack.dynamics.evaluation import LEFT_DOMAIN, RUNNING, SUCCESS, clip_turn
+from trailtrack.dynamics.delay import DelayLine
 from trailtrack.dynamics.protocol import Trials, draw_starts
+from trailtrack.dynamics.rules import (
+    LEFT_DOMAIN,
+    RUNNING,
+    SUCCESS,
+    clip_turn,
+    crossing,
+    distance_to_source,
+    step_reward,
+)
 from trailtrack.flows.base import Field
 from trailtrack.swimmer.sensors import READINGS, Sensor, impair, reading_of
-
-BONUS = 50.0
-"""Terminal bonus ``50 exp(-y^2)`` for reaching the source (SPEC section 4)."""
-
-
-def distance_to_source(field: Field, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``d``: distance from the body centre to the source's trailing edge."""
-    sx, sy = field.source
-    return np.hypot(np.asarray(x) - sx, np.asarray(y) - sy)
-
-
-def step_outcome(field: Field, x_previous, x, y) -> tuple[np.ndarray, np.ndarray]:
-    """How a step from ``x_previous`` to ``(x, y)`` ended, for bodies that MuJoCo moves (the
-    unicycle's compiled step, :func:`dynamics.evaluation.advance`, applies the same rule):
-    ``LEFT_DOMAIN`` outside the domain, else ``SUCCESS`` on or past the goal line ``x =
-    source x``, with the fraction of the step at the crossing, else ``RUNNING``."""
-    x_previous, x, y = (np.asarray(a, dtype=np.float64) for a in (x_previous, x, y))
-    b, goal = field.bounds, field.source[0]
-    inside = (x >= b.xmin) & (x <= b.xmax) & (y >= b.ymin) & (y <= b.ymax)
-    won = inside & (x >= goal)
-    status = np.where(inside, np.where(won, SUCCESS, RUNNING), LEFT_DOMAIN)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        fraction = np.where(won & (x > x_previous), (goal - x_previous) / (x - x_previous), 1.0)
-    return status, fraction
-
-
-def step_reward(field: Field, previous_distance: np.ndarray, x: np.ndarray, y: np.ndarray,
-                status: np.ndarray) -> np.ndarray:
-    """Reward of one decision step ending at ``(x, y)`` (the crossing point on success) with
-    ``status`` (``RUNNING``, ``SUCCESS`` or ``LEFT_DOMAIN``)."""
-    progress = previous_distance - distance_to_source(field, x, y)
-    bonus = BONUS * np.exp(-(np.asarray(y) - field.source[1]) ** 2)
-    return progress + np.where(np.asarray(status) == SUCCESS, bonus, 0.0)
 
 
 class SensorReadout:
@@ -67,17 +42,15 @@ class SensorReadout:
         for sensor in self.sensors:
             field.quantity_id(sensor.quantity)  # a clear error for a quantity the field lacks
         self._codes = [READINGS.index(s.reading) for s in self.sensors]
-        self._delays = np.array([s.delay_steps(step) for s in self.sensors], dtype=np.int64)
+        self._delay = DelayLine([s.delay_steps(step) for s in self.sensors], 1)
         self.reset(0)
 
     def reset(self, trial: int) -> None:
         self.trial, self.step = int(trial), 0
-        self._history = np.zeros((int(self._delays.max(initial=0)) + 1, len(self.sensors)))
 
     def read(self, positions: np.ndarray, headings: np.ndarray, t: float) -> np.ndarray:
         """Readings of the sensors at ``positions`` (n, 2) with body axes ``headings`` (n, 2:
         cos, sin) at flow time ``t``; advances the channel's step counter."""
-        depth = self._history.shape[0]
         out = np.empty(len(self.sensors))
         for c, sensor in enumerate(self.sensors):
             sample = self.field.sample(sensor.quantity, positions[c:c + 1], t)
@@ -89,13 +62,11 @@ class SensorReadout:
                     f"{type(self.field).__name__} returned {value} for {sensor.quantity} at "
                     f"({positions[c, 0]:.4g}, {positions[c, 1]:.4g}), t = {t:.4g}; check the "
                     "field's data")
-            value = impair(value, sensor.threshold, sensor.noise, self.seed, self.trial,
-                           self.step, c)
-            self._history[self.step % depth, c] = value
-            d = self._delays[c]
-            out[c] = self._history[(self.step - d) % depth, c] if self.step >= d else 0.0
+            out[c] = impair(value, sensor.threshold, sensor.noise, self.seed, self.trial,
+                            self.step, c)
+        delayed = self._delay.push(out[None, :], self.step)[0]
         self.step += 1
-        return out
+        return delayed
 
 
 class TrailFollowing(base.Task):
@@ -163,8 +134,7 @@ class TrailFollowing(base.Task):
                     x_previous: float, y_previous: float) -> None:
         """Record a decision step's outcome (and its reward) once the body has moved."""
         if status == SUCCESS:  # the crossing point of the goal line
-            x = x_previous + fraction * (x - x_previous)
-            y = y_previous + fraction * (y - y_previous)
+            x, y = crossing(x_previous, x, fraction), crossing(y_previous, y, fraction)
         self.status, self.fraction = status, fraction
         reward = step_reward(self.field, np.array(self._distance), np.array(x), np.array(y),
                              np.array(status))

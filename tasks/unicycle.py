@@ -2,8 +2,8 @@
 
 The swimmer is not pushed by the flow and has no inertia, so MuJoCo integrates nothing here:
 each decision step the task moves the body along the exact arc of :mod:`swimmer.unicycle`
-(through :func:`dynamics.evaluation.advance`, the evaluator's own step), and MuJoCo supplies the
-frames of the sensor sites, from which the sensors read, and the rendering.
+(through :func:`trailtrack.dynamics.rules.advance`, the evaluator's own step), and MuJoCo
+supplies the frames of the sensor sites, from which the sensors read, and the rendering.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dm_control import mujoco
 from dm_control.rl import control
 
 from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
-from trailtrack.dynamics.evaluation import advance
+from trailtrack.dynamics.rules import advance, field_geometry
 from trailtrack.flows.base import Field
 from trailtrack.models import unicycle_model
 from trailtrack.swimmer.sensors import Sensor
@@ -61,11 +61,10 @@ class FollowTrail(TurnRateTask):
     def before_step(self, action, physics: Physics) -> None:
         a = self.turn_rate(action)
         x, y, heading = physics.pose()
-        b = self.field.bounds
         chord, cos_half, sin_half = arc_chord(a, self.speed, self.step_time)
         x_new, y_new, heading_new, _, _, status, fraction = advance(
             x, y, heading, math.cos(heading), math.sin(heading), a, self.step_time, chord,
-            cos_half, sin_half, self.field.source[0], b.xmin, b.xmax, b.ymin, b.ymax)
+            cos_half, sin_half, *field_geometry(self.field))
         physics.set_pose(x_new, y_new, heading_new)
         self.finish_step(x_new, y_new, status, fraction, x, y)
 

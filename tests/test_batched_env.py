@@ -7,6 +7,7 @@ import pytest
 from stable_baselines3.common.vec_env import VecMonitor
 
 from trailtrack import tasks
+from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.tasks import suite
 from trailtrack.train.batched_env import BatchedTrailEnv
 
@@ -15,7 +16,7 @@ KWARGS = {"offsets": (0.25, -0.25), "time_limit": 30.0}
 
 def _batched(task: str, n: int, **options) -> BatchedTrailEnv:
     field = suite.build_field(suite.FLOWS[task])
-    sensors = suite.make_sensors(field, "speed", offsets=KWARGS["offsets"])
+    sensors = make_sensors(field, "speed", offsets=KWARGS["offsets"])
     return BatchedTrailEnv(field, sensors, n, time_limit=KWARGS["time_limit"], **options)
 
 

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 from trailtrack.core.validation import ParameterError
-from trailtrack.dynamics.evaluation import OUTCOMES, evaluate
+from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.protocol import FULL_TRIALS, protocol_trials
+from trailtrack.dynamics.rules import OUTCOMES
 from trailtrack.flows import (
     Field,
     FieldKernel,

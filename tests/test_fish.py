@@ -7,13 +7,14 @@ import mujoco
 import numpy as np
 import pytest
 
+from trailtrack.dynamics.fish import FishDiverged
 from trailtrack.dynamics.protocol import Trials
 from trailtrack.flows import TravelingWave, UniformFlow
 from trailtrack.flows.named import build_field
 from trailtrack.models import fish_model, read_model
 from trailtrack.swimmer.fish import BraitenbergGait, FlowForcing, Gait, LinkForces
 from trailtrack.tasks import suite
-from trailtrack.tasks.fish import FishDiverged, Physics
+from trailtrack.tasks.fish import Physics
 
 
 def _model():

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from trailtrack.flows import TravelingWave
-from trailtrack.tasks.suite import make_sensors
+from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.train.batched_env import BatchedTrailEnv
 from trailtrack.train.observation import (
     MEDIAN_FRACTION,

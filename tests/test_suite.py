@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from trailtrack import tasks
-from trailtrack.dynamics.evaluation import LEFT_DOMAIN, SUCCESS, evaluate
+from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.protocol import Trials, protocol_trials
+from trailtrack.dynamics.rules import LEFT_DOMAIN, SUCCESS
+from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.tasks import suite
 
 AVAILABLE = [pair for pair in tasks.ALL_TASKS if suite.is_available(pair[1])]
@@ -105,7 +107,7 @@ def test_unicycle_task_and_batched_evaluator_agree(task):
     from trailtrack.swimmer import make_swimmer
 
     field = suite.build_field(suite.FLOWS[task])
-    sensors = suite.make_sensors(field, "speed", offsets=(-0.25,), offset_units="lambda")
+    sensors = make_sensors(field, "speed", offsets=(-0.25,), offset_units="lambda")
     swimmer = make_swimmer("inhibitory" if task == "traveling_wave" else "excitatory",
                            sensors[0], omega=3.0, speed=0.25)
     trials = protocol_trials(field).subset(12, seed=4)

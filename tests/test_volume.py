@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from trailtrack.cli import main
-from trailtrack.dynamics.evaluation import LEFT_DOMAIN, SUCCESS, evaluate
+from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.evaluation3d import (
     PATH_TRIALS,
     Trials3D,
@@ -21,6 +21,7 @@ from trailtrack.dynamics.evaluation3d import (
     turn_move,
 )
 from trailtrack.dynamics.protocol import protocol_trials
+from trailtrack.dynamics.rules import LEFT_DOMAIN, SUCCESS
 from trailtrack.flows import TravelingWave
 from trailtrack.flows.catalogue import open_wake
 from trailtrack.flows.volume import GriddedVolume, TravelingWave3D, VolumeBounds, VolumeFileError

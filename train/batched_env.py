@@ -1,13 +1,15 @@
 """Many unicycles following a trail at once, as a stable-baselines3 ``VecEnv``.
 
-The training counterpart of the suite's unicycle task (:mod:`tasks.unicycle`): the same
-episodes, with every agent advanced by the evaluator's compiled batch functions
-(:func:`dynamics.evaluation.rollout_kernels`: the sensors' reading and impairments, the exact arc,
-the goal line and the domain), the reward and its terminal bonus from :mod:`tasks.trail`, and the
-starts drawn as the task draws them (:func:`dynamics.protocol.draw_starts`, one seeded random
-stream per agent). A test checks that it gives the Gymnasium adapter's episodes for the same
-seeds and actions. Episodes end as dm_control ends them: on reaching the source or leaving the
-domain (terminated), or at the time limit (truncated, which takes precedence on its step).
+The training counterpart of the suite's unicycle task (:mod:`trailtrack.tasks.unicycle`): the
+same episodes, with every agent advanced by the evaluator's compiled batch functions
+(:func:`trailtrack.dynamics.evaluation.rollout_kernels`: the sensors' reading and impairments,
+the exact arc, the goal line and the domain), the sensors' delay line
+(:class:`trailtrack.dynamics.delay.DelayLine`), the reward and its terminal bonus
+(:mod:`trailtrack.dynamics.rules`), and the starts drawn as the task draws them
+(:func:`trailtrack.dynamics.protocol.draw_starts`, one seeded random stream per agent).
+A test checks that it gives the Gymnasium adapter's episodes for the same seeds and actions.
+Episodes end as dm_control ends them: on reaching the source or leaving the domain
+(terminated), or at the time limit (truncated, which takes precedence on its step).
 """
 
 from __future__ import annotations
@@ -20,11 +22,19 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
 from trailtrack.core.validation import ParameterError
-from trailtrack.dynamics.evaluation import RUNNING, SUCCESS, rollout_kernels
+from trailtrack.dynamics.delay import DelayLine
+from trailtrack.dynamics.evaluation import rollout_kernels
 from trailtrack.dynamics.protocol import draw_starts
+from trailtrack.dynamics.rules import (
+    RUNNING,
+    SUCCESS,
+    crossing,
+    distance_to_source,
+    field_geometry,
+    step_reward,
+)
 from trailtrack.flows.base import PARALLEL_POINTS, Field
 from trailtrack.swimmer.sensors import Sensor, SensorTable
-from trailtrack.tasks.trail import distance_to_source, step_reward
 
 
 class BatchedTrailEnv(VecEnv):
@@ -46,9 +56,7 @@ class BatchedTrailEnv(VecEnv):
         self.noise_seed = noise_seed
         quantities = [field.quantity_id(s.quantity) for s in self.sensors]
         self.table = SensorTable.build(self.sensors, quantities, self.step_time)
-        if self.table.delay_steps.any():
-            raise ParameterError("the batched environment has no sensor delay; use the "
-                                 "suite's task for delayed sensors")
+        self._delay = DelayLine(self.table.delay_steps, num_envs)
         kernel = field.kernel
         _, self._sense, self._advance = rollout_kernels(kernel.sample, kernel.velocity,
                                                         num_envs >= PARALLEL_POINTS)
@@ -85,8 +93,9 @@ class BatchedTrailEnv(VecEnv):
             np.sin(self.theta[index]), t, self.episodes[index], self.reads[index],
             self.table.offset, self.table.quantity, self.table.reading, self.table.threshold,
             self.table.noise, self.noise_seed)
+        readings = self._delay.push(impaired, self.reads[index], index)
         self.reads[index] += 1
-        return impaired.astype(np.float32)
+        return readings.astype(np.float32)
 
     def reset(self) -> np.ndarray:
         for i, seed in enumerate(self._seeds):
@@ -104,16 +113,16 @@ class BatchedTrailEnv(VecEnv):
     def step_wait(self):
         n = self.num_envs
         turn = np.clip(self._actions, -self.omega, self.omega)
-        k, b = self.field.kernel, self.field.bounds
+        k = self.field.kernel
         t = self.phase + self.steps * self.step_time
         x0, y0 = self.x.copy(), self.y.copy()
         x, y, theta, _, _, status, fraction, _, _ = self._advance(
             self.field.has_velocity, k.params, k.data, x0, y0, self.theta, np.cos(self.theta),
             np.sin(self.theta), t, turn, self.speed, self.omega, self.step_time,
-            self.field.source[0], b.xmin, b.xmax, b.ymin, b.ymax)
+            *field_geometry(self.field))
         won = status == SUCCESS
-        xc = np.where(won, x0 + fraction * (x - x0), x)
-        yc = np.where(won, y0 + fraction * (y - y0), y)
+        xc = np.where(won, crossing(x0, x, fraction), x)
+        yc = np.where(won, crossing(y0, y, fraction), y)
         reward = step_reward(self.field, self.distance, xc, yc, status)
         self.distance = distance_to_source(self.field, xc, yc)
         self.x, self.y, self.theta = x, y, theta

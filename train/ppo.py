@@ -125,7 +125,7 @@ def make_env(config: TrainConfig, scale: float | None = None):
     """The training environment of ``config`` (a ``VecEnv`` of ``n_envs`` agents), its readings
     compressed (:mod:`train.observation`) with ``scale``, by default the field's."""
     from trailtrack.flows.named import build_field
-    from trailtrack.tasks.suite import make_sensors
+    from trailtrack.swimmer.sensors import make_sensors
     from trailtrack.train.observation import OBSERVATIONS, CompressedReadings, reading_scale
 
     choice("agent", config.agent, AGENTS)

@@ -1,0 +1,119 @@
+"""One decision step's rules, shared by every runner: the turn-rate limit, the exact-arc step,
+the goal and domain rule with its outcome codes, the goal-crossing point and the reward
+(docs/science.md sections 3 to 5).
+
+A step that leaves the flow domain fails; one that ends on or past the goal line ``x = source
+x`` (the source's trailing edge, streamwise) succeeds, and the crossing point is where the
+straight segment of the step meets the line. The reward of a step is the progress toward the
+source's trailing edge, ``d(t - dt) - d(t)``, plus ``50 exp(-y^2)`` (``y`` the lateral offset
+from the source) on success.
+
+The scalar functions are compiled, so the batched evaluator's kernels inline them; they also
+run from Python, where the dm_control tasks call them for one body, and :func:`goal_rules` runs
+them over a school of bodies.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from trailtrack.core.validation import ParameterError, finite, positive
+from trailtrack.flows.base import Field
+from trailtrack.swimmer.unicycle import arc_move
+
+RUNNING, SUCCESS, LEFT_DOMAIN, TIMEOUT, INVALID = -1, 0, 1, 2, 3
+"""Outcome codes: still running, and the outcomes a trial ends with (``INVALID``: the field
+returned a non-finite value)."""
+OUTCOMES: tuple[str, ...] = ("success", "left-domain", "timeout")
+"""Names of the outcome codes ``SUCCESS``, ``LEFT_DOMAIN`` and ``TIMEOUT``, in order."""
+
+BONUS = 50.0
+"""Terminal bonus ``50 exp(-y^2)`` for reaching the source (docs/science.md section 4)."""
+
+
+def check_timing(dt: float, time_limit: float) -> None:
+    """Refuse a decision step outside ``(0, 1]`` periods or a time limit shorter than a step."""
+    finite("decision step dt", dt)
+    positive("decision step dt", dt)
+    if dt > 1.0:
+        raise ParameterError(f"decision step dt must be at most one period T (got {dt:g} T)")
+    finite("time limit", time_limit)
+    positive("time limit", time_limit)
+    if time_limit < dt:
+        raise ParameterError(f"time limit ({time_limit:g} T) must be at least one step dt")
+
+
+@nb.njit(cache=True)
+def clip_turn(turn_rate, omega):
+    """The turn rate limited to ``[-Omega, Omega]``."""
+    return min(max(turn_rate, -omega), omega)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def goal_rule(x_previous, x, y, goal_x, xmin, xmax, ymin, ymax):
+    """How a step from ``x_previous`` to ``(x, y)`` ended: ``(status, fraction)``.
+
+    ``LEFT_DOMAIN`` outside the domain, else ``SUCCESS`` on or past the goal line ``x = goal_x``
+    (``fraction``: where along the step it was crossed), else ``RUNNING`` (fraction 1).
+    """
+    if not (xmin <= x <= xmax and ymin <= y <= ymax):
+        return LEFT_DOMAIN, 1.0
+    if x >= goal_x:
+        return SUCCESS, (goal_x - x_previous) / (x - x_previous) if x > x_previous else 1.0
+    return RUNNING, 1.0
+
+
+@nb.njit(cache=True)
+def goal_rules(x_previous, x, y, goal_x, xmin, xmax, ymin, ymax):
+    """:func:`goal_rule` over arrays of bodies: ``(status, fraction)`` arrays."""
+    n = x.size
+    status, fraction = np.empty(n, np.int8), np.empty(n)
+    for i in range(n):
+        status[i], fraction[i] = goal_rule(x_previous[i], x[i], y[i], goal_x, xmin, xmax, ymin,
+                                           ymax)
+    return status, fraction
+
+
+@nb.njit(cache=True, error_model="numpy")
+def crossing(previous, new, fraction):
+    """The point ``fraction`` of the way along a step from ``previous`` to ``new`` (scalars or
+    arrays): where a successful step crossed the goal line."""
+    return previous + fraction * (new - previous)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def advance(x, y, theta, cos_theta, sin_theta, turn_rate, dt, chord, cos_half, sin_half,
+            goal_x, xmin, xmax, ymin, ymax):
+    """One decision step of one unicycle along its arc (:func:`swimmer.unicycle.arc_chord`
+    gives ``chord``, ``cos_half`` and ``sin_half``), then the goal and domain rule.
+
+    Returns the new ``(x, y, theta, cos theta, sin theta)``, the status and the fraction of the
+    step at which the agent crossed the goal line.
+    """
+    x_new, y_new, theta_new, cos_new, sin_new = arc_move(
+        x, y, theta, cos_theta, sin_theta, turn_rate, dt, chord, cos_half, sin_half
+    )
+    status, fraction = goal_rule(x, x_new, y_new, goal_x, xmin, xmax, ymin, ymax)
+    return x_new, y_new, theta_new, cos_new, sin_new, status, fraction
+
+
+def field_geometry(field: Field) -> tuple[float, float, float, float, float]:
+    """``(goal_x, xmin, xmax, ymin, ymax)``: the goal line and the domain, as the rules take
+    them."""
+    b = field.bounds
+    return field.source[0], b.xmin, b.xmax, b.ymin, b.ymax
+
+
+def distance_to_source(field: Field, x, y) -> np.ndarray:
+    """``d``: distance from the body centre to the source's trailing edge."""
+    sx, sy = field.source
+    return np.hypot(np.asarray(x) - sx, np.asarray(y) - sy)
+
+
+def step_reward(field: Field, previous_distance, x, y, status) -> np.ndarray:
+    """Reward of one decision step ending at ``(x, y)`` (the crossing point on success) with
+    ``status``: the progress toward the source plus the bonus on success."""
+    progress = previous_distance - distance_to_source(field, x, y)
+    bonus = BONUS * np.exp(-(np.asarray(y) - field.source[1]) ** 2)
+    return progress + np.where(np.asarray(status) == SUCCESS, bonus, 0.0)
