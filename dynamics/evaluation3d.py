@@ -246,9 +246,9 @@ def random_starts_3d(field: VolumeField, n: int = FULL_TRIALS_3D, seed: int = 0,
 class Evaluation3D(Outcomes):
     """Per-trial results of a 3D rollout, with the parameters that produced them.
 
-    ``outcome`` codes index :data:`trailtrack.dynamics.rules.OUTCOMES`; ``arrival_time`` (``t_f - t_0``)
-    and the terminal ``y`` and ``z`` (where the centre crossed the goal plane) are NaN for
-    trials that did not succeed.
+    ``outcome`` codes index :data:`trailtrack.dynamics.rules.OUTCOMES`; ``arrival_time``
+    (``t_f - t_0``) and the terminal ``y`` and ``z`` (where the centre crossed the goal plane)
+    are NaN for trials that did not succeed.
     """
 
     trials: Trials3D

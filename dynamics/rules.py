@@ -18,7 +18,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from trailtrack.core.validation import ParameterError, finite, positive
+from trailtrack.core.validation import ParameterError, positive
 from trailtrack.flows.base import Field
 from trailtrack.swimmer.unicycle import arc_move
 
@@ -34,11 +34,9 @@ BONUS = 50.0
 
 def check_timing(dt: float, time_limit: float) -> None:
     """Refuse a decision step outside ``(0, 1]`` periods or a time limit shorter than a step."""
-    finite("decision step dt", dt)
     positive("decision step dt", dt)
     if dt > 1.0:
         raise ParameterError(f"decision step dt must be at most one period T (got {dt:g} T)")
-    finite("time limit", time_limit)
     positive("time limit", time_limit)
     if time_limit < dt:
         raise ParameterError(f"time limit ({time_limit:g} T) must be at least one step dt")
