@@ -33,21 +33,18 @@ import functools
 import math
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
 from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
-from trailtrack.core.records import atomic_path
 from trailtrack.core.validation import ParameterError, choice, finite, finite_array, positive
 from trailtrack.core.validation import seed as check_seed
 from trailtrack.dynamics.evaluation import Outcomes, finite_mean, histogram, statistics
 from trailtrack.dynamics.rules import (
     INVALID,
     LEFT_DOMAIN,
-    OUTCOMES,
     RUNNING,
     SUCCESS,
     TIMEOUT,
@@ -400,38 +397,3 @@ def evaluate_3d(
         wall_time_s=wall,
         paths=np.moveaxis(paths, 0, 1) if record_paths else None,
     )
-
-
-def plot_trajectories_3d(field: VolumeField, evaluation: Evaluation3D, path: str | Path,
-                         title: str = "") -> None:
-    """Draw the recorded paths of ``evaluation`` in 3D, coloured by outcome, with the source
-    and the goal plane through it; save a PNG atomically."""
-    from matplotlib.figure import Figure
-
-    from trailtrack.tasks.plots import OUTCOME_COLORS
-
-    paths = evaluation.paths
-    if paths is None:
-        raise ParameterError("the evaluation recorded no paths; run it with record_paths=True")
-    sx, sy, sz = field.source
-    fig = Figure(figsize=(10, 7), layout="constrained")
-    ax = fig.add_subplot(projection="3d")
-    for i in range(paths.shape[1]):
-        color = OUTCOME_COLORS[OUTCOMES[evaluation.outcome[i]]]
-        ax.plot(paths[:, i, 0], paths[:, i, 1], paths[:, i, 2], lw=0.9, color=color)
-        ax.scatter(*paths[0, i], s=6, color="k")
-    for outcome, color in OUTCOME_COLORS.items():
-        ax.plot([], [], color=color, label=outcome)
-    points = paths[np.isfinite(paths[..., 0])]
-    half = max(float(np.abs(points[:, 1:] - [sy, sz]).max()), 2.0)
-    gy, gz = np.meshgrid([sy - half, sy + half], [sz - half, sz + half])
-    ax.plot_surface(np.full_like(gy, sx), gy, gz, color="gold", alpha=0.15)
-    ax.scatter([sx], [sy], [sz], marker="*", s=220, color="gold", edgecolors="k",
-               label="source", depthshade=False)
-    x_lo = min(float(points[:, 0].min()), sx - 10.0)
-    ax.set(xlim=(x_lo, sx + 1.0), ylim=(sy - half, sy + half), zlim=(sz - half, sz + half),
-           xlabel="x / L", ylabel="y / L", zlabel="z / L", title=title)
-    ax.set_box_aspect((sx + 1.0 - x_lo, 2 * half, 2 * half))
-    ax.legend(loc="upper left", fontsize=8)
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png", dpi=130)

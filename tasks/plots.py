@@ -8,9 +8,13 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
+from trailtrack.core.records import atomic_path
+from trailtrack.core.validation import ParameterError
 from trailtrack.dynamics.evaluation import Evaluation
+from trailtrack.dynamics.evaluation3d import Evaluation3D
 from trailtrack.dynamics.rules import OUTCOMES
 from trailtrack.flows.base import Field
+from trailtrack.flows.volume import VolumeField
 
 OUTCOME_COLORS = {"success": "tab:green", "left-domain": "tab:red", "timeout": "tab:orange"}
 
@@ -100,3 +104,36 @@ def plot_wake_frame(wake: Field, t: float, path: str | Path, title: str = "") ->
     if title:
         fig.suptitle(title)
     fig.savefig(path, dpi=110)
+
+
+def plot_trajectories_3d(field: VolumeField, evaluation: Evaluation3D, path: str | Path,
+                         title: str = "") -> None:
+    """Draw the recorded paths of ``evaluation`` in 3D, coloured by outcome, with the source
+    and the goal plane through it; save a PNG atomically."""
+    from matplotlib.figure import Figure
+
+    paths = evaluation.paths
+    if paths is None:
+        raise ParameterError("the evaluation recorded no paths; run it with record_paths=True")
+    sx, sy, sz = field.source
+    fig = Figure(figsize=(10, 7), layout="constrained")
+    ax = fig.add_subplot(projection="3d")
+    for i in range(paths.shape[1]):
+        color = OUTCOME_COLORS[OUTCOMES[evaluation.outcome[i]]]
+        ax.plot(paths[:, i, 0], paths[:, i, 1], paths[:, i, 2], lw=0.9, color=color)
+        ax.scatter(*paths[0, i], s=6, color="k")
+    for outcome, color in OUTCOME_COLORS.items():
+        ax.plot([], [], color=color, label=outcome)
+    points = paths[np.isfinite(paths[..., 0])]
+    half = max(float(np.abs(points[:, 1:] - [sy, sz]).max()), 2.0)
+    gy, gz = np.meshgrid([sy - half, sy + half], [sz - half, sz + half])
+    ax.plot_surface(np.full_like(gy, sx), gy, gz, color="gold", alpha=0.15)
+    ax.scatter([sx], [sy], [sz], marker="*", s=220, color="gold", edgecolors="k",
+               label="source", depthshade=False)
+    x_lo = min(float(points[:, 0].min()), sx - 10.0)
+    ax.set(xlim=(x_lo, sx + 1.0), ylim=(sy - half, sy + half), zlim=(sz - half, sz + half),
+           xlabel="x / L", ylabel="y / L", zlabel="z / L", title=title)
+    ax.set_box_aspect((sx + 1.0 - x_lo, 2 * half, 2 * half))
+    ax.legend(loc="upper left", fontsize=8)
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, format="png", dpi=130)
