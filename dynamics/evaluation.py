@@ -62,16 +62,29 @@ def rollout_kernels(sample, velocity, parallel: bool = True):
     """The compiled rollout and the stepwise batch functions for one field's kernel.
 
     Made around the field's functions (closures) so that numba inlines them into the loops; see
-    :func:`flows.base.point_samplers`. Returns ``(rollout, sense_batch, advance_batch)``; with
-    ``parallel`` false the batch functions run on one core (for batches of a few hundred
-    agents, as in training, starting the worker threads costs more than the work).
+    :func:`trailtrack.flows.base.point_samplers`. Returns ``(rollout, sense_batch,
+    advance_batch)``; with ``parallel`` false the batch functions run on one core (for batches
+    of a few hundred agents, as in training, starting the worker threads costs more than the
+    work).
     """
+    sense = _sensing(sample)
+    return (_rollout_kernel(sense, velocity), *_batch_kernels(sense, velocity, parallel))
+
+
+def _sensing(sample):
+    """One sensor's reading of the field at a body's pose, compiled around ``sample``."""
 
     @nb.njit(inline="always")
     def sense(params, data, x, y, cos_theta, sin_theta, t, offset, quantity, reading):
         px, py = sensor_position(x, y, cos_theta, sin_theta, offset)
         g, gx, gy = sample(params, data, px, py, t, quantity)
         return reading_of(g, gx, gy, cos_theta, sin_theta, reading)
+
+    return sense
+
+
+def _rollout_kernel(sense, velocity):
+    """The whole rollout of every trial in one compiled loop (parallel over trials)."""
 
     @nb.njit(parallel=True, error_model="numpy")
     def rollout(
@@ -140,6 +153,12 @@ def rollout_kernels(sample, velocity, parallel: bool = True):
             thrust[i] = push
         return outcome, steps, elapsed, x_end, y_end, agreement, thrust
 
+    return rollout
+
+
+def _batch_kernels(sense, velocity, parallel: bool):
+    """One decision step over a batch of agents: their readings, and their move."""
+
     @nb.njit(parallel=parallel)
     def sense_batch(params, data, x, y, cos_theta, sin_theta, t, trial_id, step,
                     s_offset, s_quantity, s_reading, s_threshold, s_noise, seed):
@@ -176,7 +195,7 @@ def rollout_kernels(sample, velocity, parallel: bool = True):
                                     chord, cos_half, sin_half, goal_x, xmin, xmax, ymin, ymax)
         return x_new, y_new, theta_new, cos_new, sin_new, status, fraction, agree, push
 
-    return rollout, sense_batch, advance_batch
+    return sense_batch, advance_batch
 
 
 class Outcomes(ABC):

@@ -48,6 +48,7 @@ from trailtrack.dynamics.rules import (
     RUNNING,
     SUCCESS,
     TIMEOUT,
+    check_timing,
     crossing,
     goal_rule,
 )
@@ -281,6 +282,44 @@ class Evaluation3D(Outcomes):
         }
 
 
+_METHOD = {
+    "starts": ("random: x from L to 9.8 L downstream, y and z within 1.6 L of the source, "
+               "headings uniform on the sphere, phases uniform in [0, T)"),
+    "integration": "exact for rates held over each step (closed form)",
+    "kernel": "compiled 3D",
+}
+"""How every 3D evaluation starts and integrates, as its record states it."""
+
+
+def _describe_agent(strategy: str, speed: float, rule: Braitenberg, quantity: str,
+                    offset: float) -> dict:
+    return {"body": "3D kinematic swimmer (pitch and yaw, no roll)", "strategy": strategy,
+            "speed": speed, "omega": rule.omega, "turning_radius": speed / rule.omega,
+            "sensor": {"quantity": quantity, "offset": offset,
+                       "readings": ["n . grad g (yaw)", "b . grad g (pitch)"]}}
+
+
+def _run_in_chunks(run, trials: Trials3D, max_steps: int, paths: np.ndarray, progress: bool):
+    """Compile on one trial (so the wall time excludes it), then run every trial in chunks,
+    the first recording ``paths``; returns the joined columns, compile and wall times."""
+    no_paths = np.empty((0, 1, 3))
+    start = time.perf_counter()
+    run(trials.take(slice(0, 1)), 1, no_paths)
+    compile_s = time.perf_counter() - start
+    n = len(trials)
+    chunk = max(4096, paths.shape[0], -(-n // 50))
+    parts = []
+    start = time.perf_counter()
+    with tqdm(total=n, unit="trial", desc="evaluate 3D", disable=not progress) as bar:
+        for lo in range(0, n, chunk):
+            part = trials.take(slice(lo, lo + chunk))
+            parts.append(run(part, max_steps, paths if lo == 0 else no_paths))
+            bar.update(len(part))
+    wall = time.perf_counter() - start
+    columns = tuple(np.concatenate(c) for c in zip(*parts, strict=True))
+    return columns, compile_s, wall
+
+
 def evaluate_3d(
     field: VolumeField,
     strategy: str = "excitatory",
@@ -317,12 +356,7 @@ def evaluate_3d(
     rule = Braitenberg(omega, excitatory=strategy == "excitatory")
     offset = finite("sensor offset l", offset)
     positive("swimming speed V", speed)
-    positive("decision step dt", dt)
-    if dt > 1.0:
-        raise ParameterError(f"decision step dt must be at most one period T (got {dt:g} T)")
-    positive("time limit", time_limit)
-    if time_limit < dt:
-        raise ParameterError(f"time limit ({time_limit:g} T) must be at least one step dt")
+    check_timing(dt, time_limit)
     seed = check_seed(seed)
     if isinstance(path_trials, bool) or int(path_trials) != path_trials or path_trials < 1:
         raise ParameterError(f"path trials must be a whole number >= 1 (got {path_trials})")
@@ -343,23 +377,9 @@ def evaluate_3d(
                        batch.phase, offset, q, rule.params, speed, step, n_steps, *geometry,
                        paths)
 
-    no_paths = np.empty((0, 1, 3))
-    start = time.perf_counter()
-    run(trials.take(slice(0, 1)), 1, no_paths)  # compiles the kernel, so wall_time_s excludes it
-    compile_s = time.perf_counter() - start
     paths = np.full((n_paths, max_steps + 1, 3), np.nan)
-    n = len(trials)
-    chunk = max(4096, n_paths, -(-n // 50))
-    parts = []
-    start = time.perf_counter()
-    with tqdm(total=n, unit="trial", desc="evaluate 3D", disable=not progress) as bar:
-        for lo in range(0, n, chunk):
-            part = trials.take(slice(lo, lo + chunk))
-            parts.append(run(part, max_steps, paths if lo == 0 else no_paths))
-            bar.update(len(part))
-    wall = time.perf_counter() - start
-    outcome, steps, elapsed, x_end, y_end, z_end = (np.concatenate(c)
-                                                    for c in zip(*parts, strict=True))
+    columns, compile_s, wall = _run_in_chunks(run, trials, max_steps, paths, progress)
+    outcome, steps, elapsed, x_end, y_end, z_end = columns
     bad = np.flatnonzero(outcome == INVALID)
     if bad.size:
         i = bad[0]
@@ -371,17 +391,11 @@ def evaluate_3d(
     ok = outcome == SUCCESS
     parameters = {
         "field": field.describe(),
-        "agent": {"body": "3D kinematic swimmer (pitch and yaw, no roll)", "strategy": strategy,
-                  "speed": speed, "omega": rule.omega, "turning_radius": speed / rule.omega,
-                  "sensor": {"quantity": quantity, "offset": offset,
-                             "readings": ["n . grad g (yaw)", "b . grad g (pitch)"]}},
+        "agent": _describe_agent(strategy, speed, rule, quantity, offset),
         "dt_periods": dt,
         "time_limit_periods": time_limit,
         "seed": seed,
-        "starts": ("random: x from L to 9.8 L downstream, y and z within 1.6 L of the source, "
-                   "headings uniform on the sphere, phases uniform in [0, T)"),
-        "integration": "exact for rates held over each step (closed form)",
-        "kernel": "compiled 3D",
+        **_METHOD,
         "compile_s": compile_s,
     }
     return Evaluation3D(
