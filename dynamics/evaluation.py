@@ -47,8 +47,8 @@ from trailtrack.swimmer.controllers import CompiledRule, control
 from trailtrack.swimmer.sensors import SensorTable, impair, reading_of, sensor_position
 from trailtrack.swimmer.unicycle import arc_chord, wrap_angle
 
-# Kernels made around a field's compiled functions are compiled once per process (a few
-# seconds); numba cannot cache closures on disk.
+# Kernels made around a field's compiled functions are compiled once per process: numba
+# cannot cache closures on disk (docs/notes/evaluator.md).
 
 @nb.njit(cache=True)
 def flow_terms(v, vorticity, sin_theta, turn_rate, speed):

@@ -5,7 +5,7 @@ frame: signed vorticity with a diverging colormap where the field has a flow, th
 quantity otherwise), draws the swimmer's recent path and its sensor sites, and looks down with
 the tracking camera (or the fixed overview). Rendering is MuJoCo's, through EGL: on machines
 without a GPU that is Mesa's software renderer, so shadows, reflections and multisampling are
-off (25-30 ms per 640 x 480 frame here, with both cores busy).
+off (its cost per frame: docs/notes/rendering.md).
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ class FloorPainter:
         self.points = np.column_stack([gx.ravel(), gy.ravel()])
         self.signed = quantity == "vorticity" and field.has_velocity
         colormap = matplotlib.colormaps["RdBu_r" if self.signed else "viridis"]
-        # a 256-entry lookup table: indexing it is ~5x faster than calling the colormap
+        # a 256-entry lookup table, indexed per pixel (cheaper than calling the colormap)
         self.palette = (255 * colormap(np.linspace(0.0, 1.0, 256))).astype(np.uint8)
         self.palette = np.ascontiguousarray(self.palette[:, :self.channels])
         self.scale: float | None = None

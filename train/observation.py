@@ -3,7 +3,7 @@
 A wake's readings span four orders of magnitude (in the foil wake at Re 5000 the transverse
 speed gradient over the start region has a median of 0.03 and a maximum of 20, the traveling
 wave's are all of order 1): fed raw, a network sees the near wake's spikes and nothing of the
-far field, and PPO learns slowly (measured: 18-31 % success after 3,000 episodes in that wake).
+far field, and PPO learns slowly (docs/notes/training.md).
 ``asinh(s / s0)`` keeps the sign, on which both Braitenberg rules act, is linear below ``s0`` and
 logarithmic above, so every part of the region gives readings of order one. ``s0`` is the
 median magnitude of the sensed quantity's gradient (its value, for raw readings) over the

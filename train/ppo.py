@@ -43,13 +43,10 @@ from trailtrack.core.validation import (
 
 @dataclass(frozen=True)
 class PPOSettings:
-    """stable-baselines3 PPO hyperparameters. With 256 agents, the defaults pass 80 % success
-    of training episodes on the traveling wave within about 500 episodes (~20 s), and in the
-    foil wake at Re 5000 within 1000-2000 (~60 s for 3000). 256 agents x 64 steps learn as
-    64 x 256 do per episode and collect 2.5x faster (the environment's and the policy's
-    per-step overheads are shared by more agents). ``final_learning_rate`` anneals the
-    learning rate linearly over the episode budget to that value (None: constant): PPO at a
-    constant rate can learn a rule and lose it again."""
+    """stable-baselines3 PPO hyperparameters; the defaults and how fast they learn:
+    docs/notes/training.md. ``final_learning_rate`` anneals the learning rate linearly over the
+    episode budget to that value (None: constant): PPO at a constant rate can learn a rule and
+    lose it again."""
 
     learning_rate: float = 3e-4
     final_learning_rate: float | None = None
@@ -224,8 +221,7 @@ def use_one_core() -> None:
     """Run this process's numba and torch on one thread each. numba first: its OpenMP pool
     can be torch's, and its first parallel region (the readings' scale samples 20,000 points)
     would give torch every core again; two instances, each with every core, spin in OpenMP
-    barriers (measured in the foil wake, two instances on two cores: 5,000-8,000 steps/s per
-    instance that way, about 105,000 on one thread each)."""
+    barriers (docs/notes/training.md)."""
     import numba
     import torch
 
@@ -338,3 +334,30 @@ def train_instances(config: TrainConfig, instances: int, out: str | Path,
             states[futures[future]] = future.result()
             bar.update()
     return [states[i] for i in sorted(states)]
+
+
+N_ENVS = {"unicycle": 256, "fish": 8}
+"""Agents stepped together in one instance unless told: unicycles in the batched environment,
+fish side by side."""
+
+
+def train_run(out: str | Path, *, instances: int = 20, workers: int | None = None,
+              progress: bool = True, agent: str = "unicycle", flow: str = "traveling-wave",
+              quantity: str | None = None, reading: str | None = None,
+              n_envs: int | None = None, ppo: dict | None = None, **config) -> list[dict]:
+    """``trailtrack train``: :func:`train_instances` of the :class:`TrainConfig` of these
+    options (the rest of its fields in ``config``, ``ppo`` the :class:`PPOSettings` that differ
+    from the defaults; the sensed quantity and reading default as in the task suite,
+    ``n_envs`` as :data:`N_ENVS`). An unknown field is refused before any worker starts."""
+    from dataclasses import replace
+
+    from trailtrack.flows.named import build_field
+    from trailtrack.swimmer.agent import default_quantity, default_reading
+
+    choice("agent", agent, AGENTS)
+    build_field(flow)  # a clear error for an unknown field, before any worker starts
+    settings = TrainConfig(agent=agent, flow=flow, quantity=quantity or default_quantity(flow),
+                           reading=reading or default_reading(flow),
+                           n_envs=n_envs or N_ENVS[agent], ppo=replace(PPOSettings(), **ppo or {}),
+                           **config)
+    return train_instances(settings, instances, out, workers, progress)
