@@ -3,14 +3,19 @@ generated on first use into a cache folder and load instantly afterwards."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import platformdirs
 
+from trailtrack.flows.cfd.cylinder import simulate_cylinder
+from trailtrack.flows.cfd.foil import FoilMotion, simulate_foil
+from trailtrack.flows.cfd.frames import WakeFrames
+from trailtrack.flows.cfd.options import WakeOptions
 from trailtrack.flows.gridded import GriddedWake, WakeFileError
 
 DEFAULT_WAKE = Path(__file__).parent / "data" / "cylinder-re200.npz"
@@ -19,26 +24,32 @@ DEFAULT_WAKE = Path(__file__).parent / "data" / "cylinder-re200.npz"
 CACHE_ENV = "TRAILTRACK_CACHE"
 """Environment variable that moves the cache of generated wakes."""
 
+_OPTION_FIELDS = frozenset(f.name for f in dataclasses.fields(WakeOptions))
+
 
 @dataclass(frozen=True)
 class WakeRecipe:
-    """How to generate a named wake with the project's CFD generator (:mod:`flows.lbm`):
-    ``source`` names its simulation (``simulate_<source>``), ``options`` its other arguments."""
+    """How to generate a named wake with the project's CFD generator (:mod:`flows.cfd`):
+    ``simulate`` is its simulation (:func:`flows.cfd.cylinder.simulate_cylinder`,
+    :func:`flows.cfd.foil.simulate_foil`), called as ``simulate(options, progress=...,
+    **body)``: ``options`` the shared :class:`flows.cfd.options.WakeOptions`, ``body`` the
+    body's own keyword arguments (the foil's ``motion``, ``store_stride``, ...). The cfd
+    modules import pylbm only when a simulation runs."""
 
     name: str
     description: str
-    source: str
-    reynolds: float
-    cells_per_length: int = 20
-    options: Mapping[str, Any] = field(default_factory=dict)
+    simulate: Callable[..., WakeFrames]
+    options: WakeOptions
+    body: Mapping[str, Any] = field(default_factory=dict)
 
     def generate(self, progress: bool = True, **overrides) -> GriddedWake:
-        """Run the simulation (minutes) and return the wake, its command recorded."""
-        from trailtrack.flows import cfd as lbm
-
-        options = {"reynolds": self.reynolds, "cells_per_length": self.cells_per_length,
-                   **self.options, "progress": progress, **overrides}
-        frames = getattr(lbm, f"simulate_{self.source}")(**options)
+        """Run the simulation (minutes) and return the wake, its command recorded.
+        ``overrides`` replace fields of ``options`` (``cells_per_length``, ...) or the body's
+        keyword arguments."""
+        shared = {k: v for k, v in overrides.items() if k in _OPTION_FIELDS}
+        body = {**self.body, **{k: v for k, v in overrides.items() if k not in _OPTION_FIELDS}}
+        frames = self.simulate(dataclasses.replace(self.options, **shared), progress=progress,
+                               **body)
         wake = frames.to_wake()
         extra = " ".join(f"--{k.replace('_', '-')} {v}" for k, v in overrides.items())
         wake.metadata["command"] = f"trailtrack wake generate {self.name} {extra}".strip()
@@ -48,27 +59,30 @@ class WakeRecipe:
 
 def _recipes() -> list[WakeRecipe]:
     cylinders = [WakeRecipe(f"cylinder-re{re}", f"fixed cylinder at Re {re}, 2S drag wake",
-                            "cylinder", float(re)) for re in (200, 300, 400, 500)]
+                            simulate_cylinder, WakeOptions(reynolds=float(re), cells_per_length=20))
+                 for re in (200, 300, 400, 500)]
+
     # the foil needs 50 cells per chord (at 25 its street smears within 3 chords); frames
     # keep every third lattice cell (0.06 L), every fourth for the long cycles (0.08 L)
-    foil = {"cells_per_length": 50}
+    def foil(name: str, description: str, re: float, stride: int, **motion) -> WakeRecipe:
+        return WakeRecipe(name, description, simulate_foil,
+                          WakeOptions(reynolds=float(re), cells_per_length=50),
+                          {"motion": FoilMotion(**motion), "store_stride": stride})
+
     pitching = [
-        WakeRecipe(f"foil-re{re}-st{st:g}", f"pitching foil at Re {re}, St {st:g}, {kind}",
-                   "foil", float(re), **foil,
-                   options={"frequency": st / 0.2, "amplitude": 0.2, "store_stride": 3})
+        foil(f"foil-re{re}-st{st:g}", f"pitching foil at Re {re}, St {st:g}, {kind}", re, 3,
+             frequency=st / 0.2, amplitude=0.2)
         for re, st, kind in ((500, 0.25, "2S balanced wake"), (500, 0.1, "2S drag wake"),
                              (5000, 0.25, "2S thrust wake (the training wake)"),
                              (5000, 0.1, "2P+2S wake"))
     ]
     variants = [
-        WakeRecipe("foil-re1000-intermittent", "foil at Re 1000, St 0.25, burst and coast "
-                   "(pitching 3 of every 5 periods, duty 0.6)", "foil", 1000.0, **foil,
-                   options={"frequency": 1.25, "amplitude": 0.2, "duty": 0.6,
-                            "cycle_periods": 5, "store_stride": 4}),
-        WakeRecipe("foil-re1000-curved", "foil at Re 1000, St 0.25, on a course that turns "
-                   "left and right (+-0.5 rad over 8 periods)", "foil", 1000.0, **foil,
-                   options={"frequency": 1.25, "amplitude": 0.2, "turn": 0.5,
-                            "cycle_periods": 8, "store_stride": 4}),
+        foil("foil-re1000-intermittent", "foil at Re 1000, St 0.25, burst and coast "
+             "(pitching 3 of every 5 periods, duty 0.6)", 1000, 4,
+             frequency=1.25, amplitude=0.2, duty=0.6, cycle_periods=5),
+        foil("foil-re1000-curved", "foil at Re 1000, St 0.25, on a course that turns "
+             "left and right (+-0.5 rad over 8 periods)", 1000, 4,
+             frequency=1.25, amplitude=0.2, turn=0.5, cycle_periods=8),
     ]
     return cylinders + pitching + variants
 

@@ -101,20 +101,24 @@ def test_wake_list_names_every_recipe(tmp_path, monkeypatch):
 ])
 def test_foil_recipes_pass_the_spec_parameters(name, expected, monkeypatch, wake_file):
     """Each recipe runs the foil simulation with SPEC section 1's parameters (St = f A)."""
-    from trailtrack.flows import cfd as lbm
+    import dataclasses
+
     from trailtrack.flows.catalogue import CATALOGUE
+    from trailtrack.flows.cfd.foil import simulate_foil
+    from trailtrack.flows.cfd.frames import WakeFrames
 
     seen = {}
     street = GriddedWake.load(wake_file)
 
-    def simulate(**options):
-        seen.update(options)
-        return lbm.WakeFrames(x=street.x, y=street.y, t=street.t, period=street.period,
-                              **{k: np.asarray(a) for k, a in street.fields.items()},
-                              metadata={"trailing_edge": [-0.75, 0.0], "period": 1.0,
-                                        "cycle": 1.0, "wavelength": 2.0})
+    def simulate(options, *, motion, progress, **body):
+        seen.update({**dataclasses.asdict(options), **dataclasses.asdict(motion), **body})
+        return WakeFrames(x=street.x, y=street.y, t=street.t, period=street.period,
+                          **{k: np.asarray(a) for k, a in street.fields.items()},
+                          metadata={"trailing_edge": [-0.75, 0.0], "period": 1.0,
+                                    "cycle": 1.0, "wavelength": 2.0})
 
-    monkeypatch.setattr(lbm, "simulate_foil", simulate)
+    assert CATALOGUE[name].simulate is simulate_foil
+    monkeypatch.setitem(CATALOGUE, name, dataclasses.replace(CATALOGUE[name], simulate=simulate))
     wake = CATALOGUE[name].generate(progress=False)
     for key, value in expected.items():
         assert seen[key] == pytest.approx(value), key

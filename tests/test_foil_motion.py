@@ -1,12 +1,19 @@
-"""Kinematics of the pitching foil and its variants (flows.lbm.FoilMotion), without a lattice."""
+"""Kinematics of the pitching foil and its variants (flows.cfd.foil.FoilMotion) and the
+simulations' shared options (flows.cfd.options.WakeOptions), without a lattice."""
 
 from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from trailtrack.core.validation import ParameterError
-from trailtrack.flows.cfd import FoilMotion
+from trailtrack.flows.cfd import cylinder, foil
+from trailtrack.flows.cfd.foil import FoilMotion
+from trailtrack.flows.cfd.options import WakeOptions
 
 
 def _states(motion: FoilMotion, n: int = 4000) -> tuple[np.ndarray, np.ndarray]:
@@ -65,3 +72,47 @@ def test_turning_course_is_consistent():
 def test_bad_kinematics_are_refused(options):
     with pytest.raises(ParameterError):
         FoilMotion(**options)
+
+
+def test_wake_options_share_their_defaults_and_each_body_has_its_own():
+    assert cylinder.DEFAULT_OPTIONS == WakeOptions(reynolds=200.0, cells_per_length=20)
+    assert foil.DEFAULT_OPTIONS == WakeOptions(reynolds=500.0, cells_per_length=50)
+    shared = {k: v for k, v in dataclasses.asdict(cylinder.DEFAULT_OPTIONS).items()
+              if k not in ("reynolds", "cells_per_length")}
+    assert shared == {k: v for k, v in dataclasses.asdict(foil.DEFAULT_OPTIONS).items()
+                      if k not in ("reynolds", "cells_per_length")}
+    assert shared["box"] == (-24.0, 8.0, -8.0, 8.0) and shared["sponge"] == (1.0, 3.0, 1.5)
+    options = WakeOptions(reynolds=400.0, cells_per_length=20, box=[-8, 3, -4, 4])
+    assert options.box == (-8, 3, -4, 4)  # stored as a tuple: the options stay hashable
+    assert options.odor_peclet == 1000.0
+    assert dataclasses.replace(options, schmidt=2.0).odor_peclet == 800.0
+    assert options.default_transient(15.0, 1.8) == pytest.approx(15.0 + 1.8 * 8)
+    assert dataclasses.replace(options, transient=5.0).default_transient(15.0, 1.8) == 5.0
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    ({"reynolds": 0.0}, "reynolds must be > 0"),
+    ({"cells_per_length": 2.5}, "cells_per_length must be a whole number >= 1"),
+    ({"mach": -0.1}, "mach must be > 0"),
+    ({"schmidt": 0.0}, "schmidt must be > 0"),
+    ({"sponge": (1.0, -3.0, 1.5)}, "sponge outflow must be >= 0"),
+    ({"transient": 0.0}, "transient must be > 0"),
+    ({"cycles": 0}, "cycles must be a whole number >= 1"),
+    ({"box": (-8.0, 3.02, -4.0, 4.0)}, "the box's x length (11.02) must be a positive multiple"),
+    ({"box": (-8.0, 3.0, 4.0, -4.0)}, "the box's y length (-8) must be a positive multiple"),
+    ({"dtype": np.int16}, "dtype must be a floating type"),
+])
+def test_bad_wake_options_are_refused_in_one_line(options, message):
+    with pytest.raises(ParameterError) as error:
+        WakeOptions(**{"reynolds": 200.0, "cells_per_length": 20, **options})
+    assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_the_catalogue_does_not_import_pylbm():
+    # pylbm is an optional extra: the recipes hold their simulate functions without it
+    code = ("import sys, trailtrack.flows, trailtrack.flows.catalogue as c; "
+            "assert c.CATALOGUE['foil-re500-st0.25'].simulate is c.simulate_foil; "
+            "print(sorted({'pylbm', 'sympy'} & set(sys.modules)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "[]"

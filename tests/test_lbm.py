@@ -1,9 +1,9 @@
-"""A coarse, fast validation of the pylbm wake generator (flows/lbm.py).
+"""A coarse, fast validation of the pylbm wake generator (flows/cfd/).
 
 One cylinder run at Re 200 on a small box (10 cells per diameter, Mach 0.1) shared by most
 tests, and short, coarse runs of the foil (40-50 cells per chord, Mach 0.1, box [-5, 1.6] x
-[-2, 2]): pitching at Re 500 and 2000, held still, in bursts, turning. About 2 minutes in all
-on this project's 2-core machine, a third of it pylbm's cython builds (about 9 s each).
+[-2, 2]): pitching at Re 500 and 2000, held still, in bursts, turning (run times:
+docs/notes/cfd.md).
 """
 
 from __future__ import annotations
@@ -13,7 +13,10 @@ import pytest
 
 pytest.importorskip("pylbm")
 
-from trailtrack.flows.cfd import WakeFrames, far_field_noise, simulate_cylinder
+from trailtrack.flows.cfd.cylinder import simulate_cylinder
+from trailtrack.flows.cfd.foil import FoilMotion, simulate_foil
+from trailtrack.flows.cfd.frames import WakeFrames, far_field_noise
+from trailtrack.flows.cfd.options import WakeOptions
 from trailtrack.flows.gridded import GriddedWake
 
 FRAMES_PER_PERIOD = 40
@@ -21,9 +24,10 @@ FRAMES_PER_PERIOD = 40
 
 @pytest.fixture(scope="module")
 def wake() -> WakeFrames:
-    return simulate_cylinder(reynolds=200.0, cells_per_length=10, box=(-8.0, 3.0, -4.0, 4.0),
-                             mach=0.1, transient=60.0, frames_per_period=FRAMES_PER_PERIOD,
-                             periods=1, progress=False, sponge=(0.5, 1.5, 0.5))
+    options = WakeOptions(reynolds=200.0, cells_per_length=10, box=(-8.0, 3.0, -4.0, 4.0),
+                          mach=0.1, transient=60.0, frames_per_period=FRAMES_PER_PERIOD,
+                          cycles=1, sponge=(0.5, 1.5, 0.5))
+    return simulate_cylinder(options, progress=False)
 
 
 def test_sheds_at_the_strouhal_number_of_re_200(wake):
@@ -99,15 +103,14 @@ def test_frames_load_as_a_gridded_wake(wake, tmp_path):
     assert again.metadata["strouhal"] == pytest.approx(wake.metadata["strouhal"])
 
 
-def _foil(**options) -> WakeFrames:
-    """A coarse, short pitching-foil run (40 cells per chord, Mach 0.1, small box)."""
-    from trailtrack.flows.cfd import simulate_foil
-
-    defaults = {"reynolds": 500.0, "frequency": 1.25, "amplitude": 0.2, "cells_per_length": 40,
-                "box": (-5.0, 1.6, -2.0, 2.0), "mach": 0.1, "transient": 8.0,
-                "frames_per_period": FRAMES_PER_PERIOD, "progress": False,
+def _foil(motion: FoilMotion | None = None, **options) -> WakeFrames:
+    """A coarse, short pitching-foil run (40 cells per chord, Mach 0.1, small box), pitching
+    at f 1.25, A 0.2 unless ``motion`` says otherwise."""
+    defaults = {"reynolds": 500.0, "cells_per_length": 40, "box": (-5.0, 1.6, -2.0, 2.0),
+                "mach": 0.1, "transient": 8.0, "frames_per_period": FRAMES_PER_PERIOD,
                 "sponge": (0.4, 1.0, 0.4)}
-    return simulate_foil(**{**defaults, **options})
+    motion = motion or FoilMotion(frequency=1.25, amplitude=0.2)
+    return simulate_foil(WakeOptions(**{**defaults, **options}), motion, progress=False)
 
 
 def _centreline(frames: WakeFrames, field: np.ndarray, x: float, y: float = 0.0) -> np.ndarray:
@@ -179,19 +182,19 @@ def test_no_jet_at_re_500(foil):
 
 
 def test_held_still_foil_leaves_a_deficit():
-    frames = _foil(amplitude=0.0)
+    frames = _foil(FoilMotion(amplitude=0.0))
     assert frames.metadata["variant"] == "held still"
     for x in (-2.0, -3.0):
         assert -0.97 < _centreline(frames, frames.u, x).mean() < 0.0, x
         assert _upper_row_vorticity(frames, x) > 0.0, x  # a drag wake's sign
 
 
-def _variant(**options) -> WakeFrames:
-    return _foil(reynolds=1000.0, cells_per_length=25, box=(-5.0, 1.6, -2.5, 2.5), **options)
+def _variant(motion: FoilMotion) -> WakeFrames:
+    return _foil(motion, reynolds=1000.0, cells_per_length=25, box=(-5.0, 1.6, -2.5, 2.5))
 
 
 def test_burst_and_coast_stops_shedding_while_coasting():
-    frames = _variant(duty=0.6, cycle_periods=5)
+    frames = _variant(FoilMotion(duty=0.6, cycle_periods=5))
     assert frames.cycle == pytest.approx(4.0) and frames.t.size == 5 * FRAMES_PER_PERIOD
     assert frames.metadata["variant"] == "intermittent"
     t = frames.t
@@ -206,9 +209,7 @@ def test_burst_and_coast_stops_shedding_while_coasting():
 
 
 def test_turning_source_lays_a_curved_trail():
-    from trailtrack.flows.cfd import FoilMotion
-
-    frames = _variant(turn=0.5, cycle_periods=8)
+    frames = _variant(FoilMotion(turn=0.5, cycle_periods=8))
     assert frames.cycle == pytest.approx(6.4) and frames.metadata["variant"] == "turning"
     motion = FoilMotion(turn=0.5, cycle_periods=8)
     edge_y = np.array([motion.trailing_edge(float(t))[1] for t in frames.t])

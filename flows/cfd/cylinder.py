@@ -1,0 +1,103 @@
+"""The wake of a fixed circular cylinder, a pylbm element.
+
+The cylinder ran stably up to Re 5000 at 20 cells per diameter but sheds periodically (as the
+frames need) only up to Re 500 (measured on box [-5, 1.6] x [-2, 2]).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from trailtrack.flows.cfd.frames import WakeFrames
+from trailtrack.flows.cfd.lattice import Lattice, require_pylbm, symbols
+from trailtrack.flows.cfd.options import WakeOptions
+from trailtrack.flows.cfd.sampling import run, wake_frames
+
+__all__ = ["DEFAULT_OPTIONS", "simulate_cylinder"]
+
+DEFAULT_OPTIONS = WakeOptions(reynolds=200.0, cells_per_length=20)
+"""The cylinder's defaults: Re 200 at 20 cells per diameter, the rest :class:`WakeOptions`'."""
+
+RADIUS = 0.5
+CENTRE = (0.5, 0.0)
+
+
+def _potential_flow_init(kick: float, mach: float):
+    """Initial moments ``rho, qx, qy`` (functions of the mirrored lattice's ``x, y``): the
+    potential flow past the cylinder with circulation ``kick`` (in U L), its density from
+    Bernoulli."""
+    radius, centre = RADIUS, CENTRE
+    xc_l = -centre[0]  # mirrored frame
+
+    def potential(x, y, component):
+        # potential flow past the cylinder with circulation ``kick`` (mirrored frame, U = +1)
+        xr, yr = x - xc_l, y - centre[1]
+        r2 = np.maximum(xr**2 + yr**2, radius**2)
+        a2 = radius**2
+        u = 1.0 - a2 * (xr**2 - yr**2) / r2**2 + kick / (2 * np.pi) * yr / r2
+        v = -2.0 * a2 * xr * yr / r2**2 - kick / (2 * np.pi) * xr / r2
+        inside = xr**2 + yr**2 < a2
+        return np.where(inside, 0.0, u if component == "u" else v)
+
+    # Bernoulli: rho - 1 = p / cs^2, p = (1 - |u|^2) / 2, cs^2 = lambda^2 / 3 = 1 / mach^2
+    cs2 = 1.0 / mach**2
+
+    def init_rho(x, y):
+        u, v = potential(x, y, "u"), potential(x, y, "v")
+        return 1.0 + 0.5 * (1.0 - (u**2 + v**2)) / cs2
+
+    def init_qx(x, y):
+        return init_rho(x, y) * potential(x, y, "u")
+
+    def init_qy(x, y):
+        return init_rho(x, y) * potential(x, y, "v")
+
+    _, _, RHO, QX, QY, _, _ = symbols()
+    return {RHO: init_rho, QX: init_qx, QY: init_qy}
+
+
+def simulate_cylinder(options: WakeOptions = DEFAULT_OPTIONS, *, kick: float = 0.5,
+                      progress: bool = True) -> WakeFrames:
+    """The wake of a circular cylinder (diameter ``L = 1``) at ``options.reynolds``.
+
+    The centre sits at ``(0.5, 0)``, so the rear (downstream) point, the swimmers' goal and the
+    ``trailing_edge`` of the metadata, is the origin. The odor is released at
+    ``options.odor_rate`` per unit time in a Gaussian patch (width 0.075 L) centred 0.15 L
+    behind the rear point, in the recirculation bubble; its diffusivity is ``1 / peclet`` (or
+    ``1 / (schmidt * reynolds)`` when ``schmidt`` is given; Pe 1000 by default, see
+    :mod:`flows.cfd.lattice` on the far-field odor noise at higher Pe). Shedding is started by
+    an initial potential flow with circulation ``kick`` (in U L), which brings the shedding to
+    saturation by t = 15; ``options.transient`` (L/U) defaults to that plus about 1.6 times the
+    time the street needs to cross the box (it moves at about 0.9 U): ``15 + 1.8 |xmin|``
+    (with ``15 + 1.3 |xmin|`` the default frames were periodic to only 3 %, against 0.4 %).
+    The frames span ``options.cycles`` shedding periods.
+
+    Returns :class:`WakeFrames`; ``metadata`` records the measured Strouhal number, Pe, the
+    lattice parameters and diagnostics (period measured during sampling, periodicity error,
+    wall time).
+    """
+    t_wall = time.perf_counter()
+    pylbm, _ = require_pylbm()
+    reynolds, peclet, periods = options.reynolds, options.odor_peclet, options.cycles
+    transient = options.default_transient(15.0, 1.8)
+    lat = Lattice(options, elements=[pylbm.Circle([-CENTRE[0], CENTRE[1]], RADIUS, label=2)],
+                  init=_potential_flow_init(kick, options.mach))
+    source_xy = (CENTRE[0] - RADIUS - 0.15, 0.0)
+    lat.set_source(*source_xy, 0.075, options.odor_rate)
+    x, y, period, frame_dt, out, diag = run(
+        lat, probe_xy=(-3.0, 0.0), transient=transient,
+        frames_per_period=options.frames_per_period, periods=periods, progress=progress,
+        dtype=options.dtype, desc=f"cylinder Re {reynolds:g}")
+    return wake_frames(x, y, period, frame_dt, out, lat, diag, t_wall, periods=periods,
+                       frames_per_period=options.frames_per_period, reynolds=reynolds,
+                       peclet=peclet, trailing_edge=[0.0, 0.0], specific={
+        "source": "cylinder",
+        "geometry": {"diameter": 1.0, "centre": list(CENTRE),
+                     "placement": "centre at x = 0.5 so that the rear point is the origin"},
+        "strouhal": 1.0 / period,
+        "odor_source": {"kind": "gaussian release", "centre": list(source_xy),
+                        "width": 0.075, "rate": options.odor_rate},
+        "kick_circulation": kick,
+    })
