@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from trailtrack import tasks
 from trailtrack.dynamics.delay import DelayLine
 from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.tasks import suite
+from trailtrack.tasks.gym import make_gym
 from trailtrack.train.batched_env import BatchedTrailEnv
 
 
@@ -47,7 +47,7 @@ def test_the_batched_environment_delays_and_perturbs_as_the_suite_task_does(task
     sensors = make_sensors(field, "speed", **options)
     batched = BatchedTrailEnv(field, sensors, n, time_limit=time_limit, normalize_actions=False)
     batched.seed(seed)
-    gyms = [tasks.make_gym("unicycle", task, time_limit=time_limit, **options) for _ in range(n)]
+    gyms = [make_gym("unicycle", task, time_limit=time_limit, **options) for _ in range(n)]
     obs_b = batched.reset()
     obs_g = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(gyms)])
     np.testing.assert_array_equal(obs_b, 0.0)  # nothing has arrived yet

@@ -14,16 +14,13 @@ from trailtrack.core.validation import ParameterError
 from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.protocol import FULL_TRIALS, protocol_trials
 from trailtrack.dynamics.rules import OUTCOMES
-from trailtrack.flows import (
-    Field,
-    FieldKernel,
-    LaminarPlume,
-    TravelingWave,
-    TurbulentPlume,
-    UniformFlow,
-)
-from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, no_velocity
-from trailtrack.swimmer import Sensor, make_swimmer
+from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, Field, FieldKernel, no_velocity
+from trailtrack.flows.laminar_plume import LaminarPlume
+from trailtrack.flows.traveling_wave import TravelingWave
+from trailtrack.flows.turbulent_plume import TurbulentPlume
+from trailtrack.flows.uniform import UniformFlow
+from trailtrack.swimmer.agent import make_swimmer
+from trailtrack.swimmer.sensors import Sensor
 
 
 def test_protocol_grid_is_the_spec_grid():

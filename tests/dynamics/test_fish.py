@@ -12,9 +12,9 @@ from trailtrack.core.validation import ParameterError
 from trailtrack.dynamics.fish import HeadingAverage, control_substeps
 from trailtrack.dynamics.protocol import Trials
 from trailtrack.dynamics.school import evaluate_fish
-from trailtrack.flows import TravelingWave
-from trailtrack.swimmer import Sensor
+from trailtrack.flows.traveling_wave import TravelingWave
 from trailtrack.swimmer.fish import BraitenbergGait
+from trailtrack.swimmer.sensors import Sensor
 from trailtrack.tasks import suite
 
 

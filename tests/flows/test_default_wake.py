@@ -8,7 +8,8 @@ import pytest
 from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.protocol import protocol_trials
 from trailtrack.flows.catalogue import DEFAULT_WAKE, open_wake
-from trailtrack.swimmer import Sensor, make_swimmer
+from trailtrack.swimmer.agent import make_swimmer
+from trailtrack.swimmer.sensors import Sensor
 
 
 @pytest.fixture(scope="module")

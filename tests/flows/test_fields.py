@@ -9,7 +9,10 @@ from hypothesis import strategies as st
 from scipy import special
 
 from trailtrack.core.validation import ParameterError
-from trailtrack.flows import LaminarPlume, MissingQuantityError, TravelingWave, UniformFlow
+from trailtrack.flows.base import MissingQuantityError
+from trailtrack.flows.laminar_plume import LaminarPlume
+from trailtrack.flows.traveling_wave import TravelingWave
+from trailtrack.flows.uniform import UniformFlow
 
 
 def _central_difference(field, quantity, points, t, h=1e-6):

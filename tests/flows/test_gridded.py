@@ -12,9 +12,10 @@ import pytest
 
 from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.protocol import protocol_trials
-from trailtrack.flows import TravelingWave
 from trailtrack.flows.gridded import GriddedWake, WakeFileError, centreline_wavelength
-from trailtrack.swimmer import Sensor, make_swimmer
+from trailtrack.flows.traveling_wave import TravelingWave
+from trailtrack.swimmer.agent import make_swimmer
+from trailtrack.swimmer.sensors import Sensor
 
 K = 2 * np.pi  # wavenumber of the test wave (lambda = 1)
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from trailtrack.core.validation import ParameterError
-from trailtrack.flows import TurbulentPlume
+from trailtrack.flows.turbulent_plume import TurbulentPlume
 
 DURATION = 20.0
 

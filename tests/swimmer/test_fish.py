@@ -9,8 +9,9 @@ import pytest
 
 from trailtrack.dynamics.fish import FishDiverged
 from trailtrack.dynamics.protocol import Trials
-from trailtrack.flows import TravelingWave, UniformFlow
 from trailtrack.flows.named import build_field
+from trailtrack.flows.traveling_wave import TravelingWave
+from trailtrack.flows.uniform import UniformFlow
 from trailtrack.models import fish_model, read_model
 from trailtrack.swimmer.fish import BraitenbergGait, FlowForcing, Gait, LinkForces
 from trailtrack.tasks import suite
@@ -177,7 +178,7 @@ def test_braitenberg_gait_follows_the_wave_upstream():
 def test_school_evaluation_agrees_with_the_fish_task():
     """The batched school and the dm_control task give the same fish the same fate."""
     from trailtrack.dynamics.school import evaluate_fish
-    from trailtrack.swimmer import Sensor
+    from trailtrack.swimmer.sensors import Sensor
 
     wave = TravelingWave()
     starts = Trials(np.array([-3.0, -4.5, -2.5]), np.array([0.4, -0.6, 0.0]),
@@ -204,7 +205,7 @@ def test_school_evaluation_agrees_with_the_fish_task():
 def test_unknown_forcing_is_refused_by_the_task_and_the_school():
     from trailtrack.core.validation import ParameterError
     from trailtrack.dynamics.school import evaluate_fish
-    from trailtrack.swimmer import Sensor
+    from trailtrack.swimmer.sensors import Sensor
 
     field = UniformFlow()
     physics = Physics.from_xml_string(fish_model((), field.bounds.as_tuple(), field.source))

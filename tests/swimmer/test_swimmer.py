@@ -11,18 +11,11 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from trailtrack.core.validation import ParameterError
-from trailtrack.flows import TravelingWave
-from trailtrack.swimmer import (
-    Braitenberg,
-    Proportional,
-    Sensor,
-    Swimmer,
-    TemporalDifference,
-    arc_step,
-    arc_steps,
-    make_swimmer,
-)
-from trailtrack.swimmer.sensors import gaussian, impair, reading_of, sensor_position
+from trailtrack.flows.traveling_wave import TravelingWave
+from trailtrack.swimmer.agent import Swimmer, make_swimmer
+from trailtrack.swimmer.controllers import Braitenberg, Proportional, TemporalDifference
+from trailtrack.swimmer.sensors import Sensor, gaussian, impair, reading_of, sensor_position
+from trailtrack.swimmer.unicycle import arc_step, arc_steps
 
 
 @pytest.mark.parametrize("turn_rate", [3.0, -1.7, 1e-9, 0.0, 40.0])

@@ -8,14 +8,14 @@ import itertools
 import numpy as np
 import pytest
 
-from trailtrack import tasks
 from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.protocol import Trials, protocol_trials
 from trailtrack.dynamics.rules import LEFT_DOMAIN, SUCCESS
 from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.tasks import suite
+from trailtrack.tasks.gym import make_gym
 
-AVAILABLE = [pair for pair in tasks.ALL_TASKS if suite.is_available(pair[1])]
+AVAILABLE = [pair for pair in suite.ALL_TASKS if suite.is_available(pair[1])]
 SHORT = {"time_limit": 3.0}  # periods T; the turbulent plume is simulated for this long only
 
 
@@ -41,7 +41,7 @@ def _rollout(env, actions):
 
 
 def test_registry_names_every_field():
-    names = {task for _, task in tasks.ALL_TASKS}
+    names = {task for _, task in suite.ALL_TASKS}
     assert {"traveling_wave", "laminar_plume", "turbulent_plume", "wake", "cylinder_re200",
             "foil_re5000_st0_25"} <= names
     assert ("unicycle", "wake") in AVAILABLE  # the shipped wake needs no CFD run
@@ -104,7 +104,7 @@ def test_model_components_are_named_and_there_are_two_cameras():
 @pytest.mark.parametrize("task", ["traveling_wave", "wake"])
 def test_unicycle_task_and_batched_evaluator_agree(task):
     """The same starts and rule give the same trajectories, outcomes and arrival steps."""
-    from trailtrack.swimmer import make_swimmer
+    from trailtrack.swimmer.agent import make_swimmer
 
     field = suite.build_field(suite.FLOWS[task])
     sensors = make_sensors(field, "speed", offsets=(-0.25,), offset_units="lambda")
@@ -164,7 +164,7 @@ def test_leaving_the_domain_terminates_and_the_time_limit_truncates():
 def test_gymnasium_adapter_passes_the_checker(domain, size):
     from gymnasium.utils.env_checker import check_env
 
-    env = tasks.make_gym(domain, "traveling_wave", render_mode="rgb_array", **SHORT)
+    env = make_gym(domain, "traveling_wave", render_mode="rgb_array", **SHORT)
     check_env(env, skip_render_check=True)
     observation, info = env.reset(seed=5)
     assert observation.shape == (size,) and info["success"] is False

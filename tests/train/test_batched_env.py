@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from stable_baselines3.common.vec_env import VecMonitor
 
-from trailtrack import tasks
 from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.tasks import suite
+from trailtrack.tasks.gym import make_gym
 from trailtrack.train.batched_env import BatchedTrailEnv
 
 KWARGS = {"offsets": (0.25, -0.25), "time_limit": 30.0}
@@ -25,7 +25,7 @@ def test_same_episodes_as_the_gymnasium_adapter(task):
     n, seed = 3, 11
     batched = _batched(task, n, normalize_actions=False)
     batched.seed(seed)
-    gyms = [tasks.make_gym("unicycle", task, **KWARGS) for _ in range(n)]
+    gyms = [make_gym("unicycle", task, **KWARGS) for _ in range(n)]
     obs_b = batched.reset()
     obs_g = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(gyms)])
     np.testing.assert_allclose(obs_b, obs_g, rtol=1e-5, atol=1e-7)

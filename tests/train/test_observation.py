@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from trailtrack.flows import TravelingWave
+from trailtrack.flows.traveling_wave import TravelingWave
 from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.train.batched_env import BatchedTrailEnv
 from trailtrack.train.observation import (
