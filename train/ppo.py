@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trailtrack.core.constants import OMEGA, SPEED
+from trailtrack.core.constants import DT, OMEGA, SPEED
 from trailtrack.core.records import atomic_path, write_json
 from trailtrack.core.validation import (
     ParameterError,
@@ -87,7 +87,7 @@ class TrainConfig:
     offsets: tuple[float, ...] = (0.25, -0.25)
     omega: float = OMEGA
     speed: float = SPEED
-    dt: float = 0.05
+    dt: float = DT
     time_limit: float = 100.0
     episodes: int = 30_000
     n_envs: int = 256
