@@ -8,8 +8,8 @@ whole trajectory in registers; any other controller (a trained policy) runs from
 step over all active agents. Both paths call the same compiled sensing and stepping functions.
 
 Along successful trajectories the flow agreement ``1/((t_f - t_0) Omega^2) int a omega dt`` and
-the thrust parameter ``1/((t_f - t_0) V^2) int (dy/dt - v)^2 dt`` (SPEC section 5) are summed at the
-start of each decision step, for fields that carry a velocity field.
+the thrust parameter ``1/((t_f - t_0) V^2) int (dy/dt - v)^2 dt`` (docs/science.md section 5) are
+summed at the start of each decision step, for fields that carry a velocity field.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""The 3D agent (SPEC section 3) and its batched evaluation: 90,000 random starts (SPEC section 5).
+"""The 3D agent (docs/science.md section 3) and its batched evaluation: 90,000 random starts
+(docs/science.md section 5).
 
 The agent swims at speed ``V`` along ``t = (cos psi cos theta, sin psi cos theta, -sin theta)``
 (pitch ``theta``, yaw ``psi``, roll ``phi = 0``). One sensor at ``x + l t`` samples the field's
@@ -214,9 +215,9 @@ class Trials3D:
 
 def random_starts_3d(field: VolumeField, n: int = FULL_TRIALS_3D, seed: int = 0,
                      length: float = 1.0) -> Trials3D:
-    """``n`` random initial conditions (SPEC section 5, 3D), seeded: positions uniform over the
-    box ``L`` to ``9.8 L`` downstream of the source and ``+-1.6 L`` across in y and in z (the 2D
-    protocol's region, extended across z), headings uniform on the sphere (yaw uniform in
+    """``n`` random initial conditions (docs/science.md section 5, 3D), seeded: positions uniform
+    over the box ``L`` to ``9.8 L`` downstream of the source and ``+-1.6 L`` across in y and in z
+    (the 2D protocol's region, extended across z), headings uniform on the sphere (yaw uniform in
     ``[0, 2 pi)``, ``sin theta`` uniform in ``[-1, 1]``: no direction favoured, as the 2D
     protocol favours no heading) and wake phases uniform in ``[0, T)``."""
     if isinstance(n, bool) or int(n) != n or n < 1:

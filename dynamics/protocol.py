@@ -1,4 +1,4 @@
-"""The evaluation protocol's initial conditions (SPEC section 5).
+"""The evaluation protocol's initial conditions (docs/science.md section 5).
 
 A grid of start positions beginning ``L`` downstream of the source's trailing edge, ``45 x 17``
 points ``0.2 L`` apart (spanning about 9 L in x and 3.2 L in y, centred on the source), times 20

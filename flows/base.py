@@ -306,7 +306,8 @@ def point_samplers(sample, velocity, parallel: bool = True):
 
 
 def default_bounds(source: tuple[float, float]) -> Bounds:
-    """The reference CFD domain ``[-24, 8] x [-8, 8]`` (SPEC section 1), placed at ``source``."""
+    """The reference CFD domain ``[-24, 8] x [-8, 8]`` (docs/science.md section 1), placed at
+    ``source``."""
     sx, sy = source
     return Bounds(sx - 24.0, sx + 8.0, sy - 8.0, sy + 8.0)
 

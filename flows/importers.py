@@ -4,7 +4,7 @@ Each file is one frame of one cycle; the frames are taken as evenly spaced over 
 data on any mesh are interpolated linearly (on the Delaunay triangulation of the points, built
 once and shared by every frame and field) onto a regular grid, then stored as a
 :class:`~flows.gridded.GriddedWake`. Data in a frame whose stream runs toward +x can be mirrored
-(``flip_x``) into the SPEC frame, where it runs toward -x.
+(``flip_x``) into the reference frame, where it runs toward -x.
 """
 
 from __future__ import annotations
@@ -59,11 +59,12 @@ def import_meshio(
         files: one file per frame, in time order, spanning one cycle evenly.
         cycle: time the frames span before they repeat (frames at ``k cycle / n``).
         spacing: grid spacing of the regular grid (adjusted slightly to fit the box exactly).
-        box: ``(xmin, xmax, ymin, ymax)`` of the grid, in the SPEC frame; default: the data's
+        box: ``(xmin, xmax, ymin, ymax)`` of the grid, in the reference frame (docs/science.md
+        section 1.1); default: the data's
             bounding box.
         velocity, pressure, vorticity, odor: point-data names (``name:i`` for a component);
             ``None`` for absent fields (vorticity is then computed from the velocity).
-        flip_x: mirror ``x -> -x`` (and ``u -> -u``, vorticity sign) into the SPEC frame.
+        flip_x: mirror ``x -> -x`` (and ``u -> -u``, vorticity sign) into the reference frame.
         period, wavelength, trailing_edge: as for :meth:`GriddedWake.from_arrays`.
     """
     import meshio

@@ -1,4 +1,4 @@
-"""The steady laminar odor plume: a point source in a uniform stream (SPEC section 2).
+"""The steady laminar odor plume: a point source in a uniform stream (docs/science.md section 2).
 
 ``c(x, y) = R / (2 pi D) exp(-U dx / (2 D)) K0(U r / (2 D))`` with ``dx = x - x*`` and
 ``r = |x - x*|``, the flow running toward -x. Far downstream ``exp(-U dx / 2D)`` overflows while

@@ -1,4 +1,5 @@
-"""The 1D traveling wave of the stability analysis (SPEC sections 2 and 6), embedded in 2D."""
+"""The 1D traveling wave of the stability analysis (docs/science.md sections 2 and 6), embedded in
+2D."""
 
 from __future__ import annotations
 

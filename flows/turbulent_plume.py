@@ -1,12 +1,12 @@
-"""A turbulent odor plume as a sum of growing Gaussian puffs (SPEC section 2).
+"""A turbulent odor plume as a sum of growing Gaussian puffs (docs/science.md section 2).
 
 A puff (filament) model after Farrell et al. (2002), "Filament-based atmospheric dispersion model
 to achieve short time-scale structure of odor plumes", Environmental Fluid Mechanics 2:143-169, in
 the reading of Singh et al. (2023), "Emergent behaviour and neural dynamics in artificial agents
 tracking odour plumes", Nature Machine Intelligence 5:58-70, whose plume simulator follows it.
 
-The SPEC leaves the time unit of its rates and the form of the perturbations open; the choices
-made here:
+docs/science.md section 2.2 leaves the time unit of its rates and the form of the perturbations
+open; the choices made here:
 
 - The model advances in fixed puff steps ``puff_dt`` (0.05 L/U) and every per-step parameter is
   read per puff step: a Poisson number of puffs of mean ``release_rate`` (1, i.e. 20 per unit
@@ -16,15 +16,16 @@ made here:
 - Every puff moves with the mean wind ``U`` toward -x plus a cross-stream wind ``v_w(t)`` common
   to all puffs (a meandering wind direction): an Ornstein-Uhlenbeck process of stationary standard
   deviation ``meander`` and correlation time ``meander_time``, advanced exactly each step. On top,
-  each puff's y takes an independent step ``sigma N(0, 1)`` per puff step (the SPEC's random
+  each puff's y takes an independent step ``sigma N(0, 1)`` per puff step (the random
   cross-stream perturbation). A puff whose centre leaves the domain is dropped.
 - The simulation starts ``spinup`` before t = 0 (default: the time the wind takes from the source
   to the domain's downstream edge), so the plume fills the domain at t = 0, and is precomputed on
   construction up to ``duration``. Sampling picks the frame nearest in time (the field is piecewise
   constant between puff steps) and is NaN outside ``[0, duration]``.
 
-The gradient returned is the exact gradient of the Gaussian sum within a frame; SPEC notes that
-gradients of a turbulent plume are ill-defined in practice and that agents sense the value.
+The gradient returned is the exact gradient of the Gaussian sum within a frame; docs/science.md
+section 2.2 notes that gradients of a turbulent plume are ill-defined in practice and that agents
+sense the value.
 """
 
 from __future__ import annotations

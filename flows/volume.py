@@ -1,5 +1,5 @@
-"""Three-dimensional signal fields for the 3D agent (SPEC section 3): an interface, the traveling
-wave in a box, and a gridded, time-periodic volume with its file format.
+"""Three-dimensional signal fields for the 3D agent (docs/science.md section 3): an interface, the
+traveling wave in a box, and a gridded, time-periodic volume with its file format.
 
 A volume field is the 3D sibling of :class:`flows.base.Field` (both are
 :class:`flows.base.SignalField`): it is backed by a compiled scalar function
@@ -177,8 +177,8 @@ def volume_sampler(sample, parallel: bool = True):
 
 
 def default_bounds_3d(source: tuple[float, float, float]) -> VolumeBounds:
-    """The reference CFD domain ``[-24, 8] x [-8, 8]`` (SPEC section 1) with ``[-8, 8]`` across
-    z, placed at ``source``."""
+    """The reference CFD domain ``[-24, 8] x [-8, 8]`` (docs/science.md section 1) with ``[-8, 8]``
+    across z, placed at ``source``."""
     sx, sy, sz = source
     return VolumeBounds(sx - 24.0, sx + 8.0, sy - 8.0, sy + 8.0, sz - 8.0, sz + 8.0)
 

@@ -1,4 +1,4 @@
-<!-- A three-link fish (SPEC section 3): head, mid and tail links in a row, joined by two
+<!-- A three-link fish (docs/science.md section 3): head, mid and tail links in a row, joined by two
      actuated hinges, swimming in the plane by its own undulation. Units: body length L = 1
      (three links of L/3), fluid and body density 1 (neutrally buoyant; gravity off), so the
      mass of the body is its volume.

@@ -1,4 +1,4 @@
-<!-- The kinematic unicycle of SPEC section 3: a planar body that swims at constant speed V and
+<!-- The kinematic unicycle of docs/science.md section 3: a planar body that swims at constant speed V and
      turns at a rate |a| <= Omega. It is not pushed by the flow, so nothing here is dynamic: the
      task sets the pose each decision step from trailtrack's exact arc (swimmer/unicycle.py, the
      same code the batched evaluator runs) and MuJoCo supplies the frames of the sensor sites and

@@ -1,4 +1,5 @@
-"""Body-mounted sensors (SPEC section 3): where they sit, what they read, how they are impaired.
+"""Body-mounted sensors (docs/science.md section 3): where they sit, what they read, how they are
+impaired.
 
 A sensor at offset ``l`` along the body (``l > 0`` ahead of the centre, ``l < 0`` behind) reads a
 quantity ``g`` as its transverse gradient ``n . grad g``, its longitudinal gradient

@@ -1,4 +1,4 @@
-"""The kinematic unicycle (SPEC section 3), integrated exactly over each decision step.
+"""The kinematic unicycle (docs/science.md section 3), integrated exactly over each decision step.
 
 ``dx/dt = V cos theta``, ``dy/dt = V sin theta``, ``dtheta/dt = a`` with the turn rate ``a`` held
 constant between decisions, so each step is an exact circular arc. The chord of an arc of turning

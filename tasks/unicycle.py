@@ -1,4 +1,5 @@
-"""The unicycle domain: the kinematic swimmer of SPEC section 3 following a trail in a field.
+"""The unicycle domain: the kinematic swimmer of docs/science.md section 3 following a trail in a
+field.
 
 The swimmer is not pushed by the flow and has no inertia, so MuJoCo integrates nothing here:
 each decision step the task moves the body along the exact arc of :mod:`swimmer.unicycle`

@@ -2,11 +2,11 @@
 
 A policy's map is its deterministic action (in units of Omega) over a grid of readings, each
 reading normalized by the field's largest gradient of the sensed quantity. Its class comes from
-its response to the tail sensor, as in SPEC section 4: the sign of the mean of ``a sgn(s_tail)``
-over the map, +1 for the excitatory rule ``a = +Omega sgn(s_tail)`` (turn toward the side where
-the signal grows), -1 for the inhibitory one. Learned policies mix in the head sensor (in the
-foil wake, tail responses of converged policies ran from 0.44 to 0.98 in magnitude, their maps
-plainly one rule or the other with a head-dependent quadrant), so only a response weaker than a
+its response to the tail sensor, as in docs/science.md section 4: the sign of the mean of ``a
+sgn(s_tail)`` over the map, +1 for the excitatory rule ``a = +Omega sgn(s_tail)`` (turn toward the
+side where the signal grows), -1 for the inhibitory one. Learned policies mix in the head sensor
+(in the foil wake, tail responses of converged policies ran from 0.44 to 0.98 in magnitude, their
+maps plainly one rule or the other with a head-dependent quadrant), so only a response weaker than a
 tenth counts as ``neither``; a policy that did not converge (its recent training success below
 a threshold) is ``unconverged`` whatever it does.
 """

@@ -1,4 +1,4 @@
-"""PPO training of trail-following policies (SPEC section 4) with stable-baselines3.
+"""PPO training of trail-following policies (docs/science.md section 4) with stable-baselines3.
 
 Actor and critic are separate MLPs with hidden layers 64 and 32 (tanh); the observation is the
 two sensor readings ``(s_head, s_tail)`` at ``+-0.25 L``, compressed as ``asinh(s / s0)``

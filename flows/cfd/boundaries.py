@@ -102,8 +102,8 @@ def boundary_conditions(pylbm, rho, qx, qy, c, copy_bc: bool = False) -> dict[in
 def sponge_layers(xl: np.ndarray, yl: np.ndarray, box, pad, dx: float, dt: float,
                   sponge_rate: float, halo: int):
     """The sponge's cells (array indices, with ``halo``) and their relaxation rates per step:
-    ``sponge_rate dt depth^2``, ``depth`` rising from 0 at the stored ``box`` (SPEC frame) to 1
-    at the lattice edge, ``pad`` (inflow, outflow, sides) away; ``xl``, ``yl`` the lattice's
+    ``sponge_rate dt depth^2``, ``depth`` rising from 0 at the stored ``box`` (the reference frame)
+    to 1 at the lattice edge, ``pad`` (inflow, outflow, sides) away; ``xl``, ``yl`` the lattice's
     cell centres (mirrored frame)."""
     xmin, xmax, ymin, ymax = box
     p_in, p_out, p_side = pad

@@ -11,9 +11,9 @@ Resolution and stability (measured on box [-5, 1.6] x [-2, 2]): the foil needs 5
 chord. At 25 the Re 2000 street did not lock to the forcing (probe period 0.775 for 0.8) and
 smeared within three chords; at 40 it locked, with a centreline jet of -1.12 U at x = -2, and
 at 50 the jet was -1.19 U (Re 5000: -1.37 at 40, -1.45 at 50, -1.62 after 30 L/U). Re 5000 at
-50 cells per chord and Mach 0.05 ran stably for 30 L/U (the upper end of the SPEC's range).
-A full-box foil wake at 50 cells per chord has 1800 x 950 cells and 1732 steps per L/U (its
-cost: docs/notes/cfd.md).
+50 cells per chord and Mach 0.05 ran stably for 30 L/U (the upper end of the range of
+docs/science.md section 1.4). A full-box foil wake at 50 cells per chord has 1800 x 950 cells and
+1732 steps per L/U (its cost: docs/notes/cfd.md).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ DEFAULT_OPTIONS = WakeOptions(reynolds=500.0, cells_per_length=50)
 
 def joukowski_section(thickness: float = 0.12, chord: float = 1.0, pivot: float = 0.25,
                       n: int = 400) -> np.ndarray:
-    """A symmetric Joukowski section as a closed polygon (n, 2) in the SPEC frame at zero
+    """A symmetric Joukowski section as a closed polygon (n, 2) in the reference frame at zero
     pitch: leading edge at ``x = pivot``, trailing edge (the cusp) at ``x = pivot - chord``,
     maximum thickness ``thickness`` (in units of the chord), pivot at the origin."""
 
@@ -64,11 +64,11 @@ def joukowski_section(thickness: float = 0.12, chord: float = 1.0, pivot: float 
 
 @dataclass(frozen=True)
 class FoilMotion:
-    """Rigid kinematics of the foil in the SPEC frame (free stream ``-U e_x``, ``U = 1``).
+    """Rigid kinematics of the foil in the reference frame (free stream ``-U e_x``, ``U = 1``).
 
     Pitch ``alpha(t) = alpha0 sin(2 pi f t)`` about the pivot, ``alpha0 = asin(A / (2 (1 -
     pivot)))`` so that ``amplitude`` is the trailing edge's peak-to-peak excursion ``A``
-    (SPEC section 1). A cycle spans ``cycle_periods`` pitching periods ``T = 1 / f``:
+    (docs/science.md section 1). A cycle spans ``cycle_periods`` pitching periods ``T = 1 / f``:
 
     - burst and coast (``duty < 1``): the foil pitches during the first ``duty`` of each cycle
       and is held at ``alpha = 0`` for the rest (``duty * cycle_periods`` must be whole, so the
@@ -183,7 +183,7 @@ class FoilMotion:
 def _blend_rigid_body(f, xl, yl, i0, i1, j0, j1, halo, dist, d_x0, d_y0, d_h, xp, yp, vx, vy,
                       angle, rate, dx, coef):
     """Penalize a rigid section with its pivot at ``(xp, yp)`` moving at ``(vx, vy)``, turned
-    by ``angle`` and turning at ``rate`` (SPEC frame): ``f = (1 - chi) f + chi feq(rho, rho
+    by ``angle`` and turning at ``rate`` (the reference frame): ``f = (1 - chi) f + chi feq(rho, rho
     u_body)`` with the smoothed solid fraction ``chi = clip(0.5 - d / dx, 0, 1)``, ``d`` the
     signed distance (negative inside) interpolated from the body-frame table ``dist`` (origin
     ``d_x0, d_y0``, spacing ``d_h``). Lattice cells are mirrored: x = -x_l, u = -u_l. Returns
@@ -231,7 +231,7 @@ def _blend_rigid_body(f, xl, yl, i0, i1, j0, j1, halo, dist, d_x0, d_y0, d_h, xp
 @nb.njit(cache=True)
 def _moving_source(f, xl, yl, i0, i1, j0, j1, halo, x0, y0, width, amount, weights, k0):
     """Add ``amount`` of scalar (concentration times cell area) in a Gaussian of ``width``
-    around the SPEC point ``(x0, y0)``, over the cells ``[i0, i1) x [j0, j1)``."""
+    around the reference-frame point ``(x0, y0)``, over the cells ``[i0, i1) x [j0, j1)``."""
     total = 0.0
     for i in range(i0, i1):
         for j in range(j0, j1):
@@ -359,7 +359,8 @@ def _foil_metadata(motion: FoilMotion, body: _PenalizedFoil, thickness: float,
 def simulate_foil(options: WakeOptions = DEFAULT_OPTIONS, motion: FoilMotion | None = None,
                   *, thickness: float = 0.12, store_stride: int = 1,
                   progress: bool = True) -> WakeFrames:
-    """The wake of a Joukowski foil (chord ``L = 1``) pitching about the origin (SPEC section 1).
+    """The wake of a Joukowski foil (chord ``L = 1``) pitching about the origin (docs/science.md
+    section 1).
 
     Leading edge at ``x = pivot = 0.25``, trailing edge at ``x = -0.75``; the motion is a
     :class:`FoilMotion` (default ``FoilMotion()``: pitch of peak-to-peak trailing-edge

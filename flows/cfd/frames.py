@@ -1,9 +1,9 @@
 """The simulated wakes' frames (:class:`WakeFrames`) and what is measured on them: the street's
 wavelength and the far-field noise.
 
-Frames and units (SPEC section 1): lengths in the body length ``L`` (cylinder: its diameter),
-velocities in the free-stream speed ``U``, times in ``L / U``, pressure in ``rho U^2``. The free
-stream runs toward ``-x``; the wake lies at ``x < 0``. pylbm is run in a mirrored frame,
+Frames and units (docs/science.md section 1): lengths in the body length ``L`` (cylinder: its
+diameter), velocities in the free-stream speed ``U``, times in ``L / U``, pressure in ``rho U^2``.
+The free stream runs toward ``-x``; the wake lies at ``x < 0``. pylbm is run in a mirrored frame,
 ``x_lattice = -x``, with the inflow on its left; the frames are mirrored back (``u -> -u``,
 vorticity ``-> -vorticity``) before they are returned.
 """
@@ -24,7 +24,7 @@ __all__ = ["WakeFrames", "far_field_noise", "street_wavelength"]
 
 @dataclass
 class WakeFrames:
-    """Gridded, time-periodic frames of a wake in the SPEC frame.
+    """Gridded, time-periodic frames of a wake in the reference frame.
 
     ``x`` (nx,) and ``y`` (ny,) are lattice cell centres, evenly spaced and increasing; ``t``
     (nt,) the frame times ``0, T/n, ...``, evenly spaced, covering ``cycle = nt * (t[1] - t[0])``

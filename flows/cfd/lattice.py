@@ -156,10 +156,11 @@ def schemes(rates: dict[str, list[float]], scalar_a: float) -> list[dict]:
 class Lattice:
     """A pylbm simulation of the flow and scalar in the mirrored frame, plus sponge layers.
 
-    ``options.box`` is the stored region ``(xmin, xmax, ymin, ymax)`` in the SPEC frame;
-    ``options.sponge`` the sponge thickness ``(inflow, outflow, sides)`` in L, added outside
-    it (rounded to whole cells). ``elements`` are pylbm bodies (label 2), ``init`` the initial
-    moments (default: the free stream); after each step the ``hooks`` run on the lattice.
+    ``options.box`` is the stored region ``(xmin, xmax, ymin, ymax)`` in the reference frame
+    (docs/science.md section 1.1); ``options.sponge`` the sponge thickness ``(inflow, outflow,
+    sides)`` in L, added outside it (rounded to whole cells). ``elements`` are pylbm bodies (label
+    2), ``init`` the initial moments (default: the free stream); after each step the ``hooks`` run
+    on the lattice.
     """
 
     def __init__(self, options: WakeOptions, *, elements=(), init=None, scalar_a=0.0,
@@ -259,14 +260,14 @@ class Lattice:
     # --- geometry helpers -------------------------------------------------------------------
 
     def cell(self, x: float, y: float) -> tuple[int, int]:
-        """Array indices (with halo) of the cell nearest the SPEC point ``(x, y)``."""
+        """Array indices (with halo) of the cell nearest the reference-frame point ``(x, y)``."""
         i = int(np.argmin(np.abs(self.xl + x)))
         j = int(np.argmin(np.abs(self.yl - y)))
         return i + self.halo, j + self.halo
 
     def set_source(self, x0: float, y0: float, radius: float, rate: float) -> None:
         """Release ``rate`` units of scalar per unit time in a Gaussian of width ``radius``
-        around the SPEC point ``(x0, y0)``, restricted to fluid cells."""
+        around the reference-frame point ``(x0, y0)``, restricted to fluid cells."""
         xx, yy = -self.xl[:, None], self.yl[None, :]
         g = np.exp(-((xx - x0) ** 2 + (yy - y0) ** 2) / (2 * radius**2))
         g[self.solid] = 0.0
@@ -296,11 +297,11 @@ class Lattice:
             hook(self)
 
     def probe_v(self, i: int, j: int) -> float:
-        """Transverse velocity (SPEC frame) at the array cell ``(i, j)``."""
+        """Transverse velocity (the reference frame) at the array cell ``(i, j)``."""
         return float(_probe(self.sim.container.F.array, i, j, self.cy))
 
     def fields(self, stride: int = 1) -> dict[str, np.ndarray]:
-        """Macroscopic fields on the stored window, SPEC frame, arrays (ny, nx), x increasing,
+        """Macroscopic fields on the stored window, reference frame, arrays (ny, nx), x increasing,
         every ``stride``-th cell; the vorticity from the full lattice."""
         f = self.sim.container.F.array
         h = self.halo

@@ -36,7 +36,7 @@ class WakeOptions:
 
     - ``reynolds`` ``U L / nu`` and ``cells_per_length`` (lattice cells per ``L``): no default
       here, each body has its own (``DEFAULT_OPTIONS`` of its module);
-    - ``box``: the stored region ``(xmin, xmax, ymin, ymax)`` in the SPEC frame (free stream
+    - ``box``: the stored region ``(xmin, xmax, ymin, ymax)`` in the reference frame (free stream
       toward ``-x``, the wake at ``x < 0``); its sides must be whole numbers of cells;
     - ``mach``: the lattice Mach number (weak compressibility: sound speed ``U / mach``);
     - ``peclet``: the odor's Peclet number ``U L / kappa``, or ``schmidt`` (``kappa = nu /

@@ -1,6 +1,6 @@
-"""The evaluation protocol and rollout: SPEC section 6's stability result, gradient ascent in the
-laminar plume, exact straight lines in uniform flow, agreement of the compiled and stepwise
-rollouts, reproducibility, and clear errors."""
+"""The evaluation protocol and rollout: docs/science.md section 6's stability result, gradient
+ascent in the laminar plume, exact straight lines in uniform flow, agreement of the compiled and
+stepwise rollouts, reproducibility, and clear errors."""
 
 from __future__ import annotations
 
@@ -60,7 +60,8 @@ def _rate(field, strategy, sensor, trials, **kwargs):
 
 @pytest.mark.parametrize("strategy", ["excitatory", "inhibitory"])
 def test_a_trailing_sensor_swims_upstream_and_a_leading_one_does_not(wave_trials, strategy):
-    """SPEC section 6: for l < 0 the upstream equilibrium is stable, for l > 0 the downstream."""
+    """docs/science.md section 6: for l < 0 the upstream equilibrium is stable, for l > 0 the
+    downstream."""
     wave = TravelingWave()
     behind = _rate(wave, strategy, Sensor("speed", "transverse", -0.25), wave_trials)
     centre = _rate(wave, strategy, Sensor("speed", "transverse", 0.0), wave_trials)

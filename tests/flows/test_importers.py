@@ -47,7 +47,7 @@ def test_imported_frames_match_the_source_field(tmp_path):
     assert wake.fields["u"].shape == (8, 41, 61)
     k = 3
     X, Y = np.meshgrid(wake.x, wake.y)
-    u, v, p = _velocity(-X, Y, k / 8)  # the SPEC frame mirrors x
+    u, v, p = _velocity(-X, Y, k / 8)  # the reference frame mirrors x
     np.testing.assert_allclose(wake.fields["u"][k], -u, atol=0.02)
     np.testing.assert_allclose(wake.fields["v"][k], v, atol=0.03)
     np.testing.assert_allclose(wake.fields["p"][k], p, atol=0.05)
