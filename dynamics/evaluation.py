@@ -24,7 +24,7 @@ import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
-from trailtrack.core.constants import DT, TIME_LIMIT
+from trailtrack.core.constants import DT, START_Y, TIME_LIMIT
 from trailtrack.core.validation import ParameterError
 from trailtrack.core.validation import seed as check_seed
 from trailtrack.dynamics.delay import DelayLine, delayed
@@ -285,7 +285,7 @@ class Evaluation(Outcomes):
             "flow_agreement_mean": finite_mean(self.flow_agreement[ok]),
             "thrust_mean": finite_mean(self.thrust[ok]),
             "histograms": {
-                "terminal_y": histogram(terminal, 32, (-1.6, 1.6)),
+                "terminal_y": histogram(terminal, 32, (-START_Y, START_Y)),
                 "arrival_time_periods": histogram(arrival, 40, None),
             },
         }

@@ -39,7 +39,7 @@ import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
-from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
+from trailtrack.core.constants import DT, OMEGA, SPEED, START_X, START_Y, TIME_LIMIT
 from trailtrack.core.validation import ParameterError, choice, finite, finite_array, positive
 from trailtrack.core.validation import seed as check_seed
 from trailtrack.dynamics.evaluation import Outcomes, finite_mean, histogram, statistics
@@ -226,14 +226,16 @@ def random_starts_3d(field: VolumeField, n: int = FULL_TRIALS_3D, seed: int = 0,
     rng = np.random.default_rng(check_seed(seed))
     sx, sy, sz = field.source
     n = int(n)
-    x = sx - length * rng.uniform(1.0, 9.8, n)
-    y = sy + length * rng.uniform(-1.6, 1.6, n)
-    z = sz + length * rng.uniform(-1.6, 1.6, n)
+    x = sx - length * rng.uniform(*START_X, n)
+    y = sy + length * rng.uniform(-START_Y, START_Y, n)
+    z = sz + length * rng.uniform(-START_Y, START_Y, n)
     theta = np.arcsin(rng.uniform(-1.0, 1.0, n))
     psi = rng.uniform(0.0, 2.0 * np.pi, n)
     phase = rng.uniform(0.0, field.period, n)
-    corners = np.array([[sx - 9.8 * length, sy - 1.6 * length, sz - 1.6 * length],
-                        [sx - length, sy + 1.6 * length, sz + 1.6 * length]])
+    far, near = START_X[1] * length, START_X[0] * length
+    across = START_Y * length
+    corners = np.array([[sx - far, sy - across, sz - across],
+                        [sx - near, sy + across, sz + across]])
     if not field.bounds.contains(corners).all():
         raise ParameterError(f"the start region (x in [{corners[0, 0]:g}, {corners[1, 0]:g}], "
                              f"y and z within 1.6 L of the source) does not fit in the field's "
@@ -276,8 +278,8 @@ class Evaluation3D(Outcomes):
             "terminal_z": statistics(z),
             "terminal_radius_mean": finite_mean(np.hypot(y, z)),
             "histograms": {
-                "terminal_y": histogram(y, 32, (-1.6, 1.6)),
-                "terminal_z": histogram(z, 32, (-1.6, 1.6)),
+                "terminal_y": histogram(y, 32, (-START_Y, START_Y)),
+                "terminal_z": histogram(z, 32, (-START_Y, START_Y)),
                 "arrival_time_periods": histogram(arrival, 40, None),
             },
         }
