@@ -107,3 +107,15 @@ def percent_table(grid: np.ndarray, corner: str, rows: list[str], columns: list[
         lines.append(f"| {label} | " + " | ".join(
             "" if np.isnan(v) else f"{100 * v:.0f}" for v in row) + " |")
     return "\n".join(lines)
+
+
+def study_in_folder(study: Callable[..., dict], plot: Callable[[dict, Path], None],
+                    out: str | Path, name: str, **options) -> dict:
+    """Run ``study(**options)`` into the folder ``out`` (made if need be): its record saved to
+    (and resumed from) ``out/NAME.json``, drawn by ``plot`` to ``out/NAME.png``. Returns the
+    record."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    record = study(**options, path=out / f"{name}.json")
+    plot(record, out / f"{name}.png")
+    return record

@@ -194,6 +194,55 @@ def organisms(path: str | Path | None = None) -> list[dict]:
     return out
 
 
+def organism_table(record: dict | None = None, target: float = TARGET,
+                   bodies: list[dict] | None = None) -> list[dict]:
+    """Every organism and robot (:func:`organisms`) at its turning radius, with the trailing
+    sensor offsets ``l / L = -V tau / L`` its delay range spans (or the centre, without delays)
+    and at each the predicted success of both Braitenberg rules (None: outside the map)."""
+    record = record if record is not None else load_sweep()
+    rows = []
+    for o in organisms() if bodies is None else bodies:
+        lows = [-o["speed"] * d / o["length"] for d in o["delays"]] or [0.0]
+        success = {name: [recommend(Body(o["length"], o["speed"], o["turn_radius"],
+                                         offset=lo * o["length"]), record, name, target)
+                          ["predicted_success"] for lo in lows]
+                   for name in ("excitatory", "inhibitory")}
+        rows.append({"name": o["name"], "radius": o["turn_radius"] / o["length"],
+                     "offsets_L": lows, "success": success})
+    return rows
+
+
+def organisms_markdown(rows: list[dict]) -> str:
+    """:func:`organism_table` as a Markdown table."""
+    lines = ["| organism | r/L | l/L (delay range) | excitatory | inhibitory |",
+             "|---|---|---|---|---|"]
+    for row in rows:
+        cells = [" to ".join("outside" if r is None else f"{100 * r:.0f} %" for r in rates)
+                 for rates in row["success"].values()]
+        span = " to ".join(f"{lo:+.3f}" for lo in row["offsets_L"])
+        lines.append(f"| {row['name']} | {row['radius']:.3f} | {span} | {cells[0]} | "
+                     f"{cells[1]} |")
+    return "\n".join(lines)
+
+
+def design(body: Body | None = None, *, sweep: str | Path | None = None,
+           strategy: str = "excitatory", target: float = TARGET, table: bool = False,
+           plot: str | Path | None = None) -> dict:
+    """The design study of ``trailtrack design``: the recommendation for ``body``
+    (:func:`recommend`, None without a body), the organisms' table (:func:`organism_table`,
+    with ``table``) and the success map drawn to ``plot``, all off the sweep record ``sweep``
+    (default: the shipped one). Returns ``{"advice", "organisms", "sweep"}``."""
+    if body is None and not (table or plot):
+        raise ParameterError("give --length, --speed and --turn-radius (or --organisms, or "
+                             "--plot for the map alone)")
+    record = load_sweep(sweep)
+    advice = recommend(body, record, strategy, target) if body is not None else None
+    rows = organism_table(record, target) if table else None
+    if plot is not None:
+        plot_map(record, plot, target=target)
+    return {"advice": advice, "organisms": rows, "sweep": record}
+
+
 def plot_map(record: dict, out: str | Path, bodies: list[dict] | None = None,
              target: float = TARGET) -> None:
     """The success map of each strategy over ``(l / L, r / L)`` with the target contour and

@@ -92,6 +92,21 @@ def curves(record: dict, subject: str) -> dict[str, np.ndarray]:
             .reshape(-1, 2)}
 
 
+def markdown(record: dict) -> str:
+    """The record as a Markdown table: a row per subject, its success against each decision
+    step (no threshold), then against each threshold above zero (at the default step)."""
+    p = record["parameters"]
+    thresholds = [v for v in p["thresholds"] if v > 0]
+    lines = ["| subject | " + " | ".join(f"dt {v:g} T" for v in p["dts"]) + " | "
+             + " | ".join(f"s_min {v:g}" for v in thresholds) + " |",
+             "|---" * (1 + len(p["dts"]) + len(thresholds)) + "|"]
+    for subject in p["subjects"]:
+        c = curves(record, subject)
+        values = list(c["dt"][:, 1]) + list(c["threshold"][c["threshold"][:, 0] > 0, 1])
+        lines.append(f"| {subject} | " + " | ".join(f"{100 * v:.1f} %" for v in values) + " |")
+    return "\n".join(lines)
+
+
 def plot(record: dict, out: str | Path) -> None:
     """Success against the decision step and against the threshold, a line per subject (PNG;
     the threshold axis is logarithmic, no threshold drawn at its left edge)."""

@@ -257,3 +257,38 @@ def plot_basins(record: dict, out: str | Path) -> None:
     with atomic_path(out, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
+
+
+def stability_study(out: str | Path, *, offsets: tuple[float, ...] = (-0.25, 0.0, 0.25),
+                    omega: float = 1.0, speed: float = 0.25, strategy: str = "excitatory",
+                    map_offsets=(-0.75, 0.75), map_omegas=(0.5, 1.0, 2.0, 3.0, 5.0, 10.0),
+                    reading: str = "transverse", starts: int = 1000, trials: int = 2000,
+                    seed: int = 0, progress: bool = True) -> dict:
+    """``trailtrack stability``: into the folder ``out``, the phase portraits of the rule
+    ``strategy`` at ``offsets`` (``portraits.png``, :func:`plot_portraits`), the basin map over
+    ``map_offsets`` by ``map_omegas`` (:func:`basin_map`, resumed from ``stability.json``) with
+    the portraits' figures and the attractor counts of their trajectories, and its picture
+    (``basins.png``). Offsets in wavelengths of the unit wave. Returns the record."""
+    choice("strategy", strategy, ("excitatory", "inhibitory"))
+    sign = 1 if strategy == "excitatory" else -1
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    portraits = plot_portraits(out / "portraits.png", offsets, omega=omega, speed=speed,
+                               sign=sign, seed=seed)
+    path = out / "stability.json"
+    record = basin_map(np.array(map_offsets), np.array(map_omegas), reading=reading, sign=sign,
+                       speed=speed, starts=starts, trials=trials, seed=seed, path=path,
+                       progress=progress)
+    record["portraits"] = {k: v for k, v in portraits.items() if k != "attractors"}
+    record["portraits"]["attractors"] = {
+        key: {name: names.count(name) for name in sorted(set(names))}
+        for key, names in portraits["attractors"].items()}
+    write_json(path, record)
+    plot_basins(record, out / "basins.png")
+    return record
+
+
+def agreement(record: dict) -> int:
+    """The cells of a stability record where the reduced system and the evaluator agree on
+    which way the swimmer goes (a majority of starts upstream against a majority success)."""
+    return sum((c["upstream"] > 0.5) == (c["evaluator_success"] > 0.5) for c in record["cells"])

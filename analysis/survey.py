@@ -67,6 +67,23 @@ def survey(
     return record
 
 
+def survey_named(flow: str, *, trials: int | None = None, omega: float = 3.0,
+                 speed: float = 0.25, threshold: float = 0.0, relative_threshold: bool = False,
+                 seed: int = 0, path: str | Path | None = None, progress: bool = True) -> dict:
+    """:func:`survey` of the field named ``flow`` (``flows.named.build_field``'s name; the
+    turbulent plume seeded by ``seed``) on ``trials`` protocol trials drawn at random (None:
+    all of them)."""
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.flows.named import build_field
+
+    field = build_field(flow, seed=seed)
+    grid = protocol_trials(field)
+    chosen = grid if trials is None else grid.subset(trials, seed)
+    return survey(field, chosen, omega=omega, speed=speed, threshold=threshold,
+                  relative_threshold=relative_threshold, seed=seed, path=path,
+                  progress=progress)
+
+
 def markdown_table(record: dict) -> str:
     """The survey as a Markdown table: a row per quantity and reading, a column per sensor
     offset and rule."""

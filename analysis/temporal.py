@@ -22,6 +22,7 @@ import numpy as np
 from trailtrack.analysis.cells import cached_field, cell_grid, percent_table, run_cells, use_threads
 from trailtrack.core.records import atomic_path, resumed_record
 from trailtrack.core.validation import ParameterError, choice
+from trailtrack.swimmer.agent import default_quantity
 
 TEMPORAL_DIFFERENCE = ("temporal-difference", "temporal-difference-inverse")
 TIME_DELAY = ("excitatory", "inhibitory")
@@ -40,7 +41,7 @@ def temporal_study(flow: str, *, quantity: str | None = None, reading: str = "tr
     (temporal difference reads the raw value); ``strategies`` default to both temporal
     difference rules, and in a field with gradients the two delayed Braitenberg rules too."""
     field = cached_field(flow, seed, time_limit + 1.0)
-    quantity = quantity or ("odor" if flow.endswith("plume") else "speed")
+    quantity = quantity or default_quantity(flow)
     field.quantity_id(quantity)
     if strategies is None:
         strategies = TEMPORAL_DIFFERENCE if flow == "turbulent-plume" else STRATEGIES

@@ -17,6 +17,24 @@ STRATEGIES: tuple[str, ...] = (
     "proportional",
 )
 
+PLUMES: tuple[str, ...] = ("laminar-plume", "turbulent-plume")
+"""The fields of odor without gradients worth steering by: ``odor`` is what a sensor reads
+there unless told, and in the turbulent plume the raw value (:func:`default_reading`)."""
+
+
+def default_quantity(flow: str) -> str:
+    """What a sensor reads in the field named ``flow`` (``flows.named.build_field``'s
+    spelling) unless told: odor in the plumes, the flow speed elsewhere."""
+    return "odor" if flow in PLUMES else "speed"
+
+
+def default_reading(flow: str, strategy: str | None = None) -> str:
+    """How a sensor reads unless told: the raw value for the temporal-difference strategies
+    (they compare it with itself ``tau`` ago) and in the turbulent plume (whose gradients are
+    ill-defined), else the gradient across the body."""
+    temporal = strategy is not None and strategy.startswith("temporal-difference")
+    return "raw" if temporal or flow == "turbulent-plume" else "transverse"
+
 
 @dataclass(frozen=True)
 class Swimmer:

@@ -11,12 +11,13 @@ Controllers are memoryless: the temporal-difference rule compares the same senso
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
 import numba as nb
 import numpy as np
 
-from trailtrack.core.validation import ParameterError, positive
+from trailtrack.core.validation import ParameterError, choice, positive
 
 BRAITENBERG, TEMPORAL_DIFFERENCE, PROPORTIONAL = 0, 1, 2
 
@@ -121,3 +122,27 @@ class Proportional(CompiledRule):
 
     def describe(self) -> dict:
         return {**super().describe(), "gain": self.gain}
+
+
+RULES: tuple[str, ...] = ("excitatory", "inhibitory")
+"""The Braitenberg rules, by name."""
+
+
+def rule_actor(agent: str, strategy: str, omega: float = 1.0
+               ) -> Callable[[np.ndarray, float, float], np.ndarray]:
+    """The Braitenberg rule ``strategy`` as a body's actor: ``act(readings, t, dt)`` maps the
+    readings of one body's sensors ``(n_sensors,)`` (the first steers), the time ``t`` and the
+    control step ``dt`` (time units) to its action. The unicycle's is its turn rate ``(1,)``,
+    ``Braitenberg(omega, excitatory)`` on the reading; the fish's its joint targets, the same
+    rule's sign through :class:`swimmer.fish.BraitenbergGait` (which holds the turning bias
+    between calls, so build one actor per episode)."""
+    choice("strategy", strategy, RULES)
+    excitatory = strategy == "excitatory"
+    if agent == "fish":
+        from trailtrack.swimmer.fish import BraitenbergGait
+
+        gait = BraitenbergGait(1 if excitatory else -1)
+        return lambda readings, t, dt: gait(readings[0], t, dt)
+    choice("agent", agent, ("unicycle", "fish"))
+    rule = Braitenberg(omega, excitatory)
+    return lambda readings, t, dt: rule(np.asarray(readings, np.float64)[None, :1])

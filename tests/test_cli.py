@@ -23,7 +23,7 @@ def test_help_explains_every_option(runner):
     result = runner.invoke(main, ["evaluate", "--help"])
     assert result.exit_code == 0
     text = " ".join(result.output.split())
-    for phrase in ("--flow", "--offset-units", "in U/L", "in periods T", "default: 0.25",
+    for phrase in ("--field", "--offset-units", "in U/L", "in periods T", "default: 0.25",
                    "default: full", "76,500", "--json", "--plot", "--seed"):
         assert phrase in text, phrase
 
@@ -32,7 +32,7 @@ def test_evaluate_writes_the_documented_json(runner, tmp_path):
     out = tmp_path / "result.json"
     picture = tmp_path / "trajectories.png"
     result = runner.invoke(main, [
-        "evaluate", "--flow", "traveling-wave", "--sensor", "speed", "--reading", "transverse",
+        "evaluate", "--field", "traveling-wave", "--sensor", "speed", "--reading", "transverse",
         "--strategy", "inhibitory", "--offset", "-0.25", "--offset-units", "lambda",
         "--omega", "3", "--speed", "0.25", "--trials", "600", "--seed", "0", "--json", str(out),
         "--plot", str(picture), "--plot-trials", "8", "--no-progress",
@@ -51,7 +51,7 @@ def test_evaluate_writes_the_documented_json(runner, tmp_path):
 
 def test_plumes_default_to_odor_and_temporal_difference_to_raw(runner, tmp_path):
     out = tmp_path / "plume.json"
-    result = runner.invoke(main, ["evaluate", "--flow", "turbulent-plume", "--strategy",
+    result = runner.invoke(main, ["evaluate", "--field", "turbulent-plume", "--strategy",
                                   "temporal-difference", "--trials", "200", "--time-limit", "20",
                                   "--json", str(out), "--no-progress"])
     assert result.exit_code == 0, result.output
@@ -65,10 +65,10 @@ def test_plumes_default_to_odor_and_temporal_difference_to_raw(runner, tmp_path)
         (["--speed", "-0.25"], "swimming speed V must be > 0"),
         (["--omega", "0"], "turn rate Omega must be > 0"),
         (["--omega", "nan"], "turn rate Omega must be a finite number"),
-        (["--flow", "vortex"], "unknown flow 'vortex'; choose one of"),
+        (["--field", "vortex"], "unknown flow 'vortex'; choose one of"),
         (["--sensor", "salinity"], "'salinity' is not one of"),
         (["--dt", "2"], "decision step dt must be at most one period T"),
-        (["--flow", "laminar-plume", "--sensor", "speed"], "LaminarPlume has no 'speed'"),
+        (["--field", "laminar-plume", "--sensor", "speed"], "LaminarPlume has no 'speed'"),
         (["--trials", "many"], "must be 'full' or a whole number"),
         (["--delay", "0.12"], "whole number of decision steps"),
         (["--threshold", "-1"], "threshold s_min must be >= 0"),
@@ -88,3 +88,71 @@ def test_the_console_command_is_installed():
     result = subprocess.run([sys.executable, "-m", "trailtrack.cli", "--version"],
                             capture_output=True, text=True, check=True)
     assert "version" in result.stdout
+
+
+def test_a_field_takes_either_spelling_as_the_suite_names_it():
+    from trailtrack.cli.options import field_name, suite_spelling
+    from trailtrack.tasks.suite import FLOWS
+
+    for task, name in FLOWS.items():  # the suite's task names and the fields they follow
+        assert field_name(task) == name and field_name(name) == name
+        assert suite_spelling(name) == task
+    assert field_name("extruded_default") == "extruded-default"
+    assert field_name("runs/my_wake.npz") == "runs/my_wake.npz"
+
+
+def test_old_option_names_still_run_but_help_shows_the_new(runner, tmp_path):
+    new = tmp_path / "new.json"
+    old = tmp_path / "old.json"
+    common = ["--trials", "50", "--offset-units", "lambda", "--no-progress"]
+    assert runner.invoke(main, ["evaluate", "--field", "traveling_wave", "--json", str(new),
+                                *common]).exit_code == 0
+    assert runner.invoke(main, ["evaluate", "--flow", "traveling-wave", "--json", str(old),
+                                *common]).exit_code == 0
+    first, second = (json.loads(p.read_text()) for p in (new, old))
+    assert first["success_rate"] == second["success_rate"]
+    assert first["parameters"]["command"]["flow"] == "traveling-wave"
+    for command, hidden in (("evaluate", "--flow"), ("render", "--domain"), ("render", "--task"),
+                            ("render", "--controller"), ("survey", "--flow")):
+        text = runner.invoke(main, [command, "--help"]).output
+        assert hidden not in text and "--field" in text, (command, hidden)
+    for command in ("evaluate", "render", "stats", "robustness", "sweep", "evaluate3d"):
+        text = " ".join(runner.invoke(main, [command, "--help"]).output.split())
+        assert "--offset-units [L|lambda]" in text and "[default: L]" in text, command
+
+
+def test_options_that_exclude_each_other_are_refused_before_any_work(runner, tmp_path):
+    for arguments, message in (
+            (["--length", "1", "--speed", "1", "--turn-radius", "0.1", "--delay", "0.1",
+              "--sensor-offset", "0.1"], "--delay and --sensor-offset exclude each other"),
+            (["--length", "1", "--speed", "1"], "give all of --length, --speed and "
+                                                "--turn-radius"),
+            (["--agent", "fish", "--organisms"], "--organisms: not an option of --agent fish"),
+            (["--agent", "fish"], "--agent fish needs --out")):
+        result = runner.invoke(main, ["design", *arguments])
+        assert result.exit_code == 2 and message in result.output, result.output
+    result = runner.invoke(main, ["evaluate", "--field", "turbulent-plume", "--dt", "0",
+                                  "--trials", "10"])
+    assert result.exit_code == 2 and "decision step dt must be > 0" in result.output
+
+
+def test_the_render_rule_is_the_controllers_rule():
+    import numpy as np
+
+    from trailtrack.swimmer.controllers import rule_actor
+
+    for strategy, sign in (("excitatory", 1), ("inhibitory", -1)):
+        act = rule_actor("unicycle", strategy, 3.0)
+        for s in (-2.0, -1e-300, 0.0, 1e-12, 5.0):
+            expected = np.array([sign * 3.0 * np.sign(s)])  # the rule render once wrote out
+            np.testing.assert_array_equal(act(np.array([s, -s]), 0.0, 0.02), expected)
+
+
+def test_defaults_follow_the_task_suite():
+    from trailtrack.swimmer.agent import default_quantity, default_reading
+
+    assert [default_quantity(f) for f in ("laminar-plume", "turbulent-plume", "default")] == \
+        ["odor", "odor", "speed"]
+    assert default_reading("turbulent-plume") == "raw"
+    assert default_reading("traveling-wave") == "transverse"
+    assert default_reading("traveling-wave", "temporal-difference-inverse") == "raw"

@@ -47,7 +47,7 @@ def test_wake_show_draws_every_quantity(wake_file, tmp_path):
 def test_evaluate_in_a_wake_file_with_offsets_in_wavelengths(wake_file, tmp_path):
     out = tmp_path / "result.json"
     result = CliRunner().invoke(main, [
-        "evaluate", "--flow", str(wake_file), "--sensor", "vorticity", "--offset", "-0.25",
+        "evaluate", "--field", str(wake_file), "--sensor", "vorticity", "--offset", "-0.25",
         "--offset-units", "lambda", "--trials", "300", "--json", str(out), "--no-progress"])
     assert result.exit_code == 0, result.output
     record = json.loads(out.read_text())
@@ -59,7 +59,7 @@ def test_evaluate_in_a_wake_file_with_offsets_in_wavelengths(wake_file, tmp_path
 def test_a_broken_wake_file_is_a_one_line_error(tmp_path):
     broken = tmp_path / "broken.npz"
     broken.write_bytes(b"PK\x03\x04 truncated")
-    result = CliRunner().invoke(main, ["evaluate", "--flow", str(broken), "--trials", "10"])
+    result = CliRunner().invoke(main, ["evaluate", "--field", str(broken), "--trials", "10"])
     assert result.exit_code == 2
     assert "Error: wake file" in result.output and "Traceback" not in result.output
 
@@ -70,7 +70,7 @@ def test_a_broken_wake_file_is_a_one_line_error(tmp_path):
         (["wake", "info", "absent.npz"], "does not exist"),
         (["wake", "show", "nowhere", "--out", "x.png"], "unknown wake 'nowhere'"),
         (["wake", "pack", "absent.npz", "--out", "y.npz"], "does not exist"),
-        (["survey", "--flow", "vortex", "--trials", "10"], "unknown flow 'vortex'"),
+        (["survey", "--field", "vortex", "--trials", "10"], "unknown flow 'vortex'"),
     ],
 )
 def test_wake_commands_report_bad_input_in_one_line(arguments, message):
@@ -100,7 +100,8 @@ def test_wake_list_names_every_recipe(tmp_path, monkeypatch):
     ("foil-re1000-curved", {"reynolds": 1000.0, "turn": 0.5, "cycle_periods": 8}),
 ])
 def test_foil_recipes_pass_the_spec_parameters(name, expected, monkeypatch, wake_file):
-    """Each recipe runs the foil simulation with SPEC section 1's parameters (St = f A)."""
+    """Each recipe runs the foil simulation with docs/science.md section 1's parameters (St = f
+    A)."""
     import dataclasses
 
     from trailtrack.flows.catalogue import CATALOGUE

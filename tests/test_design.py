@@ -44,7 +44,7 @@ def test_the_map_is_bilinear_in_offset_and_log_radius():
 
 
 def test_in_the_wave_it_recommends_sensors_behind_the_centre(tmp_path):
-    """The wave's stability result (SPEC section 6): behind the centre upstream motion is
+    """The wave's stability result (docs/science.md section 6): behind the centre upstream motion is
     stable, ahead of it downstream; a delay of tau acts as a sensor V tau behind."""
     path = tmp_path / "sweep.json"
     sweep("traveling-wave", offsets=np.array([-0.5, -0.25, 0.0, 0.25, 0.5]), offset_units="L",

@@ -28,7 +28,8 @@ def _cells(record: dict) -> dict:
 
 def test_in_the_wave_the_gait_swims_and_a_sensor_behind_the_centre_tracks(tmp_path):
     """Thrust needs the gait or the steering; steering needs the sensor; and, as for the
-    unicycle (SPEC section 6), a sensor behind the centre makes swimming up the wave stable."""
+    unicycle (docs/science.md section 6), a sensor behind the centre makes swimming up the wave
+    stable."""
     path = tmp_path / "fish-design.json"
     record = fish_design("traveling-wave", gains=(0.0, 0.8), amplitudes=(0.0, 0.5),
                          frequencies=(2.0,), offsets=(-0.25, 0.25), trials=32,

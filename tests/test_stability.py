@@ -1,5 +1,5 @@
-"""The reduced dynamics in the traveling wave (SPEC section 6): its equilibria, its symmetry,
-and its agreement with the evaluator."""
+"""The reduced dynamics in the traveling wave (docs/science.md section 6): its equilibria, its
+symmetry, and its agreement with the evaluator."""
 
 from __future__ import annotations
 

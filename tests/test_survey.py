@@ -20,7 +20,7 @@ def test_survey_of_the_traveling_wave_resumes_from_its_record(tmp_path, monkeypa
     assert len(record["cells"]) == 4 * 1 * 2 * 2
     rates = {(c["quantity"], c["offset_lambda"], c["strategy"]): c["success_rate"]
              for c in record["cells"]}
-    for strategy in ("excitatory", "inhibitory"):  # SPEC section 6, every quantity alike
+    for strategy in ("excitatory", "inhibitory"):  # docs/science.md section 6, every quantity alike
         assert rates[("pressure", -0.25, strategy)] > 0.95
         assert rates[("pressure", 0.25, strategy)] < 0.1
     assert json.loads(path.read_text()) == json.loads(json.dumps(record))

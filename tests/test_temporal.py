@@ -12,8 +12,8 @@ from trailtrack.core.validation import ParameterError
 
 
 def test_a_delay_turns_the_neutral_centre_sensor_into_a_trailing_one(tmp_path, monkeypatch):
-    """In the traveling wave a sensor at the centre is neutral (SPEC section 6). Read tau late
-    by a swimmer heading upstream, it reports the wave where the wave frame had the swimmer
+    """In the traveling wave a sensor at the centre is neutral (docs/science.md section 6). Read
+    tau late by a swimmer heading upstream, it reports the wave where the wave frame had the swimmer
     (V + lambda f) tau behind: tau = 0.2 T puts it a quarter wavelength back, where upstream
     motion is stable."""
     path = tmp_path / "temporal.json"

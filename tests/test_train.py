@@ -246,7 +246,7 @@ def test_a_saved_policy_reloads_to_the_same_actions_and_evaluates(tmp_path):
     assert record["parameters"]["field"]["name"] == "traveling-wave"  # its training field
     # and trailtrack render plays it
     picture = tmp_path / "policy.png"
-    result = CliRunner().invoke(main, ["render", "--task", "traveling_wave", "--policy",
+    result = CliRunner().invoke(main, ["render", "--field", "traveling_wave", "--policy",
                                        str(folder), "--seconds", "1", "--out", str(picture),
                                        "--no-progress"])
     assert result.exit_code == 0, result.output
@@ -306,7 +306,7 @@ def test_fish_training_runs_end_to_end_and_render_plays_its_policy(tmp_path):
     expected, _ = model.predict(seen, deterministic=True)
     np.testing.assert_allclose(act(observation), expected, atol=1e-6)
     picture = tmp_path / "fish.png"
-    result = CliRunner().invoke(main, ["render", "--domain", "fish", "--task", "traveling_wave",
+    result = CliRunner().invoke(main, ["render", "--agent", "fish", "--field", "traveling_wave",
                                        "--policy", str(folder), "--seconds", "0.5", "--out",
                                        str(picture), "--no-progress"])
     assert result.exit_code == 0, result.output
@@ -315,7 +315,7 @@ def test_fish_training_runs_end_to_end_and_render_plays_its_policy(tmp_path):
     assert result.exit_code != 0 and "trained the fish" in result.output
     result = CliRunner().invoke(main, ["render", "--policy", str(folder), "--out",
                                        str(tmp_path / "wrong.png"), "--no-progress"])
-    assert result.exit_code != 0 and "--domain fish" in result.output
+    assert result.exit_code != 0 and "--agent fish" in result.output
 
 
 def test_training_logs_to_tensorboard_when_it_is_installed(tmp_path):

@@ -264,7 +264,7 @@ def test_level_agents_stay_level_and_are_the_2d_agents():
 
 @pytest.mark.parametrize("strategy", ["excitatory", "inhibitory"])
 def test_a_trailing_sensor_is_stable_in_3d(strategy):
-    """SPEC section 6 in 3D: with the sensor a quarter wavelength behind, upstream motion
+    """docs/science.md section 6 in 3D: with the sensor a quarter wavelength behind, upstream motion
     attracts and nearly every random start reaches the source; ahead, downstream attracts.
 
     Starts heading downstream and steeply pitched can fall into a slow mode, heading nearly
@@ -317,7 +317,7 @@ def test_evaluate3d_writes_json_and_a_picture(tmp_path):
     runner = CliRunner()
     out, picture = tmp_path / "result.json", tmp_path / "paths.png"
     result = runner.invoke(main, [
-        "evaluate3d", "--flow", "wave3d", "--strategy", "inhibitory", "--offset", "-0.25",
+        "evaluate3d", "--field", "wave3d", "--strategy", "inhibitory", "--offset", "-0.25",
         "--trials", "300", "--time-limit", "80", "--seed", "2", "--json", str(out),
         "--plot", str(picture), "--plot-trials", "6", "--no-progress",
     ])
@@ -340,7 +340,7 @@ def test_evaluate3d_reads_a_volume_file_and_refuses_bad_input(tmp_path, gridded_
     runner = CliRunner()
     path = tmp_path / "wave.npz"
     gridded_wave.save(path)
-    result = runner.invoke(main, ["evaluate3d", "--flow", str(path), "--offset", "-0.25",
+    result = runner.invoke(main, ["evaluate3d", "--field", str(path), "--offset", "-0.25",
                                   "--offset-units", "L", "--trials", "200", "--time-limit",
                                   "60", "--no-progress", "--json", str(tmp_path / "r.json")])
     assert result.exit_code == 0, result.output
@@ -348,7 +348,7 @@ def test_evaluate3d_reads_a_volume_file_and_refuses_bad_input(tmp_path, gridded_
     assert record["parameters"]["field"]["name"] == "traveling-wave-3d-gridded"
     assert record["success_rate"] > 0.8
     for arguments, message in ((["--dt", "0"], "decision step dt must be > 0"),
-                               (["--flow", "nowhere"], "unknown 3D flow 'nowhere'"),
+                               (["--field", "nowhere"], "unknown 3D flow 'nowhere'"),
                                (["--omega", "-1"], "turn rate Omega must be > 0")):
         result = runner.invoke(main, ["evaluate3d", "--trials", "5", "--no-progress",
                                       *arguments])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -114,7 +115,7 @@ def fish_actor(policy: str | Path):
     config, model, scale = _load(policy)
     if config.agent != "fish":
         raise ParameterError(f"{policy} trained the {config.agent}, not the fish; render it "
-                             f"with --domain {config.agent}")
+                             f"with --agent {config.agent}")
 
     def act(observation: np.ndarray) -> np.ndarray:
         seen = compress_observation(np.asarray(observation, np.float32), scale,
@@ -131,7 +132,74 @@ def policy_swimmer(policy: str | Path) -> tuple[TrainConfig, Swimmer]:
     config, controller = load_controller(policy)
     if config.agent != "unicycle":
         raise ParameterError(f"{policy} trained the {config.agent}, not the unicycle that "
-                             "the evaluator drives; render it with 'trailtrack render --domain "
+                             "the evaluator drives; render it with 'trailtrack render --agent "
                              f"{config.agent}'")
     sensors = tuple(Sensor(config.quantity, config.reading, o) for o in config.offsets)
     return config, Swimmer(controller, sensors, config.speed)
+
+
+def policy_actor(policy: str | Path, agent: str) -> tuple[TrainConfig, Callable, dict]:
+    """``(config, learned, task_kwargs)`` of a training instance (or a policy in one) for a
+    suite task of ``agent``: the fish's actor on flat observations (:func:`fish_actor`) or
+    the unicycle's swimmer (:func:`policy_swimmer`), and the task kwargs that give the task
+    the sensors (and the unicycle's turn rate, speed and step) it was trained with."""
+    if agent == "fish":
+        config, learned = fish_actor(policy)
+        kwargs = {}
+    else:
+        config, learned = policy_swimmer(policy)
+        kwargs = {"omega": config.omega, "speed": config.speed, "dt": config.dt}
+    kwargs.update(quantity=config.quantity, reading=config.reading, offsets=config.offsets,
+                  offset_units="L")
+    return config, learned, kwargs
+
+
+def suite_actor(env, agent: str, strategy: str = "excitatory",
+                learned: Callable | None = None) -> Callable[[object], np.ndarray]:
+    """The actor of a suite environment ``env`` of ``agent``: ``act(timestep)``, the action of
+    a policy (``learned``, from :func:`policy_actor`) or else of the Braitenberg rule
+    ``strategy`` (:func:`swimmer.controllers.rule_actor`) on the timestep's readings."""
+    from trailtrack.swimmer.controllers import rule_actor
+
+    if learned is not None and agent == "fish":
+        from trailtrack.tasks.gym import flatten_observation
+
+        return lambda timestep: learned(flatten_observation(timestep.observation))
+    if learned is not None:
+        return lambda timestep: learned.controller(timestep.observation["sensors"][None, :])
+    rule = rule_actor(agent, strategy, env.task.omega if agent == "unicycle" else 1.0)
+    return lambda timestep: rule(timestep.observation["sensors"], env.physics.data.time,
+                                 env.control_timestep())
+
+
+def render_episode(agent: str, flow: str, out: str | Path, *, strategy: str = "excitatory",
+                   policy: str | Path | None = None, quantity: str | None = None,
+                   reading: str | None = None, offset: float = -0.25,
+                   offset_units: str = "L", show: str = "vorticity", camera: str = "tracking",
+                   seconds: float = 20.0, seed: int = 0, progress: bool = True) -> dict:
+    """Render an episode of the suite task of the field ``flow`` (``flows.named`` spelling)
+    with ``agent`` driven by the rule ``strategy`` on one sensor at ``offset`` (or by a trained
+    ``policy`` with its own sensors) to ``out`` (:func:`tasks.render.render_rollout`; its
+    figures). ``seconds`` of simulated time, in time units; the task suite's defaults for the
+    sensed quantity and reading where None."""
+    from trailtrack.tasks import suite
+    from trailtrack.tasks.render import render_rollout
+
+    tasks = {name: task for task, name in suite.FLOWS.items()}
+    if flow not in tasks:
+        raise ParameterError(f"render plays the suite's fields: {', '.join(tasks)} (got "
+                             f"{flow!r})")
+    kwargs = {"random": seed, "offsets": (offset,), "offset_units": offset_units,
+              "time_limit": 1e6}
+    if quantity:
+        kwargs["quantity"] = quantity
+    if reading:
+        kwargs["reading"] = reading
+    learned = None
+    if policy is not None:
+        _, learned, trained = policy_actor(policy, agent)
+        kwargs.update(trained)
+    env = suite.load(agent, tasks[flow], task_kwargs=kwargs)
+    act = suite_actor(env, agent, strategy, learned)
+    return render_rollout(env, act, seconds, out, quantity=show, camera=camera,
+                          progress=progress)

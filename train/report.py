@@ -104,6 +104,21 @@ def report(run: str | Path, converged: float = CONVERGED, model: str = "final") 
     }
 
 
+def report_runs(runs: list[str | Path], converged: float = CONVERGED, model: str = "final",
+                on_figure=None) -> list[dict]:
+    """:func:`report` of every run, each drawn (:func:`plot`) to ``RUN/report.png`` (or
+    ``RUN/report-MODEL.png``); ``on_figure(path)`` is told of each figure once written."""
+    reports = []
+    for run in runs:
+        result = report(run, converged, model)
+        figure = Path(run) / ("report.png" if model == "final" else f"report-{model}.png")
+        plot(run, result, figure)
+        if on_figure is not None:
+            on_figure(figure)
+        reports.append(result)
+    return reports
+
+
 def markdown(reports: list[dict]) -> str:
     """One row per run (per sensory cue): instances, convergence and class fractions, and the
     success over the last 1000 training episodes before each classified policy."""

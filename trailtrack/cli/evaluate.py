@@ -1,0 +1,121 @@
+"""``trailtrack evaluate``: the evaluation protocol for one strategy (or a trained policy) in one
+field (:func:`analysis.evaluate.evaluate_named`)."""
+
+from __future__ import annotations
+
+import click
+
+from trailtrack.cli.options import (
+    FIELD_HELP,
+    agent_option,
+    compose,
+    dt_option,
+    field_option,
+    json_option,
+    plot_option,
+    policy_option,
+    progress_option,
+    seed_option,
+    sensor_options,
+    swimmer_options,
+    time_limit_option,
+    trials_option,
+    wave_options,
+)
+from trailtrack.core.constants import FISH_CONTROL_TIMESTEP
+
+_options = compose(
+    field_option(default=None, help=FIELD_HELP + " [default: 'default'; with --policy, the "
+                 "field it was trained in]"),
+    policy_option("A training instance folder ('trailtrack train'), or a policy in one "
+                  "(INSTANCE/best.zip): evaluate it (deterministic actions, its own sensors "
+                  "and speed) instead of a rule."),
+    sensor_options(),
+    agent_option("Body: the kinematic unicycle, or the three-link fish simulated in MuJoCo "
+                 f"(Braitenberg rules on its joints; decides every {FISH_CONTROL_TIMESTEP:g} "
+                 "L/U)."),
+    swimmer_options(),
+    dt_option(),
+    time_limit_option(),
+    trials_option(),
+    seed_option(),
+    wave_options(),
+    json_option(),
+    plot_option("Draw a sample of trajectories over the field to this PNG."),
+    click.option("--plot-trials", type=click.IntRange(1, 500), default=40,
+                 help="Number of trajectories --plot draws."),
+    click.option("--threads", type=click.IntRange(1), default=None,
+                 help="Worker threads of the compiled kernel. [default: all cores]"),
+    progress_option(),
+)
+
+
+@_options
+def evaluate(field, policy, quantity, reading, offset, offset_units, threshold, noise, delay,
+             agent, strategy, omega, speed, tau, gain, dt, time_limit, trials, seed, amplitude,
+             wavelength, frequency, json_path, plot_path, plot_trials, threads,
+             progress) -> None:
+    """Run the evaluation protocol (docs/science.md section 5) for one strategy in one field.
+
+    Starts on a 45 x 17 grid from L to about 10 L downstream of the source, 0.2 L apart, with
+    20 headings and 5 wake phases each; a trial succeeds when the swimmer reaches the source
+    streamwise within the time limit without leaving the flow domain. Prints a summary and, with
+    --json, writes success_rate, n_trials, agent_steps, wall_time_s, parameters and summary.
+    """
+    from trailtrack.analysis.evaluate import evaluate_named
+    from trailtrack.core.records import write_json
+
+    record = evaluate_named(
+        field, policy=policy, agent=agent, quantity=quantity, reading=reading,
+        strategy=strategy, offset=offset, offset_units=offset_units, omega=omega, speed=speed,
+        dt=dt, time_limit=time_limit, threshold=threshold, noise=noise, delay=delay, tau=tau,
+        gain=gain, trials=trials, seed=seed, amplitude=amplitude, wavelength=wavelength,
+        frequency=frequency, plot=plot_path, plot_trials=plot_trials, threads=threads,
+        progress=progress)
+    print_summary(record)
+    if json_path is not None:
+        write_json(json_path, record)
+        click.echo(f"wrote {json_path}")
+    if plot_path is not None and agent == "unicycle":
+        click.echo(f"wrote {plot_path}")
+
+
+def _swimmer_line(swimmer: dict) -> str:
+    controller = swimmer["controller"]
+    if "omega" not in swimmer:  # the fish
+        return (f"swimmer     {controller['name']} on the {swimmer['body']}, sign "
+                f"{controller['sign']:+d}, gain {controller['gain']:g}")
+    return (f"swimmer     {controller['name']}, V = {swimmer['speed']:g}, Omega = "
+            f"{swimmer['omega']:g}, turning radius {swimmer['turning_radius']:.3g} L")
+
+
+def print_summary(record: dict) -> None:
+    """The record of an evaluation in a screenful."""
+    s = record["summary"]
+    p = record["parameters"]
+    sensors = p["swimmer"]["sensors"]
+    arrival = s["arrival_time_periods"]
+    lines = [
+        f"field       {p['field']['name']}  (lambda = {p['field']['wavelength']:g} L, "
+        f"T = {p['field']['period']:g})",
+        _swimmer_line(p["swimmer"]),
+        "sensors     " + "; ".join(
+            f"{x['reading']} {x['quantity']} at l = {x['offset']:+.3g} L"
+            + (f", delay {x['delay']:g}" if x["delay"] else "") for x in sensors),
+        f"trials      {record['n_trials']:,}   dt = {p['dt_periods']:g} T, "
+        f"limit {p['time_limit_periods']:g} T",
+        f"success     {record['success_rate']:.1%}   "
+        + "  ".join(f"{k}: {v:,}" for k, v in s["outcomes"].items()),
+    ]
+    if arrival["mean"] is not None:
+        lines.append(f"arrival     mean {arrival['mean']:.1f} T, median {arrival['median']:.1f} T")
+        lines.append(f"terminal y  mean {s['terminal_y']['mean']:+.3f} L, "
+                     f"mean |y| {s['terminal_abs_y_mean']:.3f} L")
+    if s["flow_agreement_mean"] is not None:
+        lines.append(f"flow        agreement {s['flow_agreement_mean']:+.3f}, "
+                     f"thrust {s['thrust_mean']:.3f}")
+    rate = record["agent_steps_per_s"]
+    rate_text = f"{rate / 1e6:.1f} M/s" if rate >= 1e5 else f"{rate / 1e3:.1f} k/s"
+    lines.append(f"speed       {record['agent_steps']:,} agent-steps in "
+                 f"{record['wall_time_s']:.2f} s ({rate_text})")
+    click.echo("\n".join(lines))

@@ -1,0 +1,401 @@
+"""The command line's shared options, each declared once as a decorator, their callbacks, the
+spelling of field names, and the rules by which options exclude (or need) each other.
+
+A decorator here takes the help or default a command words differently; the option's name, type
+and units stay the same in every command. Times state their unit: periods T of the field, or
+the time unit L/U where a command counts simulated time.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import click
+import numpy as np
+
+from trailtrack.core.constants import DT, FISH_CONTROL_TIMESTEP, OMEGA, SPEED, TIME_LIMIT
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows import QUANTITIES
+from trailtrack.flows.catalogue import CATALOGUE
+from trailtrack.flows.named import ANALYTIC_FLOWS
+from trailtrack.flows.volume import VOLUME_FLOWS
+from trailtrack.swimmer import READINGS, STRATEGIES
+from trailtrack.train.ppo import AGENTS
+
+Decorator = Callable[[Callable], Callable]
+OFFSET_UNITS = ("L", "lambda")
+
+
+def compose(*decorators: Decorator) -> Decorator:
+    """One decorator applying ``decorators`` in the order written (the first option first in
+    ``--help``)."""
+
+    def apply(function: Callable) -> Callable:
+        for decorator in reversed(decorators):
+            function = decorator(function)
+        return function
+
+    return apply
+
+
+class AliasedOption(click.Option):
+    """An option whose names after the first are old spellings: they still work, but ``--help``
+    shows the first name only."""
+
+    def get_help_record(self, ctx: click.Context):
+        names = self.opts
+        self.opts = names[:1]
+        try:
+            return super().get_help_record(ctx)
+        finally:
+            self.opts = names
+
+
+# ---------------------------------------------------------------------------- field names
+
+FIELDS: tuple[str, ...] = (*ANALYTIC_FLOWS, "default", *CATALOGUE, *VOLUME_FLOWS)
+"""Every named field, as ``flows.named.build_field`` (and ``flows.volume.open_volume``) spell
+them."""
+
+
+def suite_spelling(name: str) -> str:
+    """A field's name as the task suite spells its task (``traveling_wave``, ``wake`` for the
+    shipped default, ``foil_re500_st0_25``)."""
+    return "wake" if name == "default" else name.replace("-", "_").replace(".", "_")
+
+
+_SPELLINGS = {suite_spelling(name): name for name in FIELDS}
+
+
+def field_name(name: str) -> str:
+    """A field's name in either spelling, the command line's (``traveling-wave``,
+    ``cylinder-re200``, ``default``) or the task suite's (``traveling_wave``, ``cylinder_re200``,
+    ``wake``), as the library's functions take it; a wake file's path unchanged."""
+    return name if name in FIELDS else _SPELLINGS.get(name, name)
+
+
+def _field(ctx, param, value: str | None) -> str | None:
+    return None if value is None else field_name(value)
+
+
+FIELD_HELP = (f"Field: {', '.join(ANALYTIC_FLOWS)}; 'default' (the shipped cylinder wake); a "
+              "named wake ('trailtrack wake list', generated on first use); or a wake file "
+              "(.npz). Names take the task suite's spelling too: traveling_wave, "
+              "laminar_plume, turbulent_plume, wake (= default), cylinder_re200, "
+              "foil_re500_st0_25 (= foil-re500-st0.25).")
+
+
+def field_option(default: str | None = "default", help: str = FIELD_HELP,
+                 old_names: Sequence[str] = ("--flow",)) -> Decorator:
+    """``--field`` (old spellings ``old_names``, kept working): a field's name, normalised by
+    :func:`field_name`."""
+    return click.option("--field", *old_names, "field", cls=AliasedOption, default=default,
+                        callback=_field, help=help)
+
+
+def wave_options() -> Decorator:
+    """The traveling wave's amplitude, wavelength and frequency."""
+    return compose(
+        click.option("--amplitude", type=float, default=1.0, help="Traveling wave: amplitude A."),
+        click.option("--wavelength", type=float, default=1.0,
+                     help="Traveling wave: wavelength lambda, in L."),
+        click.option("--frequency", type=float, default=1.0,
+                     help="Traveling wave: frequency f, in U/L (period T = 1/f)."),
+    )
+
+
+# ---------------------------------------------------------------------------- sensors
+
+def quantity_option(default: str | None = None,
+                    help: str = "Sensed quantity. [default: speed; odor in the plumes]"
+                    ) -> Decorator:
+    return click.option("--sensor", "quantity", type=click.Choice(QUANTITIES), default=default,
+                        help=help)
+
+
+def reading_option(default: str | None = None, choices: Sequence[str] = READINGS,
+                   help: str = "What the sensor reads: gradient across (transverse) or along "
+                               "(longitudinal) the body, or the raw value. [default: "
+                               "transverse; raw in the turbulent plume and for the "
+                               "temporal-difference strategies]") -> Decorator:
+    return click.option("--reading", type=click.Choice(choices), default=default, help=help)
+
+
+def offset_option(help: str = "Sensor position l along the body from its centre (negative: "
+                              "behind), in --offset-units.") -> Decorator:
+    return click.option("--offset", type=float, default=-0.25, help=help)
+
+
+def offset_units_option(name: str = "--offset") -> Decorator:
+    return click.option("--offset-units", type=click.Choice(OFFSET_UNITS), default="L",
+                        help=f"Units of {name}: body lengths L or the field's wavelength "
+                             "lambda.")
+
+
+def threshold_option(help: str = "Detection threshold s_min: readings with |s| < s_min "
+                                 "read 0.") -> Decorator:
+    return click.option("--threshold", type=float, default=0.0, help=help)
+
+
+def noise_option() -> Decorator:
+    return click.option("--noise", type=float, default=0.0,
+                        help="Standard deviation of additive Gaussian sensor noise (seeded).")
+
+
+def delay_option() -> Decorator:
+    return click.option("--delay", type=float, default=0.0,
+                        help="Sense-to-response delay tau of the sensor, in periods T (a whole "
+                             "number of --dt; the fish rounds it to whole "
+                             f"{FISH_CONTROL_TIMESTEP:g} L/U control steps).")
+
+
+def sensor_options() -> Decorator:
+    """--sensor, --reading, --offset, --offset-units, --threshold, --noise, --delay."""
+    return compose(quantity_option(), reading_option(), offset_option(), offset_units_option(),
+                   threshold_option(), noise_option(), delay_option())
+
+
+# ---------------------------------------------------------------------------- swimmers
+
+STRATEGY_HELP = ("Controller: Braitenberg excitatory (+Omega sgn s) or inhibitory (-Omega sgn s), "
+                 "temporal difference (+-Omega sgn(s(t) - s(t - tau))), or proportional "
+                 "(clip(K s, -Omega, Omega)).")
+
+
+def strategy_option(choices: Sequence[str] = STRATEGIES, default: str = "excitatory",
+                    help: str = STRATEGY_HELP, old_names: Sequence[str] = ()) -> Decorator:
+    return click.option("--strategy", *old_names, "strategy", cls=AliasedOption,
+                        type=click.Choice(choices), default=default, help=help)
+
+
+def omega_option(default: float = OMEGA,
+                 help: str = "Maximum turn rate Omega, in U/L.") -> Decorator:
+    return click.option("--omega", type=float, default=default, help=help)
+
+
+def speed_option(default: float = SPEED,
+                 help: str = "Swimming speed V, in U.") -> Decorator:
+    return click.option("--speed", type=float, default=default, help=help)
+
+
+def tau_option() -> Decorator:
+    return click.option("--tau", type=float, default=0.25,
+                        help="Temporal-difference strategies: time between the compared "
+                             "readings, in periods T (a whole number of --dt).")
+
+
+def gain_option() -> Decorator:
+    return click.option("--gain", type=float, default=1.0, help="Proportional strategy: gain K.")
+
+
+def swimmer_options() -> Decorator:
+    """--strategy, --omega, --speed, --tau, --gain."""
+    return compose(strategy_option(), omega_option(), speed_option(), tau_option(),
+                   gain_option())
+
+
+def agent_option(help: str, default: str = "unicycle",
+                 old_names: Sequence[str] = ()) -> Decorator:
+    """``--agent``: the body (:data:`train.ppo.AGENTS`)."""
+    return click.option("--agent", *old_names, "agent", cls=AliasedOption,
+                        type=click.Choice(AGENTS), default=default, help=help)
+
+
+def dt_option() -> Decorator:
+    return click.option("--dt", type=float, default=DT,
+                        help="Decision step, in periods T (at most 1).")
+
+
+def time_limit_option(default: float = TIME_LIMIT,
+                      help: str = "Time limit per trial, in periods T.") -> Decorator:
+    return click.option("--time-limit", type=float, default=default, help=help)
+
+
+# ---------------------------------------------------------------------------- runs and output
+
+def _trials(ctx, param, value: str) -> int | None:
+    if value == "full":
+        return None
+    try:
+        count = int(value)
+    except ValueError:
+        raise click.BadParameter(
+            f"must be 'full' or a whole number of trials (got {value!r})"
+        ) from None
+    if count < 1:
+        raise click.BadParameter(f"must be 'full' or at least 1 (got {count})")
+    return count
+
+
+def trials_option(default: str = "full",
+                  help: str = "'full' for the 76,500-trial protocol, or a number of trials "
+                              "drawn from it at random (seeded by --seed).") -> Decorator:
+    return click.option("--trials", default=default, callback=_trials, help=help)
+
+
+def seed_option(help: str = "Seed of every random choice: trial subset, sensor noise, "
+                            "turbulent plume.") -> Decorator:
+    return click.option("--seed", type=int, default=0, help=help)
+
+
+def workers_option() -> Decorator:
+    return click.option("--workers", type=click.IntRange(1), default=None,
+                        help="Worker processes. [default: one per core]")
+
+
+def progress_option() -> Decorator:
+    return click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
+
+
+def json_option(help: str = "Write every parameter and the results here as JSON.") -> Decorator:
+    return click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
+                        default=None, help=help)
+
+
+def plot_option(help: str) -> Decorator:
+    return click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
+                        default=None, help=help)
+
+
+def out_option(help: str, folder: bool = True, required: bool = True) -> Decorator:
+    """``--out``: a folder (``folder``) or a file."""
+    kind = {"file_okay": False} if folder else {"dir_okay": False}
+    return click.option("--out", type=click.Path(path_type=Path, **kind), required=required,
+                        default=None, help=help)
+
+
+def policy_option(help: str, multiple: bool = False) -> Decorator:
+    name = "policies" if multiple else "policy"
+    return click.option("--policy", name, type=click.Path(exists=True, path_type=Path),
+                        default=None, multiple=multiple, help=help)
+
+
+# ---------------------------------------------------------------------------- callbacks
+
+def _ppo_settings(ctx, param, values: tuple[str, ...]) -> dict:
+    """``KEY=VALUE`` pairs naming fields of :class:`train.ppo.PPOSettings`."""
+    from dataclasses import fields
+
+    from trailtrack.train.ppo import PPOSettings
+
+    types = {f.name: f.type for f in fields(PPOSettings)}
+    settings = {}
+    for item in values:
+        key, _, text = item.partition("=")
+        if key not in types or not text:
+            raise click.BadParameter(f"expected KEY=VALUE with KEY one of {', '.join(types)} "
+                                     f"(got {item!r})")
+        try:
+            settings[key] = int(text) if types[key] == "int" else float(text)
+        except ValueError:
+            kind = "an integer" if types[key] == "int" else "a number"
+            raise click.BadParameter(f"{key} takes {kind} (got {text!r})") from None
+    return settings
+
+
+def _floats(ctx, param, value: str, spacing=np.linspace) -> tuple[float, ...]:
+    """A comma-separated list of numbers, or ``start:stop:count`` for an even grid."""
+    try:
+        if ":" in value:
+            start, stop, count = value.split(":")
+            if int(count) < 1:
+                raise ValueError
+            return tuple(float(v) for v in spacing(float(start), float(stop), int(count)))
+        return tuple(float(v) for v in value.split(","))
+    except ValueError:
+        raise click.BadParameter(f"expected numbers separated by commas, or start:stop:count "
+                                 f"(got {value!r})") from None
+
+
+def _log_floats(ctx, param, value: str) -> tuple[float, ...]:
+    """As :func:`_floats`, ``start:stop:count`` spaced evenly in the logarithm."""
+    return _floats(ctx, param, value, np.geomspace)
+
+
+def _names(ctx, param, value: str | None) -> tuple[str, ...] | None:
+    """A comma-separated list of names (blanks dropped)."""
+    return None if value is None else tuple(v.strip() for v in value.split(",") if v.strip())
+
+
+# ---------------------------------------------------------------------------- option rules
+
+Rule = Callable[[click.Context], None]
+
+
+def _given(ctx: click.Context, names: Sequence[str]) -> list[str]:
+    """The options among ``names`` (parameter names) given on the command line (or in the
+    environment), as their flags."""
+    sources = (click.core.ParameterSource.COMMANDLINE, click.core.ParameterSource.ENVIRONMENT)
+    flags = {p.name: p.opts[0] for p in ctx.command.params}
+    return [flags[name] for name in names if ctx.get_parameter_source(name) in sources]
+
+
+def exclusive(*names: str) -> Rule:
+    """At most one of the options ``names`` may be given."""
+
+    def rule(ctx: click.Context) -> None:
+        given = _given(ctx, names)
+        if len(given) > 1:
+            raise ParameterError(f"{' and '.join(given)} exclude each other: give one")
+
+    return rule
+
+
+def together(*names: str) -> Rule:
+    """The options ``names`` go together: all of them or none."""
+
+    def rule(ctx: click.Context) -> None:
+        given = _given(ctx, names)
+        if given and len(given) < len(names):
+            flags = {p.name: p.opts[0] for p in ctx.command.params}
+            listed = [flags[name] for name in names]
+            raise ParameterError(f"give all of {', '.join(listed[:-1])} and {listed[-1]}")
+
+    return rule
+
+
+def belongs_to(option: str, table: dict[str, Sequence[str]]) -> Rule:
+    """Options that only the values of ``option`` listed in ``table`` take: given with another
+    value, they are refused."""
+
+    def rule(ctx: click.Context) -> None:
+        value = ctx.params[option]
+        other = [name for key, names in table.items() if key != value for name in names
+                 if name not in table.get(value, ())]
+        given = _given(ctx, other)
+        if given:
+            flag = next(p.opts[0] for p in ctx.command.params if p.name == option)
+            raise ParameterError(f"{', '.join(given)}: not an option of {flag} {value}")
+
+    return rule
+
+
+def needs(option: str, value: str, name: str, why: str = "") -> Rule:
+    """With ``option`` at ``value``, the option ``name`` must have a value."""
+
+    def rule(ctx: click.Context) -> None:
+        if ctx.params[option] == value and ctx.params[name] is None:
+            flags = {p.name: p.opts[0] for p in ctx.command.params}
+            raise ParameterError(f"{flags[option]} {value} needs {flags[name]}"
+                                 + (f", {why}" if why else ""))
+
+    return rule
+
+
+def rules(*checks: Rule) -> Decorator:
+    """Check ``checks`` (:func:`exclusive`, :func:`together`, :func:`belongs_to`,
+    :func:`needs`) before the command runs; place it right above the function."""
+
+    def decorate(function: Callable) -> Callable:
+        @functools.wraps(function)
+        def checked(*args, **kwargs):
+            ctx = click.get_current_context()
+            for check in checks:
+                check(ctx)
+            return function(*args, **kwargs)
+
+        return checked
+
+    return decorate

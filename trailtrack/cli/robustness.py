@@ -1,0 +1,61 @@
+"""``trailtrack robustness``: both Braitenberg rules and trained policies against the decision
+step and the detection threshold (:func:`analysis.robustness.robustness`)."""
+
+from __future__ import annotations
+
+import click
+
+from trailtrack.cli.options import (
+    _floats,
+    compose,
+    field_option,
+    offset_option,
+    offset_units_option,
+    omega_option,
+    out_option,
+    policy_option,
+    progress_option,
+    quantity_option,
+    reading_option,
+    seed_option,
+    trials_option,
+)
+
+_options = compose(
+    field_option(),
+    quantity_option(help="Sensed quantity of the rules. [default: speed; odor in the plumes]"),
+    reading_option(help="Sensor reading of the rules. [default: transverse; raw in the "
+                        "turbulent plume]"),
+    offset_option(help="The rules' sensor offset l, in --offset-units."),
+    offset_units_option(),
+    omega_option(help="The rules' turn rate Omega, in U/L."),
+    policy_option("A training instance folder trained in --field, or a policy in one "
+                  "(INSTANCE/best.zip); repeat for several.", multiple=True),
+    click.option("--dts", default="0.05,0.1,0.2,0.3,0.4,0.5", callback=_floats,
+                 help="Decision steps, in periods T."),
+    click.option("--thresholds", default="0,0.0001,0.001,0.01,0.1", callback=_floats,
+                 help="Detection thresholds s_min, as fractions of the largest gradient."),
+    trials_option(default="5000", help="Protocol trials per cell ('full': all 76,500)."),
+    seed_option(help="Seed of the trial subset."),
+    out_option("Folder for robustness.json (resumed from) and robustness.png."),
+    progress_option(),
+)
+
+
+@_options
+def robustness(field, quantity, reading, offset, offset_units, omega, policies, dts,
+               thresholds, trials, seed, out, progress) -> None:
+    """Success of both Braitenberg rules and of trained policies against the decision step and
+    the detection threshold, on the same trials; resumes."""
+    from trailtrack.analysis import robustness as study
+    from trailtrack.analysis.cells import study_in_folder
+    from trailtrack.swimmer.agent import default_quantity, default_reading
+
+    record = study_in_folder(study.robustness, study.plot, out, "robustness", flow=field,
+                             quantity=quantity or default_quantity(field),
+                             reading=reading or default_reading(field), offset=offset,
+                             offset_units=offset_units, omega=omega, policies=policies,
+                             dts=dts, thresholds=thresholds, trials=trials, seed=seed,
+                             progress=progress)
+    click.echo(study.markdown(record))
+    click.echo(f"wrote {out / 'robustness.json'} and {out / 'robustness.png'}")

@@ -1,0 +1,50 @@
+"""``trailtrack survey``: both Braitenberg rules with every sensed quantity, reading and sensor
+side in one field (:func:`analysis.survey.survey_named`)."""
+
+from __future__ import annotations
+
+import click
+
+from trailtrack.cli.options import (
+    compose,
+    field_option,
+    json_option,
+    omega_option,
+    progress_option,
+    seed_option,
+    speed_option,
+    threshold_option,
+    trials_option,
+)
+
+_options = compose(
+    field_option(),
+    trials_option(help="'full' for the 76,500-trial protocol, or a number drawn from it "
+                       "(seeded)."),
+    omega_option(),
+    speed_option(),
+    threshold_option(help="Detection threshold s_min."),
+    click.option("--relative-threshold", is_flag=True,
+                 help="Read --threshold as a fraction of each quantity's largest gradient."),
+    seed_option(help="Seed of the trial subset."),
+    json_option("Record (and resume from) the cells here."),
+    progress_option(),
+)
+
+
+@_options
+def survey(field, trials, omega, speed, threshold, relative_threshold, seed, json_path,
+           progress) -> None:
+    """Both Braitenberg rules with every sensed quantity, transverse and longitudinal readings,
+    the sensor a quarter wavelength behind and ahead: a table of success rates."""
+    from trailtrack.analysis.survey import markdown_table, survey_named
+
+    record = survey_named(field, trials=trials, omega=omega, speed=speed, threshold=threshold,
+                          relative_threshold=relative_threshold, seed=seed, path=json_path,
+                          progress=progress)
+    p = record["parameters"]
+    scale = " of each largest gradient" if relative_threshold else ""
+    click.echo(f"{p['field']['name']}, {p['n_trials']:,} trials, Omega = {omega:g}, "
+               f"V = {speed:g}, s_min = {threshold:g}{scale}, "
+               f"lambda = {p['field']['wavelength']:.3g} L\n")
+    click.echo(markdown_table(record))

@@ -1,0 +1,101 @@
+"""``trailtrack train`` (:func:`train.ppo.train_run`) and ``trailtrack train-report``
+(:func:`train.report.report_runs`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from trailtrack.cli.options import (
+    _ppo_settings,
+    agent_option,
+    compose,
+    field_option,
+    json_option,
+    out_option,
+    progress_option,
+    quantity_option,
+    reading_option,
+    time_limit_option,
+    workers_option,
+)
+from trailtrack.train.ppo import MODELS
+
+_train_options = compose(
+    agent_option("Body: the unicycle (batched environment), or the three-link fish (the "
+                 "suite's fish task; observations add the joint angles and velocities, actions "
+                 "are the joint targets)."),
+    field_option(default="traveling-wave", help="Field to train in (as for evaluate)."),
+    quantity_option(help="Sensed quantity of both sensors (at +-0.25 L). [default: speed; odor "
+                         "in the plumes]"),
+    reading_option(help="Sensor reading. [default: transverse; raw in the turbulent plume]"),
+    click.option("--instances", type=click.IntRange(1), default=20,
+                 help="Independent training instances, each with its own seed."),
+    click.option("--episodes", type=click.IntRange(1), default=30_000,
+                 help="Episodes per instance."),
+    click.option("--agents", "n_envs", type=click.IntRange(1), default=None,
+                 help="Agents stepped together in one instance. [default: 256 unicycles, 8 "
+                      "fish]"),
+    time_limit_option(default=100.0,
+                      help="Episode time limit, in periods T (100 T: in the foil wake at Re "
+                           "5000, T = 0.8, twice the straight swim from the farthest start)."),
+    click.option("--observation", type=click.Choice(["asinh", "raw"]), default="asinh",
+                 help="What the networks see: the readings compressed as asinh(s / s0), s0 a "
+                      "tenth of the median reading over the start region, or the raw "
+                      "readings."),
+    click.option("--ppo", "ppo_settings", multiple=True, callback=_ppo_settings,
+                 metavar="KEY=VALUE",
+                 help="A PPO hyperparameter (repeat for several): learning_rate, "
+                      "final_learning_rate (anneal linearly over the episodes to it), n_steps, "
+                      "batch_size, n_epochs, gamma, gae_lambda, clip_range, ent_coef, vf_coef, "
+                      "max_grad_norm, log_std_init. [defaults: train/ppo.py PPOSettings]"),
+    click.option("--seed", type=int, default=0, help="Seed of instance 0 (instance i: seed + i)."),
+    workers_option(),
+    out_option("Folder of the run: one instance-NN folder per instance."),
+    progress_option(),
+)
+
+
+@_train_options
+def train(agent, field, quantity, reading, instances, episodes, n_envs, time_limit,
+          observation, ppo_settings, seed, workers, out, progress) -> None:
+    """Train PPO policies (actor and critic 64 x 32) on the unicycle or the fish task; a killed run
+    resumes from its checkpoints, finished instances are kept."""
+    from trailtrack.train.ppo import train_run
+
+    states = train_run(out, instances=instances, workers=workers, progress=progress,
+                       agent=agent, flow=field, quantity=quantity, reading=reading,
+                       n_envs=n_envs, ppo=ppo_settings, episodes=episodes,
+                       time_limit=time_limit, seed=seed, observation=observation)
+    success = [s["recent_success"] for s in states]
+    click.echo(f"trained {len(states)} instances into {out}: success over each one's last "
+               f"(up to) 1000 episodes {min(success):.0%} to {max(success):.0%}")
+
+
+_report_options = compose(
+    click.argument("runs", nargs=-1, required=True,
+                   type=click.Path(file_okay=False, exists=True, path_type=Path)),
+    json_option("Write the report (one run: its keys at the top) here."),
+    click.option("--converged", type=click.FloatRange(0, 1), default=0.8,
+                 help="Success over an instance's last 1000 episodes that counts as "
+                      "converged."),
+    click.option("--model", type=click.Choice(MODELS), default="final",
+                 help="Which policy of each instance to classify: the final one, or the best "
+                      "(best.zip: the checkpoint with the highest success over its last 1000 "
+                      "episodes)."),
+)
+
+
+@_report_options
+def train_report(runs, json_path, converged, model) -> None:
+    """Classify the policies of training runs (one run per sensory cue): a table, and per run
+    a figure of learning curves and policy maps (RUN/report.png, or RUN/report-best.png)."""
+    from trailtrack.train.report import markdown, report_runs, write
+
+    reports = report_runs(runs, converged, model,
+                          on_figure=lambda figure: click.echo(f"wrote {figure}"))
+    click.echo(markdown(reports))
+    if json_path is not None:
+        write(reports, json_path)
+        click.echo(f"wrote {json_path}")

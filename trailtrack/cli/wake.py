@@ -1,0 +1,160 @@
+"""``trailtrack wake``: list, generate, pack, inspect, draw and import gridded, time-periodic
+wakes (:mod:`flows.catalogue`, :mod:`flows.gridded`, :mod:`flows.importers`)."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import click
+
+from trailtrack.cli.options import compose
+from trailtrack.core.validation import ParameterError
+from trailtrack.flows.catalogue import CATALOGUE, DEFAULT_WAKE, cached_path, open_wake
+
+
+def wake() -> None:
+    """Vortical wakes: list, generate, inspect, draw and import gridded, time-periodic wakes."""
+
+
+def wake_list() -> None:
+    """The named wakes, and which are generated already (cached)."""
+    click.echo(f"{'default':26s} shipped   {DEFAULT_WAKE}")
+    for name, recipe in CATALOGUE.items():
+        path = cached_path(name)
+        state = "cached  " if path.exists() else "not yet "
+        click.echo(f"{name:26s} {state}  {recipe.description}"
+                   + (f"  ({path})" if path.exists() else ""))
+
+
+@compose(
+    click.argument("name", type=click.Choice(list(CATALOGUE))),
+    click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+                 help="Write the wake here. [default: the cache, where NAME then loads from]"),
+    click.option("--cells-per-length", type=click.IntRange(4), default=None,
+                 help="Lattice cells per body length L. [default: the recipe's: 20 for the "
+                      "cylinder, 50 for the foil]"),
+)
+def wake_generate(name: str, out: Path | None, cells_per_length: int | None) -> None:
+    """Compute the named wake with the lattice-Boltzmann generator (pylbm) and store it."""
+    overrides = {} if cells_per_length is None else {"cells_per_length": cells_per_length}
+    start = time.perf_counter()
+    result = CATALOGUE[name].generate(**overrides)
+    target = out or cached_path(name)
+    result.save(target)
+    meta = result.metadata
+    click.echo(f"wrote {target} in {time.perf_counter() - start:.0f} s: St = "
+               f"{meta.get('strouhal', float('nan')):.3f}, wavelength {result.wavelength:.3f} L")
+
+
+@compose(
+    click.argument("name"),
+    click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+                 help="Wake file (.npz) to write."),
+    click.option("--box", type=float, nargs=4, default=None,
+                 help="Keep the grid inside xmin xmax ymin ymax, in L. [default: all of it]"),
+    click.option("--stride", type=click.IntRange(1), default=1,
+                 help="Keep every STRIDE-th grid point along x and y."),
+    click.option("--precision", type=click.Choice(["float32", "int16"]), default="float32",
+                 help="Storage of the fields: float32, or int16 spanning each field's range."),
+)
+def wake_pack(name: str, out: Path, box, stride: int, precision: str) -> None:
+    """Crop, thin and compress the wake NAME into a smaller file (as the shipped default)."""
+    source = open_wake(name)
+    packed = source.cropped(box or source.bounds.as_tuple(), stride)
+    box_text = " ".join(f"{v:g}" for v in box) if box else ""
+    packed.metadata["pack_command"] = (
+        f"trailtrack wake pack {name} --out {out.name} --stride {stride} --precision {precision}"
+        + (f" --box {box_text}" if box else ""))
+    packed.save(out, precision=precision)
+    click.echo(f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB): {packed.x.size} x "
+               f"{packed.y.size} x {packed.t.size}, {precision}")
+
+
+@compose(
+    click.argument("name"),
+    click.option("--json", "as_json", is_flag=True, help="Print the metadata as JSON."),
+)
+def wake_info(name: str, as_json: bool) -> None:
+    """Metadata of the wake NAME (default, a named wake or a file): source, Re, strouhal,
+    wavelength, grid, solver and the command that made it."""
+    info = open_wake(name).parameters()
+    if as_json:
+        click.echo(json.dumps(info, indent=2))
+        return
+    for key, value in info.items():
+        click.echo(f"{key:16s} {json.dumps(value)}")
+
+
+@compose(
+    click.argument("name"),
+    click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+                 help="PNG to draw to."),
+    click.option("--time", "phase", type=float, default=0.0,
+                 help="Time of the frame, in periods T."),
+)
+def wake_show(name: str, out: Path, phase: float) -> None:
+    """Draw vorticity, speed, pressure and odor of the wake NAME at one time, each with its
+    signal along the line through the source beneath it."""
+    from trailtrack.tasks.plots import plot_wake_frame
+
+    field = open_wake(name)
+    plot_wake_frame(field, phase * field.period, out, title=f"{name} at t = {phase:g} T")
+    click.echo(f"wrote {out}")
+
+
+_import_options = compose(
+    click.argument("files", nargs=-1, required=True,
+                   type=click.Path(exists=True, dir_okay=False)),
+    click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+                 help="Wake file (.npz) to write."),
+    click.option("--cycle", type=float, required=True,
+                 help="Time the frames span before they repeat (frames evenly spaced over it), "
+                      "in the data's time units scaled to L/U."),
+    click.option("--period", type=float, default=None,
+                 help="Shedding period T, if the cycle holds several, in the units of --cycle. "
+                      "[default: the cycle]"),
+    click.option("--spacing", type=float, default=0.1, help="Grid spacing, in L."),
+    click.option("--box", type=float, nargs=4, default=None,
+                 help="Grid box xmin xmax ymin ymax, in L, in the frame of docs/science.md "
+                      "section 1.1 (stream toward -x). [default: the data's bounding box]"),
+    click.option("--velocity", default="U:0,U:1",
+                 help="Point data of the velocity components, as name or name:component, "
+                      "comma-separated."),
+    click.option("--pressure", default="p", help="Point data of the pressure ('' if none)."),
+    click.option("--vorticity", default="",
+                 help="Point data of the vorticity. [default: computed from the velocity]"),
+    click.option("--odor", default="", help="Point data of a passive scalar ('' if none)."),
+    click.option("--flip-x", is_flag=True,
+                 help="Mirror x (the data's stream runs toward +x; the frame's toward -x)."),
+    click.option("--trailing-edge", type=float, nargs=2, default=(0.0, 0.0),
+                 help="Source trailing edge x y, in L, in that frame (the swimmers' goal)."),
+    click.option("--wavelength", type=float, default=None,
+                 help="Wake wavelength, in L. [default: measured from v along y = "
+                      "trailing-edge y]"),
+)
+
+
+@_import_options
+def wake_import(files, out, cycle, period, spacing, box, velocity, pressure, vorticity, odor,
+                flip_x, trailing_edge, wavelength) -> None:
+    """Import CFD frames (VTK, VTU, XDMF, anything meshio reads; one file per frame, in time
+    order) onto a regular grid as a wake file."""
+    from trailtrack.flows.importers import import_meshio
+
+    components = tuple(velocity.split(","))
+    if len(components) != 2:
+        raise ParameterError(f"--velocity needs two comma-separated components (got {velocity!r})")
+    result = import_meshio(list(files), cycle, spacing=spacing, box=box, velocity=components,
+                           pressure=pressure or None, vorticity=vorticity or None,
+                           odor=odor or None, flip_x=flip_x, period=period,
+                           wavelength=wavelength, trailing_edge=trailing_edge)
+    result.save(out)
+    click.echo(f"wrote {out}: {result.t.size} frames on a {result.x.size} x {result.y.size} grid, "
+               f"wavelength {result.wavelength:.3g} L")
+
+
+COMMANDS = {"list": wake_list, "generate": wake_generate, "pack": wake_pack, "info": wake_info,
+            "show": wake_show, "import": wake_import}
+"""The subcommands of ``trailtrack wake``, by name."""
