@@ -108,9 +108,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the PPO instance")
     args = parser.parse_args()
     config = TrainConfig(flow=args.flow, n_envs=args.agents, seed=args.seed)
-    from trailtrack.tasks.suite import FLOWS
+    from trailtrack.tasks.suite import FIELDS
 
-    task = {flow: name for name, flow in FLOWS.items()}[args.flow]
+    task = {flow: name for name, flow in FIELDS.items()}[args.flow]
     gym = gym_rate(task, 3000)
     batched = batched_rate(config, 2000)
     print(json.dumps({"gym_steps_per_s": gym, "batched_steps_per_s": batched,

@@ -10,8 +10,32 @@ from trailtrack.flows.laminar_plume import LaminarPlume
 from trailtrack.flows.traveling_wave import TravelingWave
 from trailtrack.flows.turbulent_plume import TurbulentPlume
 from trailtrack.flows.uniform import UniformFlow
+from trailtrack.flows.volume import VOLUME_FIELDS
 
-ANALYTIC_FLOWS = ("traveling-wave", "laminar-plume", "turbulent-plume", "uniform")
+ANALYTIC_FIELDS = ("traveling-wave", "laminar-plume", "turbulent-plume", "uniform")
+"""The analytic fields' names."""
+
+FIELD_NAMES: tuple[str, ...] = (*ANALYTIC_FIELDS, "default", *CATALOGUE, *VOLUME_FIELDS)
+"""Every named field, as :func:`build_field` (and :func:`flows.volume.open_volume`) spell them:
+the command line's spelling."""
+
+
+def suite_spelling(name: str) -> str:
+    """A field's name as the task suite spells its task (``traveling_wave``, ``wake`` for the
+    shipped default, ``foil_re500_st0_25``)."""
+    return "wake" if name == "default" else name.replace("-", "_").replace(".", "_")
+
+
+_SPELLINGS = {suite_spelling(name): name for name in FIELD_NAMES}
+
+
+def field_name(name: str) -> str:
+    """A field's name in either spelling, the command line's (``traveling-wave``,
+    ``cylinder-re200``, ``default``) or the task suite's (``traveling_wave``, ``cylinder_re200``,
+    ``wake``), as the library's functions take it; a wake file's path unchanged."""
+    return name if name in FIELD_NAMES else _SPELLINGS.get(name, name)
+
+
 
 
 def build_field(name: str, amplitude: float = 1.0, wavelength: float = 1.0,
@@ -27,5 +51,5 @@ def build_field(name: str, amplitude: float = 1.0, wavelength: float = 1.0,
         return UniformFlow()
     if is_wake_name(name):
         return open_wake(name)
-    raise ParameterError(f"unknown flow {name!r}; choose one of: {', '.join(ANALYTIC_FLOWS)}, "
+    raise ParameterError(f"unknown field {name!r}; choose one of: {', '.join(ANALYTIC_FIELDS)}, "
                          f"default, {', '.join(CATALOGUE)}, or a wake file (.npz)")

@@ -57,7 +57,7 @@ FORMAT = "trailtrack-volume"
 VERSION = 1
 REQUIRED_METADATA = ("period", "cycle", "wavelength", "source")
 
-VOLUME_FLOWS = ("wave3d", "extruded-default")
+VOLUME_FIELDS = ("wave3d", "extruded-default")
 """Volume fields by name (besides volume files): the analytic wave and the field extruded from
 the shipped 2D wake (:func:`open_volume`)."""
 EXTRUDED_Z = np.linspace(-4.0, 4.0, 33)
@@ -441,5 +441,5 @@ def open_volume(name: str) -> VolumeField:
         return GriddedVolume.extruded(open_wake("default"), EXTRUDED_Z, EXTRUDED_WIDTH)
     if name.endswith(".npz") or Path(name).exists():
         return GriddedVolume.load(name)
-    raise ParameterError(f"unknown 3D flow {name!r}; choose one of: {', '.join(VOLUME_FLOWS)}, "
+    raise ParameterError(f"unknown 3D flow {name!r}; choose one of: {', '.join(VOLUME_FIELDS)}, "
                          "or a volume file (.npz)")

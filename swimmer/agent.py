@@ -18,8 +18,7 @@ STRATEGIES: tuple[str, ...] = (
 )
 
 PLUMES: tuple[str, ...] = ("laminar-plume", "turbulent-plume")
-"""The fields of odor without gradients worth steering by: ``odor`` is what a sensor reads
-there unless told, and in the turbulent plume the raw value (:func:`default_reading`)."""
+"""The odor plumes: ``odor`` is what a sensor reads there unless told."""
 
 
 def default_quantity(flow: str) -> str:
@@ -29,11 +28,14 @@ def default_quantity(flow: str) -> str:
 
 
 def default_reading(flow: str, strategy: str | None = None) -> str:
-    """How a sensor reads unless told: the raw value for the temporal-difference strategies
-    (they compare it with itself ``tau`` ago) and in the turbulent plume (whose gradients are
-    ill-defined), else the gradient across the body."""
-    temporal = strategy is not None and strategy.startswith("temporal-difference")
-    return "raw" if temporal or flow == "turbulent-plume" else "transverse"
+    """How a sensor reads unless told. A rule (``strategy``) reads what it acts on: the raw
+    value for the temporal-difference rules (they compare it with itself ``tau`` ago), the
+    gradient across the body for the others (they steer by its sign). A learner or a suite
+    task (no ``strategy``) reads the gradient across the body, except in the turbulent plume,
+    whose gradients are ill-defined: there it reads the raw value."""
+    if strategy is not None:
+        return "raw" if strategy.startswith("temporal-difference") else "transverse"
+    return "raw" if flow == "turbulent-plume" else "transverse"
 
 
 @dataclass(frozen=True)

@@ -29,18 +29,17 @@ from dm_control.rl import control
 from trailtrack.core.constants import TIME_LIMIT
 from trailtrack.core.validation import choice
 from trailtrack.flows.catalogue import CATALOGUE, cached_path
-from trailtrack.flows.named import build_field
+from trailtrack.flows.named import build_field, suite_spelling
+from trailtrack.swimmer.agent import default_quantity, default_reading
 from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.tasks import fish, unicycle
 
-FLOWS: dict[str, str] = {
-    "traveling_wave": "traveling-wave",
-    "laminar_plume": "laminar-plume",
-    "turbulent_plume": "turbulent-plume",
-    "wake": "default",
-    **{name.replace("-", "_").replace(".", "_"): name for name in CATALOGUE},
+FIELDS: dict[str, str] = {
+    suite_spelling(name): name
+    for name in ("traveling-wave", "laminar-plume", "turbulent-plume", "default", *CATALOGUE)
 }
-"""Task names and the field each follows (as ``flows.named.build_field`` names it)."""
+"""Task names and the field each follows (as :func:`trailtrack.flows.named.build_field` names
+it; :func:`trailtrack.flows.named.field_name` maps either spelling to it)."""
 
 DOMAINS: dict[str, Callable[..., control.Environment]] = {
     "unicycle": unicycle.make_environment,
@@ -48,15 +47,12 @@ DOMAINS: dict[str, Callable[..., control.Environment]] = {
 }
 
 ALL_TASKS: tuple[tuple[str, str], ...] = tuple(
-    (domain, task) for domain in DOMAINS for task in FLOWS)
+    (domain, task) for domain in DOMAINS for task in FIELDS)
 """Every ``(domain_name, task_name)`` pair."""
-
-_PLUMES = ("laminar_plume", "turbulent_plume")
-
 
 def is_available(task_name: str) -> bool:
     """Whether the task's field loads without running a CFD simulation first."""
-    flow = FLOWS.get(task_name)
+    flow = FIELDS.get(task_name)
     return flow is not None and (flow not in CATALOGUE or cached_path(flow).exists())
 
 
@@ -64,16 +60,15 @@ def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,
          environment_kwargs: dict | None = None) -> control.Environment:
     """The environment of ``task_name`` (a field) in ``domain_name`` (a body)."""
     choice("domain", domain_name, tuple(DOMAINS))
-    choice("task", task_name, tuple(FLOWS))
+    choice("task", task_name, tuple(FIELDS))
     kwargs = dict(task_kwargs or {})
     time_limit = kwargs.pop("time_limit", TIME_LIMIT)
     seed = kwargs.pop("seed", 0)
-    field = build_field(FLOWS[task_name], seed=seed, duration=time_limit * 1.05 + 2.0)
+    field = build_field(FIELDS[task_name], seed=seed, duration=time_limit * 1.05 + 2.0)
     sensor_options = {k: kwargs.pop(k) for k in ("reading", "offsets", "offset_units",
                                                  "threshold", "noise", "delay") if k in kwargs}
-    quantity = kwargs.pop("quantity", "odor" if task_name in _PLUMES else "speed")
-    if task_name == "turbulent_plume":  # its gradients are ill-defined: sense the signal
-        sensor_options.setdefault("reading", "raw")
+    quantity = kwargs.pop("quantity", default_quantity(FIELDS[task_name]))
+    sensor_options.setdefault("reading", default_reading(FIELDS[task_name]))
     sensors = make_sensors(field, quantity, **sensor_options)
     return DOMAINS[domain_name](field, sensors, time_limit=time_limit,
                                 environment_kwargs=environment_kwargs, **kwargs)

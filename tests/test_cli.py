@@ -65,7 +65,7 @@ def test_plumes_default_to_odor_and_temporal_difference_to_raw(runner, tmp_path)
         (["--speed", "-0.25"], "swimming speed V must be > 0"),
         (["--omega", "0"], "turn rate Omega must be > 0"),
         (["--omega", "nan"], "turn rate Omega must be a finite number"),
-        (["--field", "vortex"], "unknown flow 'vortex'; choose one of"),
+        (["--field", "vortex"], "unknown field 'vortex'; choose one of"),
         (["--sensor", "salinity"], "'salinity' is not one of"),
         (["--dt", "2"], "decision step dt must be at most one period T"),
         (["--field", "laminar-plume", "--sensor", "speed"], "LaminarPlume has no 'speed'"),
@@ -91,10 +91,10 @@ def test_the_console_command_is_installed():
 
 
 def test_a_field_takes_either_spelling_as_the_suite_names_it():
-    from trailtrack.cli.options import field_name, suite_spelling
-    from trailtrack.tasks.suite import FLOWS
+    from trailtrack.flows.named import field_name, suite_spelling
+    from trailtrack.tasks.suite import FIELDS
 
-    for task, name in FLOWS.items():  # the suite's task names and the fields they follow
+    for task, name in FIELDS.items():  # the suite's task names and the fields they follow
         assert field_name(task) == name and field_name(name) == name
         assert suite_spelling(name) == task
     assert field_name("extruded_default") == "extruded-default"
@@ -156,3 +156,6 @@ def test_defaults_follow_the_task_suite():
     assert default_reading("turbulent-plume") == "raw"
     assert default_reading("traveling-wave") == "transverse"
     assert default_reading("traveling-wave", "temporal-difference-inverse") == "raw"
+    # a rule reads what it acts on, whatever the field: a Braitenberg rule steers by a gradient
+    assert default_reading("turbulent-plume", "excitatory") == "transverse"
+    assert default_reading("turbulent-plume", "temporal-difference") == "raw"

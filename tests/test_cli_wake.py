@@ -70,7 +70,7 @@ def test_a_broken_wake_file_is_a_one_line_error(tmp_path):
         (["wake", "info", "absent.npz"], "does not exist"),
         (["wake", "show", "nowhere", "--out", "x.png"], "unknown wake 'nowhere'"),
         (["wake", "pack", "absent.npz", "--out", "y.npz"], "does not exist"),
-        (["survey", "--field", "vortex", "--trials", "10"], "unknown flow 'vortex'"),
+        (["survey", "--field", "vortex", "--trials", "10"], "unknown field 'vortex'"),
     ],
 )
 def test_wake_commands_report_bad_input_in_one_line(arguments, message):

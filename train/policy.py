@@ -185,7 +185,7 @@ def render_episode(agent: str, flow: str, out: str | Path, *, strategy: str = "e
     from trailtrack.tasks import suite
     from trailtrack.tasks.render import render_rollout
 
-    tasks = {name: task for task, name in suite.FLOWS.items()}
+    tasks = {name: task for task, name in suite.FIELDS.items()}
     if flow not in tasks:
         raise ParameterError(f"render plays the suite's fields: {', '.join(tasks)} (got "
                              f"{flow!r})")

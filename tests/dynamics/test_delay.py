@@ -41,7 +41,7 @@ def test_a_new_episode_starts_from_zeros_whatever_the_last_one_left():
 def test_the_batched_environment_delays_and_perturbs_as_the_suite_task_does(task):
     """Delayed, noisy sensors: the RL environment's episodes are the Gymnasium adapter's."""
     n, seed, time_limit = 3, 5, 20.0
-    field = suite.build_field(suite.FLOWS[task])
+    field = suite.build_field(suite.FIELDS[task])
     step = 0.05 * field.period
     options = {"offsets": (0.25, -0.25), "noise": 0.002, "delay": 3 * step}
     sensors = make_sensors(field, "speed", **options)

@@ -62,7 +62,7 @@ def test_environment_is_deterministic(domain, task):
 def test_steps_conform_to_specs_and_observations_change(domain, task):
     # start in the trail, 3 L behind the source (off it, the intermittent turbulent plume may
     # leave the sensors dry for a whole short episode)
-    field = suite.build_field(suite.FLOWS[task], duration=5.0)
+    field = suite.build_field(suite.FIELDS[task], duration=5.0)
     sx, sy = field.source
     start = Trials(np.array([sx - 3.0]), np.array([sy + 0.05]), np.array([0.2]),
                    np.array([0.0]), np.array([0]))
@@ -106,7 +106,7 @@ def test_unicycle_task_and_batched_evaluator_agree(task):
     """The same starts and rule give the same trajectories, outcomes and arrival steps."""
     from trailtrack.swimmer.agent import make_swimmer
 
-    field = suite.build_field(suite.FLOWS[task])
+    field = suite.build_field(suite.FIELDS[task])
     sensors = make_sensors(field, "speed", offsets=(-0.25,), offset_units="lambda")
     swimmer = make_swimmer("inhibitory" if task == "traveling_wave" else "excitatory",
                            sensors[0], omega=3.0, speed=0.25)

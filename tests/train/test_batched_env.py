@@ -15,7 +15,7 @@ KWARGS = {"offsets": (0.25, -0.25), "time_limit": 30.0}
 
 
 def _batched(task: str, n: int, **options) -> BatchedTrailEnv:
-    field = suite.build_field(suite.FLOWS[task])
+    field = suite.build_field(suite.FIELDS[task])
     sensors = make_sensors(field, "speed", offsets=KWARGS["offsets"])
     return BatchedTrailEnv(field, sensors, n, time_limit=KWARGS["time_limit"], **options)
 

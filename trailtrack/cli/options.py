@@ -18,9 +18,7 @@ import numpy as np
 from trailtrack.core.constants import DT, FISH_CONTROL_TIMESTEP, OMEGA, SPEED, TIME_LIMIT
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows import QUANTITIES
-from trailtrack.flows.catalogue import CATALOGUE
-from trailtrack.flows.named import ANALYTIC_FLOWS
-from trailtrack.flows.volume import VOLUME_FLOWS
+from trailtrack.flows.named import ANALYTIC_FIELDS, field_name
 from trailtrack.swimmer import READINGS, STRATEGIES
 from trailtrack.train.ppo import AGENTS
 
@@ -55,32 +53,11 @@ class AliasedOption(click.Option):
 
 # ---------------------------------------------------------------------------- field names
 
-FIELDS: tuple[str, ...] = (*ANALYTIC_FLOWS, "default", *CATALOGUE, *VOLUME_FLOWS)
-"""Every named field, as ``flows.named.build_field`` (and ``flows.volume.open_volume``) spell
-them."""
-
-
-def suite_spelling(name: str) -> str:
-    """A field's name as the task suite spells its task (``traveling_wave``, ``wake`` for the
-    shipped default, ``foil_re500_st0_25``)."""
-    return "wake" if name == "default" else name.replace("-", "_").replace(".", "_")
-
-
-_SPELLINGS = {suite_spelling(name): name for name in FIELDS}
-
-
-def field_name(name: str) -> str:
-    """A field's name in either spelling, the command line's (``traveling-wave``,
-    ``cylinder-re200``, ``default``) or the task suite's (``traveling_wave``, ``cylinder_re200``,
-    ``wake``), as the library's functions take it; a wake file's path unchanged."""
-    return name if name in FIELDS else _SPELLINGS.get(name, name)
-
-
 def _field(ctx, param, value: str | None) -> str | None:
     return None if value is None else field_name(value)
 
 
-FIELD_HELP = (f"Field: {', '.join(ANALYTIC_FLOWS)}; 'default' (the shipped cylinder wake); a "
+FIELD_HELP = (f"Field: {', '.join(ANALYTIC_FIELDS)}; 'default' (the shipped cylinder wake); a "
               "named wake ('trailtrack wake list', generated on first use); or a wake file "
               "(.npz). Names take the task suite's spelling too: traveling_wave, "
               "laminar_plume, turbulent_plume, wake (= default), cylinder_re200, "
@@ -117,9 +94,8 @@ def quantity_option(default: str | None = None,
 
 def reading_option(default: str | None = None, choices: Sequence[str] = READINGS,
                    help: str = "What the sensor reads: gradient across (transverse) or along "
-                               "(longitudinal) the body, or the raw value. [default: "
-                               "transverse; raw in the turbulent plume and for the "
-                               "temporal-difference strategies]") -> Decorator:
+                               "(longitudinal) the body, or the raw value. [default: transverse; "
+                               "raw for the temporal-difference strategies]") -> Decorator:
     return click.option("--reading", type=click.Choice(choices), default=default, help=help)
 
 

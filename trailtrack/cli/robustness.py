@@ -24,8 +24,7 @@ from trailtrack.cli.options import (
 _options = compose(
     field_option(),
     quantity_option(help="Sensed quantity of the rules. [default: speed; odor in the plumes]"),
-    reading_option(help="Sensor reading of the rules. [default: transverse; raw in the "
-                        "turbulent plume]"),
+    reading_option(help="Sensor reading of the rules. [default: transverse]"),
     offset_option(help="The rules' sensor offset l, in --offset-units."),
     offset_units_option(),
     omega_option(help="The rules' turn rate Omega, in U/L."),
@@ -53,7 +52,8 @@ def robustness(field, quantity, reading, offset, offset_units, omega, policies, 
 
     record = study_in_folder(study.robustness, study.plot, out, "robustness", flow=field,
                              quantity=quantity or default_quantity(field),
-                             reading=reading or default_reading(field), offset=offset,
+                             reading=reading or default_reading(field, "excitatory"),
+                             offset=offset,
                              offset_units=offset_units, omega=omega, policies=policies,
                              dts=dts, thresholds=thresholds, trials=trials, seed=seed,
                              progress=progress)

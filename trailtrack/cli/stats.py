@@ -26,8 +26,7 @@ from trailtrack.swimmer import STRATEGIES
 _options = compose(
     field_option(),
     quantity_option(),
-    reading_option(help="Sensor reading. [default: transverse; raw in the turbulent plume and "
-                        "for temporal difference]"),
+    reading_option(help="Sensor reading. [default: transverse; raw for temporal difference]"),
     strategy_option(STRATEGIES[:4], help="Controller (as for 'trailtrack evaluate')."),
     offset_option(help="Sensor offset l, in --offset-units."),
     offset_units_option(),

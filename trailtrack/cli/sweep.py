@@ -29,7 +29,7 @@ from trailtrack.swimmer.controllers import RULES
 _options = compose(
     field_option(),
     quantity_option(),
-    reading_option(help="Sensor reading. [default: transverse; raw in the turbulent plume]"),
+    reading_option(help="Sensor reading of the rules. [default: transverse]"),
     strategy_option((*RULES, "both"),
                     help="Braitenberg rule, or both (a heatmap each)."),
     click.option("--offsets", default="-0.75:0.75:16", callback=_floats,
@@ -61,7 +61,8 @@ def sweep(field, quantity, reading, strategy, offsets, offset_units, radii, tria
     start = time.perf_counter()
     record = study_in_folder(study.sweep, study.plot, out, "sweep", flow=field,
                              quantity=quantity or default_quantity(field),
-                             reading=reading or default_reading(field), strategies=strategies,
+                             reading=reading or default_reading(field, strategies[0]),
+                             strategies=strategies,
                              offsets=np.array(offsets), offset_units=offset_units,
                              radii=np.array(radii), trials=trials, speed=speed, seed=seed,
                              workers=workers, progress=progress)
