@@ -121,6 +121,22 @@ def test_old_option_names_still_run_but_help_shows_the_new(runner, tmp_path):
         assert "--offset-units [L|lambda]" in text and "[default: L]" in text, command
 
 
+def test_without_an_offset_the_rule_senses_at_the_protocols_quarter_wavelength(runner, tmp_path):
+    """The default wake's wavelength is 4.53 L: the protocol's sensor sits 1.13 L behind."""
+    offsets = {}
+    for name, extra in (("default", []), ("units", ["--offset-units", "L"]),
+                        ("lambda", ["--offset", "-0.25", "--offset-units", "lambda"])):
+        path = tmp_path / f"{name}.json"
+        result = runner.invoke(main, ["evaluate", "--trials", "20", "--no-progress", "--json",
+                                      str(path), *extra])
+        assert result.exit_code == 0, result.output
+        record = json.loads(path.read_text())["parameters"]
+        offsets[name] = record["swimmer"]["sensors"][0]["offset"], record["command"]
+    assert offsets["default"] == offsets["lambda"]
+    assert offsets["default"][0] == pytest.approx(-0.25 * 4.534, abs=1e-3)
+    assert offsets["units"][0] == -0.25  # --offset-units alone: -0.25 in those units
+
+
 def test_options_that_exclude_each_other_are_refused_before_any_work(runner, tmp_path):
     for arguments, message in (
             (["--length", "1", "--speed", "1", "--turn-radius", "0.1", "--delay", "0.1",

@@ -16,6 +16,7 @@ from trailtrack.cli.options import (
     policy_option,
     progress_option,
     seed_option,
+    sensor_offset,
     sensor_options,
     swimmer_options,
     time_limit_option,
@@ -65,6 +66,7 @@ def evaluate(field, policy, quantity, reading, offset, offset_units, threshold, 
     from trailtrack.analysis.evaluate import evaluate_named
     from trailtrack.core.records import write_json
 
+    offset, offset_units = sensor_offset(offset, offset_units)
     record = evaluate_named(
         field, policy=policy, agent=agent, quantity=quantity, reading=reading,
         strategy=strategy, offset=offset, offset_units=offset_units, omega=omega, speed=speed,

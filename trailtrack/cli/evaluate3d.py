@@ -15,6 +15,7 @@ from trailtrack.cli.options import (
     omega_option,
     plot_option,
     progress_option,
+    sensor_offset,
     speed_option,
     strategy_option,
     time_limit_option,
@@ -60,6 +61,7 @@ def evaluate3d(field, strategy, offset, offset_units, omega, speed, dt, time_lim
     from trailtrack.analysis.evaluate import evaluate_volume
     from trailtrack.core.records import write_json
 
+    offset, offset_units = sensor_offset(offset, offset_units)
     record = evaluate_volume(field, strategy=strategy, offset=offset, offset_units=offset_units,
                              omega=omega, speed=speed, dt=dt, time_limit=time_limit,
                              trials=trials, seed=seed, plot=plot_path, plot_trials=plot_trials,

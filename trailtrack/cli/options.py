@@ -99,9 +99,30 @@ def reading_option(default: str | None = None, choices: Sequence[str] = READINGS
     return click.option("--reading", type=click.Choice(choices), default=default, help=help)
 
 
+PROTOCOL_OFFSET = (-0.25, "lambda")
+"""The protocol's sensor position in every field: a quarter of the field's wavelength behind
+the centre (docs/science.md section 5.6)."""
+
+
 def offset_option(help: str = "Sensor position l along the body from its centre (negative: "
                               "behind), in --offset-units.") -> Decorator:
-    return click.option("--offset", type=float, default=-0.25, help=help)
+    return click.option("--offset", type=float, default=None,
+                        help=f"{help} [default: the protocol's -0.25 lambda, a quarter of the "
+                             "field's wavelength behind the centre]")
+
+
+def sensor_offset(offset: float | None, offset_units: str) -> tuple[float, str]:
+    """The sensor's offset and its units: as given; without --offset, the protocol's
+    (:data:`PROTOCOL_OFFSET`), or -0.25 in the --offset-units given alone."""
+    if offset is not None:
+        return offset, offset_units
+    if click.get_current_context().get_parameter_source("offset_units") in _GIVEN:
+        return PROTOCOL_OFFSET[0], offset_units
+    return PROTOCOL_OFFSET
+
+
+_GIVEN = (click.core.ParameterSource.COMMANDLINE, click.core.ParameterSource.ENVIRONMENT)
+"""Where an option's value comes from when the user gave it."""
 
 
 def offset_units_option(name: str = "--offset") -> Decorator:
@@ -303,9 +324,8 @@ Rule = Callable[[click.Context], None]
 def _given(ctx: click.Context, names: Sequence[str]) -> list[str]:
     """The options among ``names`` (parameter names) given on the command line (or in the
     environment), as their flags."""
-    sources = (click.core.ParameterSource.COMMANDLINE, click.core.ParameterSource.ENVIRONMENT)
     flags = {p.name: p.opts[0] for p in ctx.command.params}
-    return [flags[name] for name in names if ctx.get_parameter_source(name) in sources]
+    return [flags[name] for name in names if ctx.get_parameter_source(name) in _GIVEN]
 
 
 def exclusive(*names: str) -> Rule:

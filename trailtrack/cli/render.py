@@ -16,6 +16,7 @@ from trailtrack.cli.options import (
     progress_option,
     quantity_option,
     reading_option,
+    sensor_offset,
     strategy_option,
 )
 from trailtrack.flows import QUANTITIES
@@ -58,6 +59,7 @@ def render(agent, field, strategy, policy, quantity, reading, offset, offset_uni
     offscreen (MuJoCo, EGL)."""
     from trailtrack.train.policy import render_episode
 
+    offset, offset_units = sensor_offset(offset, offset_units)
     figures = render_episode(agent, field, out, strategy=strategy, policy=policy,
                              quantity=quantity, reading=reading, offset=offset,
                              offset_units=offset_units, show=show, camera=camera,

@@ -18,6 +18,7 @@ from trailtrack.cli.options import (
     quantity_option,
     reading_option,
     seed_option,
+    sensor_offset,
     trials_option,
 )
 
@@ -50,6 +51,7 @@ def robustness(field, quantity, reading, offset, offset_units, omega, policies, 
     from trailtrack.analysis.cells import study_in_folder
     from trailtrack.swimmer.agent import default_quantity, default_reading
 
+    offset, offset_units = sensor_offset(offset, offset_units)
     record = study_in_folder(study.robustness, study.plot, out, "robustness", flow=field,
                              quantity=quantity or default_quantity(field),
                              reading=reading or default_reading(field, "excitatory"),

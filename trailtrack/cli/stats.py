@@ -16,6 +16,7 @@ from trailtrack.cli.options import (
     quantity_option,
     reading_option,
     seed_option,
+    sensor_offset,
     speed_option,
     strategy_option,
     tau_option,
@@ -54,6 +55,7 @@ def stats(field, quantity, reading, strategy, offset, offset_units, omega, speed
     from trailtrack.analysis.cells import study_in_folder
     from trailtrack.swimmer.agent import default_quantity, default_reading
 
+    offset, offset_units = sensor_offset(offset, offset_units)
     record = study_in_folder(study.trajectory_statistics, study.plot, out, "stats", flow=field,
                              quantity=quantity or default_quantity(field),
                              reading=reading or default_reading(field, strategy),
