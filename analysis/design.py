@@ -1,14 +1,15 @@
-"""Sensor placement for animals and robots, read off a sweep's success map (SPEC sections 3, 5).
+"""Sensor placement for animals and robots, read off a sweep's success map (docs/science.md section
+3, 5).
 
 A body is its length L, swimming speed V and minimum turning radius r (any one unit of length and
 time). In the dimensionless terms of the sweeps it is the turning radius ``V / (Omega L) = r / L``
 and a sensor offset ``l / L``: a sensor's own position, or the trailing point ``l = -V tau`` that
-a sense-to-response delay ``tau`` amounts to (SPEC section 3). The success map of a sweep over
-``(l / L, r / L)`` then predicts its success rate (bilinear in ``l`` and ``log r``) and, at its
-radius, the offsets that reach a target rate.
+a sense-to-response delay ``tau`` amounts to (docs/science.md section 3). The success map of a
+sweep over ``(l / L, r / L)`` then predicts its success rate (bilinear in ``l`` and ``log r``) and,
+at its radius, the offsets that reach a target rate.
 
 The shipped map (``data/design-sweep.json``) is a sweep of the training wake, the foil at Re 5000
-and St 0.25; ``data/organisms.csv`` holds the animals and robots of SPEC section 3.
+and St 0.25; ``data/organisms.csv`` holds the animals and robots of docs/science.md section 3.
 """
 
 from __future__ import annotations
@@ -175,7 +176,7 @@ def recommend(body: Body, record: dict | None = None, strategy: str = "excitator
 
 
 def organisms(path: str | Path | None = None) -> list[dict]:
-    """The animals and robots of SPEC section 3 (or a CSV of the same columns)."""
+    """The animals and robots of docs/science.md section 3 (or a CSV of the same columns)."""
     path = Path(path) if path is not None else ORGANISMS
     with path.open() as handle:
         rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))

@@ -3,8 +3,8 @@
 The Braitenberg rule on joints (:class:`swimmer.fish.BraitenbergGait`) has four settings to
 design: the turning bias's gain K, the gait's amplitude and frequency (its thrust), and the
 sensor's offset l along the body (which decides, as for the unicycle, which way along a trail is
-stable: SPEC section 6). A cell is one setting, run on the same seeded protocol trials as every
-other cell, for the three-link fish or a user's own multi-link swimmer
+stable: docs/science.md section 6). A cell is one setting, run on the same seeded protocol trials
+as every other cell, for the three-link fish or a user's own multi-link swimmer
 (:func:`models.load_swimmer`), in worker processes; an interrupted study resumes without
 recomputing finished cells (see :mod:`analysis.cells`).
 

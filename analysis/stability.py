@@ -1,4 +1,5 @@
-"""The reduced dynamics of a Braitenberg swimmer in the 1D traveling wave (SPEC section 6).
+"""The reduced dynamics of a Braitenberg swimmer in the 1D traveling wave (docs/science.md section
+6).
 
 In the wave ``g = A cos(k (x + lambda f t))`` (``k = 2 pi / lambda``, moving toward -x) only the
 streamwise position matters. In the wave's frame, ``z = x + lambda f t``:
@@ -36,7 +37,7 @@ ATTRACTORS = ("upstream", "downstream", "neither")
 @dataclass(frozen=True)
 class WaveSwimmer:
     """A unicycle with one sensor in a traveling wave: the parameters of the reduced system
-    (SPEC section 6's defaults: V = 0.25, Omega = 1, A = lambda = f = 1)."""
+    (docs/science.md section 6's defaults: V = 0.25, Omega = 1, A = lambda = f = 1)."""
 
     offset: float
     omega: float = 1.0

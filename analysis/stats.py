@@ -1,4 +1,4 @@
-"""Trajectory statistics of one strategy in one field (SPEC section 5).
+"""Trajectory statistics of one strategy in one field (docs/science.md section 5).
 
 Two parts, each saved as soon as it is done (an interrupted run resumes with the other):
 

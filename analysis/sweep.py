@@ -18,7 +18,8 @@ from trailtrack.core.validation import ParameterError, choice
 
 STRATEGIES = ("excitatory", "inhibitory")
 TRAINING_POINT = {"offsets_L": (-0.25, 0.25), "radius": 0.25 / 3.0}
-"""Where the RL instances train (SPEC section 4): sensors at +-0.25 L, V = 0.25, Omega = 3."""
+"""Where the RL instances train (docs/science.md section 4): sensors at +-0.25 L, V = 0.25, Omega =
+3."""
 
 
 def default_offsets(n: int = 16) -> np.ndarray:

@@ -1,13 +1,14 @@
 """Strategies that compare a signal across time: success against ``tau`` and ``Omega``.
 
-Two families (SPEC sections 3 and 4), each over a grid of ``tau`` (in periods T) by turn rate:
+Two families (docs/science.md sections 3 and 4), each over a grid of ``tau`` (in periods T) by turn
+rate:
 
 - temporal difference, ``a = +-Omega sgn(g(x(t), t) - g(x(t - tau), t - tau))`` on the raw value
   of one sensor at the body's centre: the strategy of the turbulent plume, whose gradients are
   ill-defined;
 - time delay, a Braitenberg rule on the gradient reading whose sensor at the centre reports
-  ``tau`` late: the sense-to-response delay of an animal, which SPEC section 3 maps onto a
-  trailing sensor at ``l = -V tau``.
+  ``tau`` late: the sense-to-response delay of an animal, which docs/science.md section 3 maps onto
+  a trailing sensor at ``l = -V tau``.
 
 Cells run on the same protocol trials in worker processes and resume (see
 :mod:`analysis.cells`).

@@ -1,4 +1,4 @@
-"""Controllers: maps from sensor readings to turn rates (SPEC section 4).
+"""Controllers: maps from sensor readings to turn rates (docs/science.md section 4).
 
 A controller is any callable that takes the readings of its sensors, an ``(N, n_inputs)`` array,
 and returns ``N`` turn rates in ``[-omega, omega]``. The rules here also carry a compiled form
