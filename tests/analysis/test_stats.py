@@ -7,7 +7,7 @@ import pytest
 
 from trailtrack.analysis.stats import part, plot, trajectory_statistics
 from trailtrack.dynamics.protocol import protocol_trials
-from trailtrack.flows import UniformFlow
+from trailtrack.flows.uniform import UniformFlow
 
 
 def test_a_swimmer_that_never_turns_has_the_thrust_of_its_heading(tmp_path):

@@ -7,7 +7,7 @@ import pytest
 
 from trailtrack.analysis.robustness import curves, robustness
 from trailtrack.dynamics.protocol import protocol_trials
-from trailtrack.flows import TravelingWave
+from trailtrack.flows.traveling_wave import TravelingWave
 
 
 def _straight_successes(trials: int) -> float:

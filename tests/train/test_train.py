@@ -259,8 +259,8 @@ def test_a_short_training_run_learns_to_follow_the_wave(tmp_path):
     episodes, seed 0 after about 700)."""
     from trailtrack.dynamics.evaluation import evaluate
     from trailtrack.dynamics.protocol import protocol_trials
-    from trailtrack.flows import TravelingWave
-    from trailtrack.swimmer import Swimmer
+    from trailtrack.flows.traveling_wave import TravelingWave
+    from trailtrack.swimmer.agent import Swimmer
     from trailtrack.train.policy import PolicyController, policy_swimmer
     from trailtrack.train.ppo import make_env, new_model
 

@@ -14,7 +14,7 @@ from click.testing import CliRunner
 from trailtrack.analysis.fish_design import AXES, fish_design, grid_of, markdown, plot
 from trailtrack.cli import main
 from trailtrack.core.validation import ParameterError
-from trailtrack.flows import TravelingWave
+from trailtrack.flows.traveling_wave import TravelingWave
 from trailtrack.models import MODELS_DIR, THREE_LINK_FISH, check_swimmer, fish_model, load_swimmer
 from trailtrack.swimmer.fish import Gait, LinkForces
 
@@ -158,8 +158,8 @@ def test_the_gait_drives_any_number_of_joints_and_the_fish_passes_the_model_chec
     assert check_swimmer(fish, "sensor_0", THREE_LINK_FISH.joints) == THREE_LINK_FISH.root
     from trailtrack.dynamics.protocol import protocol_trials
     from trailtrack.dynamics.school import evaluate_fish
-    from trailtrack.swimmer import Sensor
     from trailtrack.swimmer.fish import BraitenbergGait
+    from trailtrack.swimmer.sensors import Sensor
 
     with pytest.raises(ParameterError, match="the gait drives 3 joints, the swimmer has 2"):
         evaluate_fish(wave, Sensor(), BraitenbergGait(1, gait), protocol_trials(wave).take(

@@ -9,7 +9,7 @@ import pytest
 
 from trailtrack.analysis.survey import markdown_table, survey
 from trailtrack.dynamics.protocol import protocol_trials
-from trailtrack.flows import TravelingWave
+from trailtrack.flows.traveling_wave import TravelingWave
 
 
 def test_survey_of_the_traveling_wave_resumes_from_its_record(tmp_path, monkeypatch):

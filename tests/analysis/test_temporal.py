@@ -53,8 +53,9 @@ def test_the_two_temporal_difference_signs_are_mirror_images_in_a_symmetric_plum
     heading -> -heading) end alike, trial by trial."""
     from trailtrack.dynamics.evaluation import evaluate
     from trailtrack.dynamics.protocol import Trials, protocol_trials
-    from trailtrack.flows import LaminarPlume
-    from trailtrack.swimmer import Sensor, make_swimmer
+    from trailtrack.flows.laminar_plume import LaminarPlume
+    from trailtrack.swimmer.agent import make_swimmer
+    from trailtrack.swimmer.sensors import Sensor
 
     plume = LaminarPlume()
     starts = protocol_trials(plume, nx=6, ny=5, n_phases=1)
