@@ -5,7 +5,7 @@ with the per-link forces of the flow (water sampled from the shipped cylinder wa
 :class:`swimmer.fish.LinkForces`, applied through ``xfrc_applied``) and without (the same model,
 no forces), in the same run. Prints JSON: microseconds per fish-step and the forcing's cost.
 
-    python benchmarks/fish.py [--fish 64] [--seconds 2] [--flow default]
+    python benchmarks/fish.py [--fish 64] [--seconds 2] [--field default]
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fish", type=int, default=64, help="fish in the batched model")
     parser.add_argument("--seconds", type=float, default=2.0, help="simulated time per run")
-    parser.add_argument("--flow", default="default", help="field that pushes the fish")
+    parser.add_argument("--field", "--flow", dest="flow", default="default", help="field that pushes the fish")
     args = parser.parse_args()
     field = build_field(args.flow)
     run(field, 2, 0.02, True)  # compiles the force kernels

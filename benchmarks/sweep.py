@@ -3,7 +3,7 @@ excitatory rule, transverse speed) in the shipped default wake. Prints its wall 
 agent-steps per second; the target is under 30 minutes on 2 cores. ``--trials`` runs a
 subset per cell for a quicker look (the full figures scale with it).
 
-    python benchmarks/sweep.py [--flow default] [--trials full] [--workers 2] [--out DIR]
+    python benchmarks/sweep.py [--field default] [--trials full] [--workers 2] [--out DIR]
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ def main() -> None:
     from trailtrack.analysis.sweep import sweep
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--flow", default="default")
+    parser.add_argument("--field", "--flow", dest="flow", default="default")
     parser.add_argument("--trials", default="full", help="'full' or a number per cell")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--cells", type=int, default=16, help="cells per axis")

@@ -3,7 +3,7 @@ the suite's Gymnasium environment (same task, random actions, same run), and the
 environment steps one PPO instance takes to reach 80 % success on a reduced protocol grid
 (evaluated every ``--every`` steps, deterministic actions).
 
-    python benchmarks/train.py [--flow traveling-wave] [--agents 256] [--trials 1000] [--seed 0]
+    python benchmarks/train.py [--field traveling-wave] [--agents 256] [--trials 1000] [--seed 0]
 
 The issue's figures: ``--flow traveling-wave`` (target: 80 % within 5 minutes) and ``--flow
 foil-re5000-st0.25`` (the training wake).
@@ -100,7 +100,7 @@ def main() -> None:
     from trailtrack.train.ppo import TrainConfig
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--flow", default="traveling-wave")
+    parser.add_argument("--field", "--flow", dest="flow", default="traveling-wave")
     parser.add_argument("--agents", type=int, default=256)
     parser.add_argument("--trials", type=int, default=1000, help="reduced protocol grid")
     parser.add_argument("--every", type=int, default=50_000, help="steps between checks")
