@@ -49,7 +49,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fish", type=int, default=64, help="fish in the batched model")
     parser.add_argument("--seconds", type=float, default=2.0, help="simulated time per run")
-    parser.add_argument("--field", "--flow", dest="flow", default="default", help="field that pushes the fish")
+    parser.add_argument("--field", "--flow", dest="flow", default="default",
+                        help="field that pushes the fish")
     args = parser.parse_args()
     field = build_field(args.flow)
     run(field, 2, 0.02, True)  # compiles the force kernels
