@@ -34,7 +34,7 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
     else the shipped wake), on ``trials`` protocol trials drawn at random (None: all), with the
     options under ``parameters.command``. With ``plot``, a sample of ``plot_trials`` trajectories
     is drawn there (the unicycle only)."""
-    from trailtrack.dynamics.evaluation import check_timing
+    from trailtrack.dynamics.rules import check_timing
 
     check_timing(dt, time_limit)  # before any work: a policy or a turbulent plume is slow
     if agent == "fish" and strategy not in ("excitatory", "inhibitory"):
