@@ -3,9 +3,12 @@ named like the project's layers cannot shadow it."""
 
 from __future__ import annotations
 
+import os
+import shutil
 import subprocess
 import sys
 from importlib import metadata
+from pathlib import Path
 
 import pytest
 
@@ -49,3 +52,31 @@ def test_the_distribution_installs_one_top_level_name():
     for name in LAYERS[:7]:
         result = _run("/", "-c", f"import importlib.util as u; print(u.find_spec({name!r}))")
         assert result.stdout.strip() == "None", (name, result.stdout)
+
+
+def test_a_wheel_installs_the_namespace_with_its_data(tmp_path, decoys):
+    """Built and installed as a user gets it (not the editable mapping): one top-level package,
+    and the MJCF models, the shipped wake and the design map inside it."""
+    pytest.importorskip("setuptools")
+    source = tmp_path / "source"  # a clean copy: no build/ output of earlier builds slips in
+    shutil.copytree(Path(__file__).resolve().parents[1], source, ignore=shutil.ignore_patterns(
+        ".git", "build", "*.egg-info", "__pycache__", ".pytest_cache", ".ruff_cache"))
+    target = tmp_path / "site"
+    build = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                            "--no-build-isolation", "--target", str(target), str(source)],
+                           capture_output=True, text=True, timeout=600)
+    assert build.returncode == 0, build.stderr
+    packages = [p.name for p in target.iterdir() if p.name != "bin"  # the console script
+                and not p.name.endswith(".dist-info")]
+    assert packages == ["trailtrack"]
+    script = ("from trailtrack.flows.catalogue import open_wake\n"
+              "from trailtrack.models import fish_model, read_model\n"
+              "from trailtrack.analysis.design import load_sweep\n"
+              "import trailtrack.flows as flows\n"
+              "print(open_wake('default').period > 0, len(read_model('unicycle.xml')) > 0,"
+              f" bool(load_sweep()), flows.__file__.startswith({str(target)!r}))")
+    result = subprocess.run([sys.executable, "-c", script], cwd=decoys, capture_output=True,
+                            text=True, timeout=300, env={**os.environ, "PYTHONPATH": str(target),
+                                                         "PYTHONNOUSERSITE": "1"})
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["True", "True", "True", "True"]
