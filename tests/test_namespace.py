@@ -70,7 +70,7 @@ def test_a_wheel_installs_the_namespace_with_its_data(tmp_path, decoys):
                 and not p.name.endswith(".dist-info")]
     assert packages == ["trailtrack"]
     script = ("from trailtrack.flows.catalogue import open_wake\n"
-              "from trailtrack.models import fish_model, read_model\n"
+              "from trailtrack.models import read_model\n"
               "from trailtrack.analysis.design import load_sweep\n"
               "import trailtrack.flows as flows\n"
               "print(open_wake('default').period > 0, len(read_model('unicycle.xml')) > 0,"
