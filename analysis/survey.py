@@ -11,7 +11,7 @@ from tqdm.auto import tqdm
 from trailtrack.core.records import resumed_record, write_json
 from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.protocol import Trials
-from trailtrack.flows.base import Field
+from trailtrack.flows.base import QUANTITIES, Field
 from trailtrack.swimmer import Sensor, make_swimmer
 
 STRATEGIES = ("excitatory", "inhibitory")
@@ -94,7 +94,7 @@ def markdown_table(record: dict) -> str:
         f"l = {o:+g} lambda, {s[:2]}" for o, s in columns) + " |"
     lines = [header, "|" + "---|" * (2 + len(columns))]
     rows = sorted({(c["quantity"], c["reading"]) for c in cells},
-                  key=lambda r: (["speed", "pressure", "vorticity", "odor"].index(r[0]), r[1]))
+                  key=lambda r: (QUANTITIES.index(r[0]), r[1]))
     rates = {(c["quantity"], c["reading"], c["offset_lambda"], c["strategy"]): c["success_rate"]
              for c in cells}
     for quantity, reading in rows:

@@ -18,8 +18,10 @@ import numpy as np
 
 from trailtrack.core.validation import ParameterError, finite, finite_array
 
-QUANTITIES: tuple[str, ...] = ("speed", "pressure", "vorticity", "odor")
-"""Sensed scalars: flow speed |u|, pressure p, vorticity magnitude |omega|, odor concentration c."""
+QUANTITIES: tuple[str, ...] = ("speed", "pressure", "vorticity", "odor", "vorticity-magnitude")
+"""Sensed scalars (docs/science.md section 3.2): flow speed ``|u|``, pressure ``p``, signed
+vorticity ``omega = dv/dx - du/dy`` (as the study's methods define it and its code reads it),
+odor concentration ``c``, and the vorticity magnitude ``|omega|``."""
 
 QUANTITY_ID: dict[str, int] = {name: i for i, name in enumerate(QUANTITIES)}
 

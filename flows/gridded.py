@@ -28,9 +28,10 @@ manoeuvre's whole cycle); the frame after the last is the first again, so time w
 
 :class:`GriddedWake` interpolates bilinearly in space and linearly in time. Its gradients are
 the exact derivatives of that interpolant, so values and gradients agree. Speed is
-``|(u, v)|`` of the interpolated velocity and vorticity magnitude ``|omega|`` of the interpolated
-vorticity, with gradients to match. A sensor that reaches past the grid reads the edge values
-(held constant outward); a swimmer whose centre leaves the grid has left the domain.
+``|(u, v)|`` of the interpolated velocity; ``vorticity`` is the interpolated signed vorticity and
+``vorticity-magnitude`` its absolute value, with gradients to match. A sensor that reaches past the
+grid reads the edge values (held constant outward); a swimmer whose centre leaves the grid has left
+the domain.
 """
 
 from __future__ import annotations
@@ -52,6 +53,12 @@ from trailtrack.flows.base import Bounds, Field, FieldKernel
 FORMAT = "trailtrack-wake"
 VERSION = 1
 FIELDS = ("u", "v", "p", "vorticity", "odor")
+_STORED_AS = {"speed": "u", "pressure": "p", "vorticity": "vorticity", "odor": "odor",
+              "vorticity-magnitude": "vorticity"}
+"""Each sensed quantity and the stored field it is computed from."""
+_SLOT_OF_QUANTITY = (0, 2, 3, 4, 3)
+"""The position in :data:`FIELDS` of the stored field each quantity code (speed, pressure,
+vorticity, odor, vorticity magnitude) interpolates; speed and the magnitude are derived."""
 REQUIRED_METADATA = ("period", "cycle", "wavelength", "trailing_edge")
 
 
@@ -129,11 +136,11 @@ def _sample(params, data, x, y, t, q):
         if speed == 0.0:
             return 0.0, 0.0, 0.0
         return speed, (uu * ux + vv * vx) / speed, (uu * uy + vv * vy) / speed
-    if q == 2:  # vorticity magnitude |omega|
+    if q == 4:  # vorticity magnitude |omega|
         ww, wx, wy = _interpolate(grid, cell, int(params[12]))
         sign = 1.0 if ww >= 0.0 else -1.0
         return sign * ww, sign * wx, sign * wy
-    return _interpolate(grid, cell, int(params[11] if q == 1 else params[13]))
+    return _interpolate(grid, cell, int(params[9 + _SLOT_OF_QUANTITY[q]]))
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
@@ -159,9 +166,7 @@ class GriddedWake(Field):
         self.x, self.y, self.t = x, y, t
         self.metadata = metadata
         self.name = str(metadata.get("name", GriddedWake.name))
-        self.quantities = tuple(q for q, need in (("speed", "u"), ("pressure", "p"),
-                                                  ("vorticity", "vorticity"), ("odor", "odor"))
-                                if need in fields)
+        self.quantities = tuple(q for q, need in _STORED_AS.items() if need in fields)
         # The kernel reads all fields from one array (ny, nx, nt, fields): a grid point's whole
         # cycle is contiguous, and a swimmer stays near a few points for many steps while time
         # runs through the frames, so its samples hit the cache. ``fields`` keeps (nt, ny, nx)

@@ -84,8 +84,7 @@ def plot_wake_frame(wake: Field, t: float, path: str | Path, title: str = "") ->
     for row, (quantity, cmap) in zip(np.atleast_1d(rows), shown, strict=True):
         top, bottom = row.subplots(2, 1, sharex=True, height_ratios=(9.0 * aspect, 1.4))
         values = wake.sample(quantity, np.column_stack([gx.ravel(), gy.ravel()]), t).value
-        if quantity == "vorticity":  # show the signed field, which tells the street's rows
-            values = wake.velocity(np.column_stack([gx.ravel(), gy.ravel()]), t).vorticity
+        if quantity == "vorticity":  # signed: centred on zero, which tells the street's rows
             limit = np.percentile(np.abs(values), 99) or 1.0
             norm = {"vmin": -limit, "vmax": limit}
         else:

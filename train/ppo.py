@@ -74,6 +74,12 @@ class PPOSettings:
         finite("log_std_init", self.log_std_init)
 
 
+SIGNALS = 2
+"""The version of the sensed quantities' definitions: in runs before version 2 (whose config
+holds no ``signals``), ``vorticity`` was the magnitude ``|omega|``, now ``vorticity-magnitude``;
+since, ``vorticity`` is signed. Loading an older config renames its quantity accordingly."""
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """One training instance: the task, the budget and the learner. ``agent`` is the body:
@@ -95,6 +101,8 @@ class TrainConfig:
     checkpoint_episodes: int = 1000
     observation: str = "asinh"
     ppo: PPOSettings = field(default_factory=PPOSettings)
+    signals: int = SIGNALS
+    """The definitions of the sensed quantities the run was made with (:data:`SIGNALS`)."""
 
     def to_json(self) -> dict:
         return json.loads(json.dumps(asdict(self)))
@@ -104,6 +112,9 @@ class TrainConfig:
         data = dict(data)
         data.setdefault("observation", "raw")  # runs from before observations were compressed
         data.setdefault("agent", "unicycle")
+        if data.setdefault("signals", 1) == 1 and data["quantity"] == "vorticity":
+            data["quantity"] = "vorticity-magnitude"  # what "vorticity" meant then
+        data["signals"] = SIGNALS
         data["offsets"] = tuple(data["offsets"])
         data["ppo"] = PPOSettings(**data["ppo"])
         return cls(**data)

@@ -17,7 +17,7 @@ def test_survey_of_the_traveling_wave_resumes_from_its_record(tmp_path, monkeypa
     trials = protocol_trials(wave).subset(300, 0)
     path = tmp_path / "survey.json"
     record = survey(wave, trials, readings=("transverse",), path=path, progress=False)
-    assert len(record["cells"]) == 4 * 1 * 2 * 2
+    assert len(record["cells"]) == len(wave.quantities) * 1 * 2 * 2
     rates = {(c["quantity"], c["offset_lambda"], c["strategy"]): c["success_rate"]
              for c in record["cells"]}
     for strategy in ("excitatory", "inhibitory"):  # docs/science.md section 6, every quantity alike
@@ -31,7 +31,7 @@ def test_survey_of_the_traveling_wave_resumes_from_its_record(tmp_path, monkeypa
     assert calls == [] and again == json.loads(json.dumps(record))
 
     table = markdown_table(record).splitlines()
-    assert len(table) == 2 + 4 and "l = -0.25 lambda, ex" in table[0]
+    assert len(table) == 2 + len(wave.quantities) and "l = -0.25 lambda, ex" in table[0]
 
 
 def test_relative_thresholds_scale_with_each_quantitys_largest_gradient():

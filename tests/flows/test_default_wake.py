@@ -55,8 +55,41 @@ def test_far_field_gradient_noise_is_small_against_the_wake(wake, quantity):
 
 def test_the_evaluator_runs_in_it_and_trailing_sensors_reach_the_source(wake):
     trials = protocol_trials(wake).subset(2000, 1)
-    swimmer = make_swimmer("excitatory", Sensor("vorticity", "transverse",
+    swimmer = make_swimmer("excitatory", Sensor("vorticity-magnitude", "transverse",
                                                 -0.25 * wake.wavelength))
     result = evaluate(wake, swimmer, trials, progress=False)
     assert result.success_rate > 0.8
     assert np.isfinite(result.flow_agreement[result.success]).all()
+
+
+def test_sensed_vorticity_is_the_flows_signed_vorticity_and_its_magnitude_its_size(wake):
+    rng = np.random.default_rng(3)
+    points = np.column_stack([rng.uniform(-15.0, 1.0, 3000), rng.uniform(-3.0, 3.0, 3000)])
+    for t in (0.0, 0.37 * wake.period):
+        signed = wake.sample("vorticity", points, t)
+        size = wake.sample("vorticity-magnitude", points, t)
+        np.testing.assert_array_equal(signed.value, wake.velocity(points, t).vorticity)
+        np.testing.assert_array_equal(size.value, np.abs(signed.value))
+        sign = np.where(signed.value >= 0.0, 1.0, -1.0)[:, None]
+        np.testing.assert_array_equal(size.gradient, sign * signed.gradient)
+    assert (signed.value < 0).mean() > 0.2 and (signed.value > 0).mean() > 0.2
+
+
+def test_signed_vorticity_rules_reach_the_goal_line_on_mirrored_rows_beside_the_source(wake):
+    """The street's two rows carry vorticity of opposite signs, and flipping the rule's sign
+    swaps which one it climbs: the two rules cross the goal line on mirrored sides, well off
+    the centreline, where the magnitude's rule ends near it (the study's swimmers that "move
+    upstream but miss the source")."""
+    trials = protocol_trials(wake).subset(300, 0)
+    ends = {}
+    for quantity in ("vorticity", "vorticity-magnitude"):
+        for strategy in ("excitatory", "inhibitory"):
+            sensor = Sensor(quantity, "transverse", -0.25 * wake.wavelength)
+            result = evaluate(wake, make_swimmer(strategy, sensor), trials, progress=False,
+                              flow_parameters=False)
+            assert result.success_rate > 0.8 or quantity != "vorticity", (quantity, strategy)
+            ends[quantity, strategy] = np.median(result.terminal_y[result.success])
+    excitatory, inhibitory = ends["vorticity", "excitatory"], ends["vorticity", "inhibitory"]
+    assert min(abs(excitatory), abs(inhibitory)) > 1.5  # body lengths off the centreline
+    assert excitatory * inhibitory < 0 and abs(excitatory + inhibitory) < 0.5
+    assert abs(ends["vorticity-magnitude", "excitatory"]) < 0.5

@@ -57,7 +57,8 @@ def test_a_bilinear_field_is_reproduced_exactly():
     np.testing.assert_allclose(vorticity, 0.0, atol=1e-12)
 
 
-@pytest.mark.parametrize("quantity", ["speed", "pressure", "vorticity", "odor"])
+@pytest.mark.parametrize("quantity", ["speed", "pressure", "vorticity", "odor",
+                                      "vorticity-magnitude"])
 def test_gradients_are_the_derivatives_of_the_interpolated_values(wave_wake, quantity):
     rng = np.random.default_rng(1)
     points = rng.uniform([-10, -3], [0, 3], (300, 2))

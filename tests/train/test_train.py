@@ -344,3 +344,15 @@ def test_bad_ppo_settings_are_refused_before_training(setting, message, tmp_path
     result = CliRunner().invoke(main, ["train", "--ppo", setting, "--out", str(tmp_path / "r")])
     assert result.exit_code != 0 and message in result.output
     assert not (tmp_path / "r").exists()
+
+
+def test_a_run_from_before_signed_vorticity_keeps_sensing_the_magnitude():
+    """Configs written before ``signals`` 2 meant ``|omega|`` by ``vorticity``: loading one
+    renames its quantity, so an old policy is evaluated on what it was trained on."""
+    from trailtrack.train.ppo import SIGNALS, TrainConfig
+
+    old = {k: v for k, v in TrainConfig(quantity="vorticity").to_json().items() if k != "signals"}
+    assert TrainConfig.from_json(old).quantity == "vorticity-magnitude"
+    assert TrainConfig.from_json({**old, "quantity": "pressure"}).quantity == "pressure"
+    new = TrainConfig(quantity="vorticity")
+    assert TrainConfig.from_json(new.to_json()) == new and new.signals == SIGNALS
