@@ -19,8 +19,9 @@ key              shape, type                meaning
 ``t``            (nt,) float64              frame times, evenly spaced by ``cycle / nt``
 ``speed``,       (nt, nz, ny, nx) float32   one or more scalar fields, each named by the
 ``pressure``,    or float64                 quantity it is (:data:`flows.base.QUANTITIES`);
-``vorticity``,                              all share one dtype
-``odor``
+``vorticity``,                              all share one dtype (``vorticity`` signed;
+``odor``,                                   ``vorticity-magnitude`` its size, stored as
+``vorticity-magnitude``                     such: a volume derives nothing)
 ``metadata``     str (JSON)                 at least ``period``, ``cycle``, ``wavelength``
                                             and ``source`` (``[x, y, z]``, inside the grid)
 ===============  =========================  ================================================
