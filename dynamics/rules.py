@@ -8,9 +8,9 @@ straight segment of the step meets the line. The reward of a step is the progres
 source's trailing edge, ``d(t - dt) - d(t)``, plus ``50 exp(-y^2)`` (``y`` the lateral offset
 from the source) on success.
 
-The scalar functions are compiled, so the batched evaluator's kernels inline them; they also
-run from Python, where the dm_control tasks call them for one body, and :func:`goal_rules` runs
-them over a school of bodies.
+The scalar functions are compiled: the batched evaluator's kernels call them per agent, the
+dm_control tasks call them from Python for one body, and :func:`goal_rules` runs them over a
+school of bodies.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ OUTCOMES: tuple[str, ...] = ("success", "left-domain", "timeout")
 """Names of the outcome codes ``SUCCESS``, ``LEFT_DOMAIN`` and ``TIMEOUT``, in order."""
 
 BONUS = 50.0
-"""Terminal bonus ``50 exp(-y^2)`` for reaching the source (docs/science.md section 4)."""
+"""Terminal bonus ``50 exp(-y^2)`` for reaching the source (docs/science.md section 4.3)."""
 
 
 def check_timing(dt: float, time_limit: float) -> None:
