@@ -18,18 +18,9 @@ from trailtrack.dynamics.evaluation3d import (
 from trailtrack.dynamics.protocol import protocol_trials
 from trailtrack.dynamics.rules import LEFT_DOMAIN, SUCCESS
 from trailtrack.flows.traveling_wave import TravelingWave
-from trailtrack.flows.volume import GriddedVolume, TravelingWave3D, VolumeBounds
+from trailtrack.flows.volume import TravelingWave3D, VolumeBounds
 from trailtrack.swimmer.agent import make_swimmer
 from trailtrack.swimmer.sensors import Sensor
-
-
-@pytest.fixture(scope="module")
-def gridded_wave():
-    """The 3D wave on a grid: 0.05 apart along x, 40 frames a period; it is uniform in y and z,
-    which three nodes across each represent exactly."""
-    across = np.linspace(-8.0, 8.0, 3)
-    return GriddedVolume.from_field(TravelingWave3D(), np.linspace(-24.0, 8.0, 641), across,
-                                    across, np.arange(40) / 40, quantities=("speed",))
 
 
 @pytest.mark.parametrize("pitch_sign", [-1.0, 0.0, 1.0])

@@ -14,15 +14,6 @@ from trailtrack.flows.volume import GriddedVolume, TravelingWave3D, VolumeFileEr
 K = 2 * np.pi  # wavenumber of the test wave (lambda = 1)
 
 
-@pytest.fixture(scope="module")
-def gridded_wave():
-    """The 3D wave on a grid: 0.05 apart along x, 40 frames a period; it is uniform in y and z,
-    which three nodes across each represent exactly."""
-    across = np.linspace(-8.0, 8.0, 3)
-    return GriddedVolume.from_field(TravelingWave3D(), np.linspace(-24.0, 8.0, 641), across,
-                                    across, np.arange(40) / 40, quantities=("speed",))
-
-
 def _random_volume(seed=0, dtype=np.float64):
     rng = np.random.default_rng(seed)
     x, y, z, t = np.linspace(-2, 1, 7), np.linspace(-1, 1, 5), np.linspace(0, 1.5, 4), \
