@@ -108,10 +108,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of the PPO instance")
     args = parser.parse_args()
     config = TrainConfig(flow=args.flow, n_envs=args.agents, seed=args.seed)
-    from trailtrack.tasks.suite import FIELDS
+    from trailtrack.flows.named import suite_spelling
 
-    task = {flow: name for name, flow in FIELDS.items()}[args.flow]
-    gym = gym_rate(task, 3000)
+    gym = gym_rate(suite_spelling(args.flow), 3000)
     batched = batched_rate(config, 2000)
     print(json.dumps({"gym_steps_per_s": gym, "batched_steps_per_s": batched,
                       "speedup": batched / gym}), flush=True)

@@ -182,13 +182,14 @@ def render_episode(agent: str, flow: str, out: str | Path, *, strategy: str = "e
     ``policy`` with its own sensors) to ``out`` (:func:`tasks.render.render_rollout`; its
     figures). ``seconds`` of simulated time, in time units; the task suite's defaults for the
     sensed quantity and reading where None."""
+    from trailtrack.flows.named import suite_spelling
     from trailtrack.tasks import suite
     from trailtrack.tasks.render import render_rollout
 
-    tasks = {name: task for task, name in suite.FIELDS.items()}
-    if flow not in tasks:
-        raise ParameterError(f"render plays the suite's fields: {', '.join(tasks)} (got "
-                             f"{flow!r})")
+    task = suite_spelling(flow)
+    if suite.FIELDS.get(task) != flow:
+        raise ParameterError(f"render plays the suite's fields: {', '.join(suite.FIELDS.values())}"
+                             f" (got {flow!r})")
     kwargs = {"random": seed, "offsets": (offset,), "offset_units": offset_units,
               "time_limit": 1e6}
     if quantity:
@@ -199,7 +200,7 @@ def render_episode(agent: str, flow: str, out: str | Path, *, strategy: str = "e
     if policy is not None:
         _, learned, trained = policy_actor(policy, agent)
         kwargs.update(trained)
-    env = suite.load(agent, tasks[flow], task_kwargs=kwargs)
+    env = suite.load(agent, task, task_kwargs=kwargs)
     act = suite_actor(env, agent, strategy, learned)
     return render_rollout(env, act, seconds, out, quantity=show, camera=camera,
                           progress=progress)
