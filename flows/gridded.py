@@ -56,9 +56,6 @@ FIELDS = ("u", "v", "p", "vorticity", "odor")
 _STORED_AS = {"speed": "u", "pressure": "p", "vorticity": "vorticity", "odor": "odor",
               "vorticity-magnitude": "vorticity"}
 """Each sensed quantity and the stored field it is computed from."""
-_SLOT_OF_QUANTITY = (0, 2, 3, 4, 3)
-"""The position in :data:`FIELDS` of the stored field each quantity code (speed, pressure,
-vorticity, odor, vorticity magnitude) interpolates; speed and the magnitude are derived."""
 REQUIRED_METADATA = ("period", "cycle", "wavelength", "trailing_edge")
 
 
@@ -140,7 +137,9 @@ def _sample(params, data, x, y, t, q):
         ww, wx, wy = _interpolate(grid, cell, int(params[12]))
         sign = 1.0 if ww >= 0.0 else -1.0
         return sign * ww, sign * wx, sign * wy
-    return _interpolate(grid, cell, int(params[9 + _SLOT_OF_QUANTITY[q]]))
+    if q == 2:  # signed vorticity
+        return _interpolate(grid, cell, int(params[12]))
+    return _interpolate(grid, cell, int(params[11] if q == 1 else params[13]))
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
