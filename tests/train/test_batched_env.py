@@ -14,21 +14,29 @@ from trailtrack.train.batched_env import BatchedTrailEnv
 KWARGS = {"offsets": (0.25, -0.25), "time_limit": 30.0}
 
 
-def _batched(task: str, n: int, **options) -> BatchedTrailEnv:
+def _batched(task: str, n: int, impairments: dict | None = None,
+             **options) -> BatchedTrailEnv:
     field = suite.build_field(suite.FIELDS[task])
-    sensors = make_sensors(field, "speed", offsets=KWARGS["offsets"])
+    sensors = make_sensors(field, "speed", offsets=KWARGS["offsets"], **(impairments or {}))
     return BatchedTrailEnv(field, sensors, n, time_limit=KWARGS["time_limit"], **options)
 
 
+@pytest.mark.parametrize("impaired", [False, True], ids=["exact", "noisy-delayed"])
 @pytest.mark.parametrize("task", ["traveling_wave", "wake"])
-def test_same_episodes_as_the_gymnasium_adapter(task):
+def test_same_episodes_as_the_gymnasium_adapter(task, impaired):
+    """With noisy sensors delayed by two decision steps too: one delay line and one noise
+    stream serve both."""
     n, seed = 3, 11
-    batched = _batched(task, n, normalize_actions=False)
+    step = 0.05 * suite.build_field(suite.FIELDS[task]).period
+    impairments = {"noise": 0.001, "delay": 2 * step} if impaired else {}
+    batched = _batched(task, n, impairments, normalize_actions=False)
     batched.seed(seed)
-    gyms = [make_gym("unicycle", task, **KWARGS) for _ in range(n)]
+    gyms = [make_gym("unicycle", task, **KWARGS, **impairments) for _ in range(n)]
     obs_b = batched.reset()
     obs_g = np.stack([env.reset(seed=seed + i)[0] for i, env in enumerate(gyms)])
     np.testing.assert_allclose(obs_b, obs_g, rtol=1e-5, atol=1e-7)
+    if impaired:  # nothing has arrived yet
+        np.testing.assert_array_equal(obs_b, 0.0)
     rng = np.random.default_rng(0)
     ends = {"terminated": 0, "truncated": 0}
     for step in range(1500):
