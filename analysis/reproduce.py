@@ -2,14 +2,16 @@
 its published value, with a verdict and, for every difference, its reason and evidence.
 
 A finding (:class:`Finding`) says what the study published, how trailtrack measures it (one
-evaluation per protocol of :data:`dynamics.protocol.PROTOCOLS`, or none where trailtrack cannot
-yet), and how close counts as agreeing. Measurements are cached one file per finding and
+measurement per protocol of :data:`dynamics.protocol.PROTOCOLS`, or none where trailtrack
+cannot yet), and how close counts as agreeing. Measurements are cached one file per finding and
 protocol under ``out/cells/``, written atomically, so an interrupted run resumes and a finished
-one is not run again; ``report.md``, ``report.json`` and ``table3.png`` are rewritten from the
-cache at the end. ``quick`` runs the findings whose fields ship with the package or are
-generated already (:func:`flows.catalogue.is_available`), on ``QUICK_TRIALS`` trials each; the
-full run uses all 76,500 trials and the catalogue, generating a wake on first use (about an
-hour each).
+one is not run again; what they build on the way (trained policies, sweeps, computed odor
+fields) is kept under ``out/`` too. ``report.md``, ``report.json`` and ``table3.png`` are
+rewritten from the cache at the end. ``quick`` runs the findings whose fields ship with the
+package or are generated already (:func:`flows.catalogue.is_available`) and that need no
+training, on ``QUICK_TRIALS`` trials each; the full run uses all 76,500 trials and the
+catalogue, generating a wake on first use (about an hour each), and trains table II's policies
+(:data:`TRAINING`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from tqdm.auto import tqdm
 
 from trailtrack.core.records import write_json
@@ -32,46 +35,78 @@ TOLERANCE = 0.10
 published rates are given to the percent, and a seeded subset of 5,000 trials has a sampling
 error under one point."""
 
-GROUPS = ("table3", "temporal", "vorticity", "text")
+GROUPS = ("table3", "table2", "robust", "temporal", "vorticity", "text")
+"""The groups of findings ``--only`` selects from."""
 
 TRAINING_WAKE = "foil-re5000-st0.25"
 """The study's training wake, where its figures 2, 3 and 7 are measured (shipped)."""
-"""The groups of findings ``--only`` selects from."""
+
+TRAINING = (20, 30_000)
+"""Table II's training budget: instances per cue, episodes per instance (the study's)."""
+
+STUDY_ODOR_PECLET = 100.0
+"""The odor's Peclet number in the data the study's code loads (diffusivity 0.01 U L)."""
+
+ROBUST_REGION = (np.linspace(-0.75, -0.05, 15), np.geomspace(0.025, 0.5, 12))
+"""Fig. 2f, g's region: sensor offsets l / L in [-0.75, 0), turning radii V / (Omega L) in
+[0.025, 0.5]."""
+
+ROBUST_TRIALS = 1000
+"""Trials per cell of the robust region's map, at most, when a run's trials are counted (at
+80 % success the sampling error is 1.3 points); a full run takes all."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """What one measurement runs under: the ``protocol``'s name, ``trials`` per evaluation
+    (None: all), the ``folder`` it keeps its work in (trained policies, sweeps, fields), and
+    the training budget (``instances`` per cue, ``episodes`` each)."""
+
+    protocol: str
+    trials: int | None
+    folder: Path
+    instances: int = TRAINING[0]
+    episodes: int = TRAINING[1]
 
 
 @dataclass(frozen=True)
 class Finding:
     """One published finding.
 
-    ``measure(protocol, trials)`` returns the measured value and the details that explain
-    it; ``unit`` says what the value is (``rate``: a success rate; ``points``: a difference of
+    ``measure(run)`` (a :class:`Run`) returns the measured value (None where there is none,
+    e.g. the classes when no instance converged) and the details that explain it; ``unit``
+    says what the value is (``rate``: a success rate or a share; ``points``: a difference of
     success rates; ``L``: a distance); ``agrees(published, measured)`` is the verdict;
     ``reason`` says, for a difference, what explains it and where the evidence is; ``field``
-    is the wake it needs (None: an analytic field).
+    is the wake it needs (None: an analytic field); ``trains``: it trains policies, which
+    ``quick`` never does.
     """
 
     key: str
     group: str
     statement: str
     published: float | None
-    measure: Callable[[str, int | None], dict] | None
-    agrees: Callable[[float | None, float], bool]
+    measure: Callable[[Run], dict] | None
+    agrees: Callable[[float | None, float | None], bool]
     reason: str
     field: str | None = None
     unit: str = "rate"
+    trains: bool = False
 
 
-def _rate_close(published: float | None, measured: float) -> bool:
-    return published is not None and abs(published - measured) <= TOLERANCE
+def _rate_close(published: float | None, measured: float | None) -> bool:
+    return published is not None and measured is not None and \
+        abs(published - measured) <= TOLERANCE
 
 
 def _rule(flow: str, quantity: str, reading: str, strategy: str, **options) -> Callable:
     """A measurement of one Braitenberg (or temporal) rule: its success rate and outcomes."""
     from trailtrack.analysis.evaluate import evaluate_named
 
-    def measure(protocol: str, trials: int | None) -> dict:
+    def measure(run: Run) -> dict:
         record = evaluate_named(flow, quantity=quantity, reading=reading, strategy=strategy,
-                                protocol=protocol, trials=trials, progress=False, **options)
+                                protocol=run.protocol, trials=run.trials, progress=False,
+                                **options)
         s = record["summary"]
         return {"value": record["success_rate"], "outcomes": s["outcomes"],
                 "terminal_y_median": s["terminal_y"]["median"],
@@ -85,8 +120,8 @@ def _rule(flow: str, quantity: str, reading: str, strategy: str, **options) -> C
 def _difference(first: Callable, second: Callable, names: tuple[str, str],
                 key: str = "value") -> Callable:
     """A measurement of ``first``'s ``key`` minus ``second``'s, both kept under ``names``."""
-    def measure(protocol: str, trials: int | None) -> dict:
-        a, b = first(protocol, trials), second(protocol, trials)
+    def measure(run: Run) -> dict:
+        a, b = first(run), second(run)
         return {"value": a[key] - b[key], names[0]: a, names[1]: b}
 
     return measure
@@ -131,6 +166,135 @@ def _table3() -> list[Finding]:
     return findings
 
 
+TABLE2 = (  # cue, published instances, converged, excitatory and inhibitory among them
+    ("speed", 20, 17, 8, 9), ("vorticity", 15, 0, None, None),
+    ("vorticity-magnitude", 15, 0, None, None), ("pressure", 11, 9, 0, 9), ("odor", 9, 9, 9, 0),
+)
+"""Table II as published; its vorticity row stands for both readings of the cue (the code's
+signed vorticity, fig. 8's magnitude)."""
+
+TRAINED_TOLERANCE = 0.2
+"""A share of instances agrees within this many: two binomial standard deviations of a share
+near 85 % among 20 instances."""
+
+
+def study_odor(folder: Path) -> str:
+    """The training wake with its odor at the study code's Peclet number, carried on its
+    frames by :func:`flows.cfd.scalar.carry_odor` once into ``folder/fields`` (about 2.5 min
+    on one core); returns the file's absolute path, as training records it."""
+    from trailtrack.flows.catalogue import open_wake
+    from trailtrack.flows.cfd.scalar import carry_odor
+
+    path = (folder / "fields" / f"{TRAINING_WAKE}-odor-pe{STUDY_ODOR_PECLET:g}.npz").resolve()
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        carry_odor(open_wake(TRAINING_WAKE), STUDY_ODOR_PECLET).save(path)
+    return str(path)
+
+
+def _trained(quantity: str) -> Callable[[Run], dict]:
+    """A training of table II: ``run.instances`` instances of the study's PPO preset under the
+    run's protocol in the training wake (transverse readings at +-0.25 L; odor at the study
+    code's Peclet number), kept (and resumed) under ``run.folder/train``; its final and best
+    policies' classes (:func:`train.report.report`)."""
+    def measure(run: Run) -> dict:
+        from trailtrack.train.ppo import train_run
+        from trailtrack.train.report import report
+
+        flow = study_odor(run.folder) if quantity == "odor" else TRAINING_WAKE
+        folder = run.folder / "train" / f"{run.protocol}-e{run.episodes}" / quantity
+        train_run(folder, instances=run.instances, progress=False, flow=flow, quantity=quantity,
+                  reading="transverse", ppo_preset="study", protocol=run.protocol,
+                  episodes=run.episodes)
+
+        def summary(model: str) -> dict:
+            r = report(folder, model=model)
+            return {"converged": r["convergence_fraction"],
+                    "excitatory": r["excitatory_fraction"],
+                    "inhibitory": r["inhibitory_fraction"],
+                    "ever_converged": r["ever_converged_fraction"],
+                    "classes": [i["class"] for i in r["instances"]],
+                    "recent_success": [i["recent_success"] for i in r["instances"]]}
+
+        final = summary("final")
+        return {"final": final, "best": summary("best"), "instances": len(final["classes"]),
+                "episodes": run.episodes, "flow": flow}
+
+    return measure
+
+
+def _table2() -> list[Finding]:
+    findings = []
+    for cue, n, converged, excitatory, _ in TABLE2:
+        trained = _trained(cue)
+        label = {"vorticity": "signed vorticity", "vorticity-magnitude": "vorticity magnitude",
+                 "odor": f"odor (Pe {STUDY_ODOR_PECLET:g})"}.get(cue, cue)
+        findings.append(Finding(
+            key=f"table2-{cue}-converged", group="table2",
+            statement=f"table II: share of RL instances on {label} that converge (success over "
+                      f"the last 1000 episodes >= 80 %; published {converged}/{n}; the study's "
+                      "PPO, training wake)",
+            published=converged / n, measure=_value(trained, "final", "converged"),
+            agrees=lambda p, m: m is not None and abs(p - m) <= TRAINED_TOLERANCE,
+            reason="open: trained with fewer instances and episodes than the study's (see the "
+                   "measured record)", field=TRAINING_WAKE, trains=True))
+        if excitatory is not None:
+            findings.append(Finding(
+                key=f"table2-{cue}-excitatory", group="table2",
+                statement=f"table II: share of the converged {label} instances that are "
+                          f"excitatory (published {excitatory}/{converged})",
+                published=excitatory / converged,
+                measure=_value(trained, "final", "excitatory"),
+                agrees=lambda p, m: m is not None and abs(p - m) <= TRAINED_TOLERANCE,
+                reason="open: no instance converged, or too few to tell (see the measured "
+                       "record)", field=TRAINING_WAKE, trains=True))
+    return findings
+
+
+def _value(measure: Callable[[Run], dict], *keys: str) -> Callable[[Run], dict]:
+    """``measure``'s record, its value the entry at ``keys``."""
+    def keyed(run: Run) -> dict:
+        record = measure(run)
+        value = record
+        for key in keys:
+            value = value[key]
+        return {"value": value, **record}
+
+    return keyed
+
+
+def _robust() -> list[Finding]:
+    def share(strategy: str) -> Callable[[Run], dict]:
+        def measure(run: Run) -> dict:
+            from trailtrack.analysis.sweep import STRATEGIES, grid_of, plot, sweep
+
+            offsets, radii = ROBUST_REGION
+            trials = None if run.trials is None else min(run.trials, ROBUST_TRIALS)
+            stem = f"robust-{run.protocol}-{trials or 'full'}"
+            record = sweep(TRAINING_WAKE, strategies=STRATEGIES, offsets=offsets,
+                           offset_units="L", radii=radii, trials=trials,
+                           protocol=run.protocol, path=run.folder / "sweeps" / f"{stem}.json",
+                           progress=False)
+            plot(record, run.folder / f"{stem}.png")
+            grid = grid_of(record, strategy)
+            return {"value": float(np.mean(grid >= 0.8)), "cells": int(grid.size),
+                    "trials_per_cell": trials or "full",
+                    "success_median": float(np.median(grid)),
+                    "success_min": float(np.min(grid))}
+
+        return measure
+
+    return [Finding(
+        key=f"robust-{strategy}", group="robust",
+        statement=f"fig. 2f, g: the {strategy} rule succeeds in over 80 % of trials over nearly "
+                  "all of l / L in [-0.75, 0) and V / (Omega L) in [0.025, 0.5]; value: the "
+                  "share of the region's 15 x 12 cells above 80 % (transverse speed, training "
+                  "wake; 'nearly all' read as at least 90 %)",
+        published=None, measure=share(strategy), agrees=lambda p, m: m >= 0.9,
+        reason="open: not yet explained (the map is in the measured record's sweep)",
+        field=TRAINING_WAKE) for strategy in ("excitatory", "inhibitory")]
+
+
 def _temporal() -> list[Finding]:
     findings = []
     for flow in ("turbulent-plume", "turbulent-plume-plumetracknets"):
@@ -149,11 +313,11 @@ def _temporal() -> list[Finding]:
 
 
 def _vorticity() -> list[Finding]:
-    def misses(protocol: str, trials: int | None) -> dict:
+    def misses(run: Run) -> dict:
         ex = _rule(TRAINING_WAKE, "vorticity", "transverse", "excitatory", offset=-0.25,
-                   offset_units="lambda")(protocol, trials)
+                   offset_units="lambda")(run)
         inh = _rule(TRAINING_WAKE, "vorticity", "transverse", "inhibitory", offset=-0.25,
-                    offset_units="lambda")(protocol, trials)
+                    offset_units="lambda")(run)
         return {"value": min(abs(ex["terminal_y_median"]), abs(inh["terminal_y_median"])),
                 "excitatory": ex, "inhibitory": inh}
 
@@ -176,13 +340,13 @@ def _text() -> list[Finding]:
     transverse = _rule(TRAINING_WAKE, "speed", "transverse", "excitatory", offset=-0.25,
                        offset_units="lambda")
 
-    def delayed(protocol: str, trials: int | None) -> dict:
+    def delayed(run: Run) -> dict:
         from trailtrack.flows.named import build_field
 
         # tau = 0.1 in the protocol's time unit: periods T (text) or L/U (the study's code)
-        tau = 0.1 / build_field(TRAINING_WAKE).period if protocol == "study" else 0.1
+        tau = 0.1 / build_field(TRAINING_WAKE).period if run.protocol == "study" else 0.1
         return _rule(TRAINING_WAKE, "speed", "transverse", "excitatory", offset=0.0,
-                     delay=tau)(protocol, trials)
+                     delay=tau)(run)
 
     tail_reading = _difference(longitudinal, transverse, ("longitudinal", "transverse"))
     centre_delay = _difference(delayed, transverse, ("delayed_centre", "tail"))
@@ -238,7 +402,7 @@ def _text() -> list[Finding]:
 
 def findings() -> list[Finding]:
     """Every finding of the study trailtrack measures, in report order."""
-    return [*_table3(), *_temporal(), *_vorticity(), *_text()]
+    return [*_table3(), *_table2(), *_robust(), *_temporal(), *_vorticity(), *_text()]
 
 
 def _available(field: str | None) -> bool:
@@ -247,48 +411,68 @@ def _available(field: str | None) -> bool:
     return field is None or is_available(field)
 
 
+def _cell(out: Path, mode: str, finding: Finding, run: Run) -> Path:
+    """The cache file of ``finding`` under ``run`` (a training's names its budget)."""
+    budget = f"-{run.instances}x{run.episodes}" if finding.trains else ""
+    return out / "cells" / mode / f"{finding.key}-{run.protocol}{budget}.json"
+
+
 def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | None = None,
-              trials: int | None = None, progress: bool = True) -> dict:
+              trials: int | None = None, training: tuple[int, int] = TRAINING,
+              protocols: tuple[str, ...] | None = None, progress: bool = True) -> dict:
     """Measure the findings (``only``: those of these :data:`GROUPS`) under both protocols into
     ``out``, resuming from its cache, and write the report there; returns ``report.json``.
-    ``trials``: per measurement (default: :data:`QUICK_TRIALS` with ``quick``, else all)."""
+    ``trials``: per measurement (default: :data:`QUICK_TRIALS` with ``quick``, else all);
+    ``training``: table II's instances per cue and episodes each; ``protocols``: measure
+    under these only (default: all of :data:`dynamics.protocol.PROTOCOLS`; the report shows
+    the others' cached measurements, if any)."""
     from trailtrack.dynamics.protocol import PROTOCOLS
 
     for group in only or ():
         if group not in GROUPS:
             raise ParameterError(f"unknown group {group!r}; choose from: {', '.join(GROUPS)}")
+    for protocol in protocols or ():
+        if protocol not in PROTOCOLS:
+            raise ParameterError(f"unknown protocol {protocol!r}; choose from: "
+                                 f"{', '.join(PROTOCOLS)}")
+    instances, episodes = training
+    if instances < 1 or episodes < 1:
+        raise ParameterError(f"training needs at least 1 instance of 1 episode (got "
+                             f"{instances} x {episodes})")
     out = Path(out)
     chosen = [f for f in findings() if only is None or f.group in only]
     trials = trials or (QUICK_TRIALS if quick else None)
     mode = ("quick" if quick else "full") + ("" if trials in (None, QUICK_TRIALS) else
                                              f"-{trials}")
-    jobs = [(f, p) for f in chosen for p in PROTOCOLS if f.measure is not None]
+    runs = {p: Run(p, trials, out, instances, episodes) for p in PROTOCOLS}
+    jobs = [(f, runs[p]) for f in chosen for p in protocols or PROTOCOLS
+            if f.measure is not None]
     with tqdm(total=len(jobs), desc="reproduce", unit="run", disable=not progress) as bar:
-        for finding, protocol in jobs:
-            path = out / "cells" / mode / f"{finding.key}-{protocol}.json"
-            if not path.exists() and (not quick or _available(finding.field)):
+        for finding, run in jobs:
+            path = _cell(out, mode, finding, run)
+            if not path.exists() and (not quick or (_available(finding.field)
+                                                    and not finding.trains)):
                 began = time.perf_counter()
-                measured = finding.measure(protocol, trials)
-                write_json(path, {"key": finding.key, "protocol": protocol, "trials": trials,
-                                  "wall_time_s": time.perf_counter() - began, **measured})
+                measured = finding.measure(run)
+                write_json(path, {"key": finding.key, "protocol": run.protocol,
+                                  "trials": trials, "wall_time_s": time.perf_counter() - began,
+                                  **measured})
             bar.update()
-    report = _report(out, chosen, mode, trials)
+    report = _report(out, chosen, mode, runs)
     write_json(out / "report.json", report)
     (out / "report.md").write_text(markdown_report(report))
     _plot_table3(report, out / "table3.png")
     return report
 
 
-def _report(out: Path, chosen: list[Finding], mode: str, trials: int | None) -> dict:
+def _report(out: Path, chosen: list[Finding], mode: str, runs: dict[str, Run]) -> dict:
     import json
-
-    from trailtrack.dynamics.protocol import PROTOCOLS
 
     rows = []
     for f in chosen:
         measured = {}
-        for protocol in PROTOCOLS:
-            path = out / "cells" / mode / f"{f.key}-{protocol}.json"
+        for protocol, run in runs.items():
+            path = _cell(out, mode, f, run)
             measured[protocol] = json.loads(path.read_text()) if path.exists() else None
         values = [m["value"] for m in measured.values() if m is not None]
         if f.measure is None:
@@ -300,13 +484,21 @@ def _report(out: Path, chosen: list[Finding], mode: str, trials: int | None) -> 
         rows.append({"key": f.key, "group": f.group, "statement": f.statement, "unit": f.unit,
                      "published": f.published, "measured": measured, "verdict": verdict,
                      "reason": "" if verdict == "agrees" else
-                     (f.reason if verdict != "not run" else
-                      f"needs the wake {f.field} (trailtrack wake generate {f.field}), which "
-                      "--quick does not generate")})
+                     (f.reason if verdict != "not run" else _not_run(f))})
     wall = sum(m.get("wall_time_s", 0.0) for row in rows for m in row["measured"].values()
                if m is not None)
-    return {"mode": mode, "trials": trials or "full", "tolerance": TOLERANCE,
+    run = next(iter(runs.values()))
+    return {"mode": mode, "trials": run.trials or "full", "tolerance": TOLERANCE,
+            "training": {"instances": run.instances, "episodes": run.episodes},
             "wall_time_s": wall, "rows": rows}
+
+
+def _not_run(finding: Finding) -> str:
+    if finding.trains:
+        return ("needs training (the study's PPO, each protocol), which --quick does not do: "
+                "trailtrack reproduce --only table2 [--train-instances N --train-episodes E]")
+    return (f"needs the wake {finding.field} (trailtrack wake generate {finding.field}), which "
+            "--quick does not generate")
 
 
 def markdown_report(report: dict) -> str:

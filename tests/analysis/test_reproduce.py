@@ -51,5 +51,62 @@ def test_quick_runs_the_shipped_wakes_only_and_says_what_the_rest_need(tmp_path,
 def test_an_unknown_group_is_refused_before_any_work(tmp_path):
     from trailtrack.core.validation import ParameterError
 
-    with pytest.raises(ParameterError, match="choose from: table3, temporal"):
+    with pytest.raises(ParameterError, match="choose from: table3, table2, robust"):
         reproduce(tmp_path, only=("table9",))
+
+
+def test_quick_trains_nothing_and_says_how_table_two_is_measured(tmp_path):
+    report = reproduce(tmp_path, quick=True, only=("table2",), progress=False)
+    rows = {r["key"]: r for r in report["rows"]}
+    assert {r["verdict"] for r in rows.values()} == {"not run"}
+    assert "trailtrack reproduce --only table2" in rows["table2-speed-converged"]["reason"]
+    # published table II: 17 of 20 speed instances converge, 8 of the 17 excitatory
+    assert rows["table2-speed-converged"]["published"] == pytest.approx(0.85)
+    assert rows["table2-speed-excitatory"]["published"] == pytest.approx(8 / 17)
+    assert not (tmp_path / "train").exists()
+
+
+def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, monkeypatch):
+    import trailtrack.analysis.reproduce as module
+
+    monkeypatch.setattr(module, "TABLE2", (("speed", 20, 17, 8, 9),))
+    report = reproduce(tmp_path, only=("table2",), protocols=("study",), training=(1, 1),
+                       progress=False)
+    rows = {r["key"]: r for r in report["rows"]}
+    measured = rows["table2-speed-converged"]["measured"]["study"]
+    assert rows["table2-speed-converged"]["measured"]["text"] is None  # not asked for
+    final = measured["final"]
+    assert measured["instances"] == 1 and measured["episodes"] == 1
+    # converged: success over the last (up to) 1000 episodes at least 80 %
+    assert final["converged"] == float(final["recent_success"][0] >= 0.8)
+    assert (final["classes"][0] == "unconverged") == (final["converged"] == 0.0)
+    models = sorted((tmp_path / "train").rglob("model.zip"))
+    stamps = [m.stat().st_mtime_ns for m in models]
+    (cell,) = (tmp_path / "cells").rglob("table2-speed-converged-*.json")
+    cell.unlink()  # measured again: the finished instance is reported, not retrained
+    again = reproduce(tmp_path, only=("table2",), protocols=("study",), training=(1, 1),
+                      progress=False)
+    assert again["rows"][0]["measured"]["study"]["final"] == final
+    assert [m.stat().st_mtime_ns for m in models] == stamps
+
+
+def test_the_robust_region_counts_the_cells_its_sweep_measured(tmp_path, monkeypatch):
+    import numpy as np
+
+    import trailtrack.analysis.reproduce as module
+    from trailtrack.analysis.evaluate import evaluate_named
+
+    # one cell: the rules' own point (l = -0.25 L, V / (Omega L) = 0.25 / 3)
+    monkeypatch.setattr(module, "ROBUST_REGION", (np.array([-0.25]), np.array([0.25 / 3.0])))
+    report = reproduce(tmp_path, only=("robust",), protocols=("study",), trials=60,
+                       progress=False)
+    for row in report["rows"]:
+        strategy = row["key"].removeprefix("robust-")
+        measured = row["measured"]["study"]
+        single = evaluate_named(module.TRAINING_WAKE, quantity="speed", reading="transverse",
+                                strategy=strategy, offset=-0.25, protocol="study", trials=60,
+                                progress=False)["success_rate"]
+        # the sweep's cell and the evaluator agree on the same seeded trials
+        assert measured["success_min"] == pytest.approx(single, abs=1 / 60)
+        assert measured["value"] == float(measured["success_min"] >= 0.8)
+    assert (tmp_path / "robust-study-60.png").read_bytes()[:4] == b"\x89PNG"

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import click
 
+from trailtrack.analysis.reproduce import TRAINING
 from trailtrack.cli.options import compose, out_option, progress_option
 
 _options = compose(
@@ -13,22 +14,36 @@ _options = compose(
                  help="Shipped fields only (and wakes already generated), 5,000 trials per "
                       "measurement."),
     click.option("--only", default=None,
-                 help="Comma-separated groups of findings: table3, temporal, vorticity, text. "
-                      "[default: all]"),
+                 help="Comma-separated groups of findings: table3, table2, robust, temporal, "
+                      "vorticity, text. [default: all]"),
     click.option("--trials", type=click.IntRange(1), default=None,
                  help="Trials per measurement. [default: 5,000 with --quick, else all]"),
+    click.option("--protocols", default=None,
+                 help="Comma-separated protocols to measure under: text, study. [default: "
+                      "both]"),
+    click.option("--train-instances", type=click.IntRange(1), default=TRAINING[0],
+                 show_default=True, help="Table II: training instances per cue and protocol."),
+    click.option("--train-episodes", type=click.IntRange(1), default=TRAINING[1],
+                 show_default=True, help="Table II: episodes per instance (the study's PPO "
+                                         "preset)."),
     progress_option(),
 )
 
 
+def _listed(text: str | None) -> tuple[str, ...] | None:
+    return tuple(part.strip() for part in text.split(",")) if text else None
+
+
 @_options
-def reproduce(out, quick, only, trials, progress) -> None:
+def reproduce(out, quick, only, trials, protocols, train_instances, train_episodes,
+              progress) -> None:
     """Measure every finding of the study under the text and the study protocol, beside its
     published value, with a verdict and the reason for each difference; resumable."""
     from trailtrack.analysis.reproduce import reproduce as run
 
-    groups = tuple(g.strip() for g in only.split(",")) if only else None
-    report = run(out, quick=quick, only=groups, trials=trials, progress=progress)
+    report = run(out, quick=quick, only=_listed(only), trials=trials,
+                 training=(train_instances, train_episodes), protocols=_listed(protocols),
+                 progress=progress)
     verdicts = [r["verdict"] for r in report["rows"]]
     click.echo(f"wrote {out}/report.md: " + ", ".join(
         f"{verdicts.count(v)} {v}" for v in ("agrees", "differs", "open", "not run")
