@@ -59,14 +59,16 @@ ROBUST_TRIALS = 1000
 @dataclass(frozen=True)
 class Run:
     """What one measurement runs under: the ``protocol``'s name, ``trials`` per evaluation
-    (None: all), the ``folder`` it keeps its work in (trained policies, sweeps, fields), and
-    the training budget (``instances`` per cue, ``episodes`` each)."""
+    (None: all), the ``folder`` it keeps its work in (trained policies, sweeps, fields), the
+    training budget (``instances`` per cue, ``episodes`` each), and the worker processes of
+    sweeps and trainings (None: one per core)."""
 
     protocol: str
     trials: int | None
     folder: Path
     instances: int = TRAINING[0]
     episodes: int = TRAINING[1]
+    workers: int | None = None
 
 
 @dataclass(frozen=True)
@@ -203,7 +205,8 @@ def _trained(quantity: str) -> Callable[[Run], dict]:
 
         flow = study_odor(run.folder) if quantity == "odor" else TRAINING_WAKE
         folder = run.folder / "train" / f"{run.protocol}-e{run.episodes}" / quantity
-        train_run(folder, instances=run.instances, progress=False, flow=flow, quantity=quantity,
+        train_run(folder, instances=run.instances, workers=run.workers, progress=False,
+                  flow=flow, quantity=quantity,
                   reading="transverse", ppo_preset="study", protocol=run.protocol,
                   episodes=run.episodes)
 
@@ -274,7 +277,7 @@ def _robust() -> list[Finding]:
             record = sweep(TRAINING_WAKE, strategies=STRATEGIES, offsets=offsets,
                            offset_units="L", radii=radii, trials=trials,
                            protocol=run.protocol, path=run.folder / "sweeps" / f"{stem}.json",
-                           progress=False)
+                           workers=run.workers, progress=False)
             plot(record, run.folder / f"{stem}.png")
             grid = grid_of(record, strategy)
             return {"value": float(np.mean(grid >= 0.8)), "cells": int(grid.size),
@@ -419,13 +422,15 @@ def _cell(out: Path, mode: str, finding: Finding, run: Run) -> Path:
 
 def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | None = None,
               trials: int | None = None, training: tuple[int, int] = TRAINING,
-              protocols: tuple[str, ...] | None = None, progress: bool = True) -> dict:
+              protocols: tuple[str, ...] | None = None, workers: int | None = None,
+              progress: bool = True) -> dict:
     """Measure the findings (``only``: those of these :data:`GROUPS`) under both protocols into
     ``out``, resuming from its cache, and write the report there; returns ``report.json``.
     ``trials``: per measurement (default: :data:`QUICK_TRIALS` with ``quick``, else all);
     ``training``: table II's instances per cue and episodes each; ``protocols``: measure
     under these only (default: all of :data:`dynamics.protocol.PROTOCOLS`; the report shows
-    the others' cached measurements, if any)."""
+    the others' cached measurements, if any); ``workers``: processes of the sweeps and
+    trainings (None: one per core)."""
     from trailtrack.dynamics.protocol import PROTOCOLS
 
     for group in only or ():
@@ -444,7 +449,7 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
     trials = trials or (QUICK_TRIALS if quick else None)
     mode = ("quick" if quick else "full") + ("" if trials in (None, QUICK_TRIALS) else
                                              f"-{trials}")
-    runs = {p: Run(p, trials, out, instances, episodes) for p in PROTOCOLS}
+    runs = {p: Run(p, trials, out, instances, episodes, workers) for p in PROTOCOLS}
     jobs = [(f, runs[p]) for f in chosen for p in protocols or PROTOCOLS
             if f.measure is not None]
     with tqdm(total=len(jobs), desc="reproduce", unit="run", disable=not progress) as bar:

@@ -71,7 +71,7 @@ def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, mon
 
     monkeypatch.setattr(module, "TABLE2", (("speed", 20, 17, 8, 9),))
     report = reproduce(tmp_path, only=("table2",), protocols=("study",), training=(1, 1),
-                       progress=False)
+                       workers=1, progress=False)
     rows = {r["key"]: r for r in report["rows"]}
     measured = rows["table2-speed-converged"]["measured"]["study"]
     assert rows["table2-speed-converged"]["measured"]["text"] is None  # not asked for
@@ -85,7 +85,7 @@ def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, mon
     (cell,) = (tmp_path / "cells").rglob("table2-speed-converged-*.json")
     cell.unlink()  # measured again: the finished instance is reported, not retrained
     again = reproduce(tmp_path, only=("table2",), protocols=("study",), training=(1, 1),
-                      progress=False)
+                      workers=1, progress=False)
     assert again["rows"][0]["measured"]["study"]["final"] == final
     assert [m.stat().st_mtime_ns for m in models] == stamps
 
@@ -99,7 +99,7 @@ def test_the_robust_region_counts_the_cells_its_sweep_measured(tmp_path, monkeyp
     # one cell: the rules' own point (l = -0.25 L, V / (Omega L) = 0.25 / 3)
     monkeypatch.setattr(module, "ROBUST_REGION", (np.array([-0.25]), np.array([0.25 / 3.0])))
     report = reproduce(tmp_path, only=("robust",), protocols=("study",), trials=60,
-                       progress=False)
+                       workers=1, progress=False)
     for row in report["rows"]:
         strategy = row["key"].removeprefix("robust-")
         measured = row["measured"]["study"]

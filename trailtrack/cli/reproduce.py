@@ -6,7 +6,7 @@ from __future__ import annotations
 import click
 
 from trailtrack.analysis.reproduce import TRAINING
-from trailtrack.cli.options import compose, out_option, progress_option
+from trailtrack.cli.options import compose, out_option, progress_option, workers_option
 
 _options = compose(
     out_option("Folder of the report (report.md, report.json, table3.png) and its cache."),
@@ -26,6 +26,7 @@ _options = compose(
     click.option("--train-episodes", type=click.IntRange(1), default=TRAINING[1],
                  show_default=True, help="Table II: episodes per instance (the study's PPO "
                                          "preset)."),
+    workers_option(),
     progress_option(),
 )
 
@@ -35,7 +36,7 @@ def _listed(text: str | None) -> tuple[str, ...] | None:
 
 
 @_options
-def reproduce(out, quick, only, trials, protocols, train_instances, train_episodes,
+def reproduce(out, quick, only, trials, protocols, train_instances, train_episodes, workers,
               progress) -> None:
     """Measure every finding of the study under the text and the study protocol, beside its
     published value, with a verdict and the reason for each difference; resumable."""
@@ -43,7 +44,7 @@ def reproduce(out, quick, only, trials, protocols, train_instances, train_episod
 
     report = run(out, quick=quick, only=_listed(only), trials=trials,
                  training=(train_instances, train_episodes), protocols=_listed(protocols),
-                 progress=progress)
+                 workers=workers, progress=progress)
     verdicts = [r["verdict"] for r in report["rows"]]
     click.echo(f"wrote {out}/report.md: " + ", ".join(
         f"{verdicts.count(v)} {v}" for v in ("agrees", "differs", "open", "not run")
