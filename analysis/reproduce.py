@@ -52,8 +52,9 @@ ROBUST_REGION = (np.linspace(-0.75, -0.05, 15), np.geomspace(0.025, 0.5, 12))
 [0.025, 0.5]."""
 
 ROBUST_TRIALS = 1000
-"""Trials per cell of the robust region's map, at most, when a run's trials are counted (at
-80 % success the sampling error is 1.3 points); a full run takes all."""
+"""Trials per cell of the robust region's map, at most, in every mode: a share of cells above
+80 % needs no more (at 80 % success the sampling error of a cell is 1.3 points), and the 360
+cells of each protocol at 76,500 trials would cost 76 times as much."""
 
 
 @dataclass(frozen=True)
@@ -272,8 +273,8 @@ def _robust() -> list[Finding]:
             from trailtrack.analysis.sweep import STRATEGIES, grid_of, plot, sweep
 
             offsets, radii = ROBUST_REGION
-            trials = None if run.trials is None else min(run.trials, ROBUST_TRIALS)
-            stem = f"robust-{run.protocol}-{trials or 'full'}"
+            trials = min(run.trials or ROBUST_TRIALS, ROBUST_TRIALS)
+            stem = f"robust-{run.protocol}-{trials}"
             record = sweep(TRAINING_WAKE, strategies=STRATEGIES, offsets=offsets,
                            offset_units="L", radii=radii, trials=trials,
                            protocol=run.protocol, path=run.folder / "sweeps" / f"{stem}.json",
@@ -281,7 +282,7 @@ def _robust() -> list[Finding]:
             plot(record, run.folder / f"{stem}.png")
             grid = grid_of(record, strategy)
             return {"value": float(np.mean(grid >= 0.8)), "cells": int(grid.size),
-                    "trials_per_cell": trials or "full",
+                    "trials_per_cell": trials,
                     "success_median": float(np.median(grid)),
                     "success_min": float(np.min(grid))}
 
@@ -426,14 +427,16 @@ def _cell(out: Path, mode: str, finding: Finding, run: Run) -> Path:
 def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | None = None,
               trials: int | None = None, training: tuple[int, int] = TRAINING,
               protocols: tuple[str, ...] | None = None, workers: int | None = None,
-              progress: bool = True) -> dict:
+              generate: bool | None = None, progress: bool = True) -> dict:
     """Measure the findings (``only``: those of these :data:`GROUPS`) under both protocols into
     ``out``, resuming from its cache, and write the report there; returns ``report.json``.
     ``trials``: per measurement (default: :data:`QUICK_TRIALS` with ``quick``, else all);
     ``training``: table II's instances per cue and episodes each; ``protocols``: measure
     under these only (default: all of :data:`dynamics.protocol.PROTOCOLS`; the report shows
     the others' cached measurements, if any); ``workers``: processes of the sweeps and
-    trainings (None: one per core)."""
+    trainings (None: one per core); ``generate``: generate the wakes not yet available
+    (default: unless ``quick``). The report holds every finding, measured by this run or an
+    earlier one of the same mode, or not run."""
     from trailtrack.dynamics.protocol import PROTOCOLS
 
     for group in only or ():
@@ -452,32 +455,33 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
     trials = trials or (QUICK_TRIALS if quick else None)
     mode = ("quick" if quick else "full") + ("" if trials in (None, QUICK_TRIALS) else
                                              f"-{trials}")
+    generate = not quick if generate is None else generate
     runs = {p: Run(p, trials, out, instances, episodes, workers) for p in PROTOCOLS}
     jobs = [(f, runs[p]) for f in chosen for p in protocols or PROTOCOLS
             if f.measure is not None]
     with tqdm(total=len(jobs), desc="reproduce", unit="run", disable=not progress) as bar:
         for finding, run in jobs:
             path = _cell(out, mode, finding, run)
-            if not path.exists() and (not quick or (_available(finding.field)
-                                                    and not finding.trains)):
+            if not path.exists() and (generate or _available(finding.field)) and \
+                    not (quick and finding.trains):
                 began = time.perf_counter()
                 measured = finding.measure(run)
                 write_json(path, {"key": finding.key, "protocol": run.protocol,
                                   "trials": trials, "wall_time_s": time.perf_counter() - began,
                                   **measured})
             bar.update()
-    report = _report(out, chosen, mode, runs)
+    report = _report(out, findings(), mode, runs)
     write_json(out / "report.json", report)
     (out / "report.md").write_text(markdown_report(report))
     _plot_table3(report, out / "table3.png")
     return report
 
 
-def _report(out: Path, chosen: list[Finding], mode: str, runs: dict[str, Run]) -> dict:
+def _report(out: Path, every: list[Finding], mode: str, runs: dict[str, Run]) -> dict:
     import json
 
     rows = []
-    for f in chosen:
+    for f in every:
         measured = {}
         for protocol, run in runs.items():
             path = _cell(out, mode, f, run)
@@ -502,11 +506,13 @@ def _report(out: Path, chosen: list[Finding], mode: str, runs: dict[str, Run]) -
 
 
 def _not_run(finding: Finding) -> str:
+    if not _available(finding.field):
+        return (f"needs the wake {finding.field} (trailtrack wake generate {finding.field}), "
+                "which --quick and --no-generate do not generate")
     if finding.trains:
         return ("needs training (the study's PPO, each protocol), which --quick does not do: "
                 "trailtrack reproduce --only table2 [--train-instances N --train-episodes E]")
-    return (f"needs the wake {finding.field} (trailtrack wake generate {finding.field}), which "
-            "--quick does not generate")
+    return f"not measured yet in this mode: trailtrack reproduce --only {finding.group}"
 
 
 def markdown_report(report: dict) -> str:

@@ -19,7 +19,7 @@ def test_a_tiny_reproduce_writes_its_report_and_resumes_from_its_cache(tmp_path)
                                        "150", "--only", "vorticity", "--no-progress"])
     assert result.exit_code == 0, result.output
     report = json.loads((out / "report.json").read_text())
-    (row,) = report["rows"]
+    (row,) = [r for r in report["rows"] if r["group"] == "vorticity"]
     values = [row["measured"][p]["value"] for p in ("text", "study")]
     # signed vorticity swimmers cross the goal line beside the source: 'misses' if >= 1 L
     assert row["verdict"] == ("agrees" if min(values) >= 1.0 else "differs")
@@ -28,7 +28,11 @@ def test_a_tiny_reproduce_writes_its_report_and_resumes_from_its_cache(tmp_path)
     cells = sorted((out / "cells").rglob("*.json"))
     stamps = [c.stat().st_mtime_ns for c in cells]
     again = reproduce(out, quick=True, trials=150, only=("vorticity",), progress=False)
-    assert again["rows"][0]["measured"] == row["measured"]
+    assert next(r for r in again["rows"] if r["key"] == row["key"])["measured"] == row["measured"]
+    # the report holds every finding; those not asked for say how to measure them
+    rest = {r["key"]: r for r in again["rows"] if r["group"] != "vorticity"}
+    assert {r["verdict"] for r in rest.values()} <= {"not run", "open"}
+    assert "reproduce --only text" in rest["text-centre-delay"]["reason"]
     assert [c.stat().st_mtime_ns for c in cells] == stamps  # nothing measured twice
 
 
@@ -48,6 +52,19 @@ def test_quick_runs_the_shipped_wakes_only_and_says_what_the_rest_need(tmp_path,
     assert not (tmp_path / "empty-cache").exists()  # no wake was generated
 
 
+def test_a_full_run_without_generating_measures_the_wakes_it_has(tmp_path, monkeypatch):
+    monkeypatch.setenv("TRAILTRACK_CACHE", str(tmp_path / "empty-cache"))
+    result = CliRunner().invoke(main, ["reproduce", "--out", str(tmp_path / "r"), "--only",
+                                       "table3", "--protocols", "text", "--trials", "50",
+                                       "--no-generate", "--no-progress"])
+    assert result.exit_code == 0, result.output
+    rows = {r["key"]: r for r in json.loads((tmp_path / "r" / "report.json").read_text())["rows"]}
+    assert rows["table3-cylinder-re200-in"]["measured"]["text"]["n_trials"] == 50
+    assert rows["table3-cylinder-re200-in"]["measured"]["study"] is None  # not asked for
+    assert "--no-generate" in rows["table3-cylinder-re500-ex"]["reason"]
+    assert not (tmp_path / "empty-cache").exists()
+
+
 def test_an_unknown_group_is_refused_before_any_work(tmp_path):
     from trailtrack.core.validation import ParameterError
 
@@ -57,7 +74,7 @@ def test_an_unknown_group_is_refused_before_any_work(tmp_path):
 
 def test_quick_trains_nothing_and_says_how_table_two_is_measured(tmp_path):
     report = reproduce(tmp_path, quick=True, only=("table2",), progress=False)
-    rows = {r["key"]: r for r in report["rows"]}
+    rows = {r["key"]: r for r in report["rows"] if r["group"] == "table2"}
     assert {r["verdict"] for r in rows.values()} == {"not run"}
     assert "trailtrack reproduce --only table2" in rows["table2-speed-converged"]["reason"]
     # published table II: 17 of 20 speed instances converge, 8 of the 17 excitatory
@@ -86,7 +103,8 @@ def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, mon
     cell.unlink()  # measured again: the finished instance is reported, not retrained
     again = reproduce(tmp_path, only=("table2",), protocols=("study",), training=(1, 1),
                       workers=1, progress=False)
-    assert again["rows"][0]["measured"]["study"]["final"] == final
+    rows = {r["key"]: r for r in again["rows"]}
+    assert rows["table2-speed-converged"]["measured"]["study"]["final"] == final
     assert [m.stat().st_mtime_ns for m in models] == stamps
 
 
@@ -100,7 +118,7 @@ def test_the_robust_region_counts_the_cells_its_sweep_measured(tmp_path, monkeyp
     monkeypatch.setattr(module, "ROBUST_REGION", (np.array([-0.25]), np.array([0.25 / 3.0])))
     report = reproduce(tmp_path, only=("robust",), protocols=("study",), trials=60,
                        workers=1, progress=False)
-    for row in report["rows"]:
+    for row in (r for r in report["rows"] if r["group"] == "robust"):
         strategy = row["key"].removeprefix("robust-")
         measured = row["measured"]["study"]
         single = evaluate_named(module.TRAINING_WAKE, quantity="speed", reading="transverse",

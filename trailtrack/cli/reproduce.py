@@ -26,6 +26,9 @@ _options = compose(
     click.option("--train-episodes", type=click.IntRange(1), default=TRAINING[1],
                  show_default=True, help="Table II: episodes per instance (the study's PPO "
                                          "preset)."),
+    click.option("--generate/--no-generate", default=None,
+                 help="Generate the catalogued wakes not yet available (about an hour of CFD "
+                      "each). [default: generate, except with --quick]"),
     workers_option(),
     progress_option(),
 )
@@ -36,15 +39,15 @@ def _listed(text: str | None) -> tuple[str, ...] | None:
 
 
 @_options
-def reproduce(out, quick, only, trials, protocols, train_instances, train_episodes, workers,
-              progress) -> None:
+def reproduce(out, quick, only, trials, protocols, train_instances, train_episodes, generate,
+              workers, progress) -> None:
     """Measure every finding of the study under the text and the study protocol, beside its
     published value, with a verdict and the reason for each difference; resumable."""
     from trailtrack.analysis.reproduce import reproduce as run
 
     report = run(out, quick=quick, only=_listed(only), trials=trials,
                  training=(train_instances, train_episodes), protocols=_listed(protocols),
-                 workers=workers, progress=progress)
+                 workers=workers, generate=generate, progress=progress)
     verdicts = [r["verdict"] for r in report["rows"]]
     click.echo(f"wrote {out}/report.md: " + ", ".join(
         f"{verdicts.count(v)} {v}" for v in ("agrees", "differs", "open", "not run")
