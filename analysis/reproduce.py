@@ -47,6 +47,9 @@ TRAINING = (20, 30_000)
 STUDY_ODOR_PECLET = 100.0
 """The odor's Peclet number in the data the study's code loads (diffusivity 0.01 U L)."""
 
+TEXT_ODOR_PECLET = 1e4
+"""The odor's Peclet number the study's text gives."""
+
 ROBUST_REGION = (np.linspace(-0.75, -0.05, 15), np.geomspace(0.025, 0.5, 12))
 """Fig. 2f, g's region: sensor offsets l / L in [-0.75, 0), turning radii V / (Omega L) in
 [0.025, 0.5]."""
@@ -169,43 +172,48 @@ def _table3() -> list[Finding]:
     return findings
 
 
-TABLE2 = (  # cue, published instances, converged, excitatory and inhibitory among them
-    ("speed", 20, 17, 8, 9), ("vorticity", 15, 0, None, None),
-    ("vorticity-magnitude", 15, 0, None, None), ("pressure", 11, 9, 0, 9), ("odor", 9, 9, 9, 0),
+TABLE2 = (  # cue, sensed quantity, odor's Pe; published instances, converged, ex, in among them
+    ("speed", "speed", None, 20, 17, 8, 9),
+    ("vorticity", "vorticity", None, 15, 0, None, None),
+    ("vorticity-magnitude", "vorticity-magnitude", None, 15, 0, None, None),
+    ("pressure", "pressure", None, 11, 9, 0, 9),
+    ("odor", "odor", STUDY_ODOR_PECLET, 9, 9, 9, 0),
+    ("odor-pe10000", "odor", TEXT_ODOR_PECLET, 9, 9, 9, 0),
 )
 """Table II as published; its vorticity row stands for both readings of the cue (the code's
-signed vorticity, fig. 8's magnitude)."""
+signed vorticity, fig. 8's magnitude), its odor row for both Peclet numbers (the code's, the
+text's)."""
 
 TRAINED_TOLERANCE = 0.2
 """A share of instances agrees within this many: two binomial standard deviations of a share
 near 85 % among 20 instances."""
 
 
-def study_odor(folder: Path) -> str:
-    """The training wake with its odor at the study code's Peclet number, carried on its
-    frames by :func:`flows.cfd.scalar.carry_odor` once into ``folder/fields`` (about 2.5 min
-    on one core); returns the file's absolute path, as training records it."""
+def odor_wake(folder: Path, peclet: float) -> str:
+    """The training wake with its odor at Peclet number ``peclet``, carried on its frames by
+    :func:`flows.cfd.scalar.carry_odor` once into ``folder/fields``; returns the file's
+    absolute path, as training records it."""
     from trailtrack.flows.catalogue import open_wake
     from trailtrack.flows.cfd.scalar import carry_odor
 
-    path = (folder / "fields" / f"{TRAINING_WAKE}-odor-pe{STUDY_ODOR_PECLET:g}.npz").resolve()
+    path = (folder / "fields" / f"{TRAINING_WAKE}-odor-pe{peclet:g}.npz").resolve()
     if not path.exists():
         path.parent.mkdir(parents=True, exist_ok=True)
-        carry_odor(open_wake(TRAINING_WAKE), STUDY_ODOR_PECLET).save(path)
+        carry_odor(open_wake(TRAINING_WAKE), peclet).save(path)
     return str(path)
 
 
-def _trained(quantity: str) -> Callable[[Run], dict]:
+def _trained(cue: str, quantity: str, peclet: float | None) -> Callable[[Run], dict]:
     """A training of table II: ``run.instances`` instances of the study's PPO preset under the
-    run's protocol in the training wake (transverse readings at +-0.25 L; odor at the study
-    code's Peclet number), kept (and resumed) under ``run.folder/train``; its final and best
-    policies' classes (:func:`train.report.report`)."""
+    run's protocol in the training wake (transverse readings at +-0.25 L; odor at ``peclet``),
+    kept (and resumed) under ``run.folder/train``; its final and best policies' classes
+    (:func:`train.report.report`)."""
     def measure(run: Run) -> dict:
         from trailtrack.train.ppo import train_run
         from trailtrack.train.report import report
 
-        flow = study_odor(run.folder) if quantity == "odor" else TRAINING_WAKE
-        folder = run.folder / "train" / f"{run.protocol}-e{run.episodes}" / quantity
+        flow = TRAINING_WAKE if peclet is None else odor_wake(run.folder, peclet)
+        folder = run.folder / "train" / f"{run.protocol}-e{run.episodes}" / cue
         train_run(folder, instances=run.instances, workers=run.workers, progress=False,
                   flow=flow, quantity=quantity,
                   reading="transverse", ppo_preset="study", protocol=run.protocol,
@@ -229,10 +237,12 @@ def _trained(quantity: str) -> Callable[[Run], dict]:
 
 def _table2() -> list[Finding]:
     findings = []
-    for cue, n, converged, excitatory, _ in TABLE2:
-        trained = _trained(cue)
-        label = {"vorticity": "signed vorticity", "vorticity-magnitude": "vorticity magnitude",
-                 "odor": f"odor (Pe {STUDY_ODOR_PECLET:g})"}.get(cue, cue)
+    for cue, quantity, peclet, n, converged, excitatory, _ in TABLE2:
+        trained = _trained(cue, quantity, peclet)
+        label = {"vorticity": "signed vorticity",
+                 "vorticity-magnitude": "vorticity magnitude"}.get(cue, quantity)
+        if peclet is not None:
+            label += f" (Pe {peclet:g})"
         findings.append(Finding(
             key=f"table2-{cue}-converged", group="table2",
             statement=f"table II: share of RL instances on {label} that converge (success over "

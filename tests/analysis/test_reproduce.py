@@ -86,7 +86,7 @@ def test_quick_trains_nothing_and_says_how_table_two_is_measured(tmp_path):
 def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, monkeypatch):
     import trailtrack.analysis.reproduce as module
 
-    monkeypatch.setattr(module, "TABLE2", (("speed", 20, 17, 8, 9),))
+    monkeypatch.setattr(module, "TABLE2", (("speed", "speed", None, 20, 17, 8, 9),))
     report = reproduce(tmp_path, only=("table2",), protocols=("study",), training=(1, 1),
                        workers=1, progress=False)
     rows = {r["key"]: r for r in report["rows"]}
