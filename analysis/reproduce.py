@@ -142,10 +142,12 @@ def _table3() -> list[Finding]:
         ("cylinder-re400", 0.85, 0.84), ("cylinder-re500", 1.00, 1.00),
     ]
     reasons = {
-        "inhibitory": "the inhibitory speed rule fails in trailtrack's cylinder wake under "
-                      "either protocol and decision step, and at 40 cells per diameter as at "
-                      "20 (0.5 and 2.4 %; docs/results.md section 11.1): not the resolution; "
-                      "open: box, sponge and Mach untested",
+        "inhibitory": "the inhibitory speed rule fails in trailtrack's cylinder wake at Re 200 "
+                      "under either protocol and decision step, at 40 cells per diameter, in a "
+                      "larger box, with thicker sponges and at half the Mach number (0.4-2.5 %; "
+                      "docs/results.md section 11.1): not the numerics; open: that wake's mean "
+                      "centreline deficit, 0.23-0.25 at 9-16 D, is below published 2D data "
+                      "(0.38, Qu et al. 2013); Re 300-500 not varied",
     }
     findings = []
     for name, ex, inh in wakes:
