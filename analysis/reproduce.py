@@ -572,9 +572,13 @@ def _plot_table3(report: dict, path: Path) -> None:
     x = np.arange(len(rows))
     fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(rows)), 4.0))
     for shift, name in ((-0.27, "published"), (0.0, "text"), (0.27, "study")):
-        heights = [100 * (r["published"] if name == "published" else
-                          (r["measured"][name] or {"value": np.nan})["value"]) for r in rows]
+        heights = np.array([100 * (r["published"] if name == "published" else
+                                   (r["measured"][name] or {"value": np.nan})["value"])
+                            for r in rows])
         ax.bar(x + shift, heights, 0.27, label=name)
+        for i in np.flatnonzero(np.isnan(heights)):  # not measured: say so, not a zero bar
+            ax.text(x[i] + shift, 2.0, "not run", rotation=90, fontsize=6, color="0.5",
+                    ha="center", va="bottom")
     ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=8)
     ax.set_ylabel("success (%)")
     ax.set_ylim(0, 105)
