@@ -228,6 +228,7 @@ def _trained(cue: str, quantity: str, peclet: float | None) -> Callable[[Run], d
                     "inhibitory": r["inhibitory_fraction"],
                     "ever_converged": r["ever_converged_fraction"],
                     "classes": [i["class"] for i in r["instances"]],
+                    "tail_response": [i["tail_response"] for i in r["instances"]],
                     "recent_success": [i["recent_success"] for i in r["instances"]]}
 
         final = summary("final")
@@ -252,8 +253,10 @@ def _table2() -> list[Finding]:
                       "PPO, training wake)",
             published=converged / n, measure=_value(trained, "final", "converged"),
             agrees=lambda p, m: m is not None and abs(p - m) <= TRAINED_TOLERANCE,
-            reason="open: trained with fewer instances and episodes than the study's (see the "
-                   "measured record)", field=TRAINING_WAKE, trains=True))
+            reason="open: the budget decides at what is affordable here (docs/results.md "
+                   "section 11.6: 2-3 instances of 1,000 episodes, 1/30 of the study's; over "
+                   "the last 1000 episodes none passes 80 %, over the last 200 most reach "
+                   "about 90 %)", field=TRAINING_WAKE, trains=True))
         if excitatory is not None:
             findings.append(Finding(
                 key=f"table2-{cue}-excitatory", group="table2",
@@ -262,8 +265,9 @@ def _table2() -> list[Finding]:
                 published=excitatory / converged,
                 measure=_value(trained, "final", "excitatory"),
                 agrees=lambda p, m: m is not None and abs(p - m) <= TRAINED_TOLERANCE,
-                reason="open: no instance converged, or too few to tell (see the measured "
-                       "record)", field=TRAINING_WAKE, trains=True))
+                reason="open: no instance converged at the budget run (docs/results.md "
+                       "section 11.6); the final policies' tail responses are in the record",
+                field=TRAINING_WAKE, trains=True))
     return findings
 
 
