@@ -130,8 +130,10 @@ def plot(record: dict, out: str | Path) -> None:
                               cmap="viridis", shading="nearest")
         ax.set_yscale("log")
         marks = np.array(TRAINING_POINT["offsets_L"]) / p["wavelength"]
-        ax.plot(marks, [TRAINING_POINT["radius"]] * 2, "w*", ms=10, mec="k",
-                label="RL training: l = +-0.25 L, V = 0.25, Omega = 3")
+        half = 0.5 * np.diff(offsets).min() if offsets.size > 1 else 0.0
+        marks = marks[(marks >= offsets.min() - half) & (marks <= offsets.max() + half)]
+        ax.plot(marks, [TRAINING_POINT["radius"]] * marks.size, "w*", ms=10, mec="k",
+                label="RL training: l = +-0.25 L, V = 0.25, Omega = 3")  # those on the map
         ax.set(xlabel="l / lambda", ylabel="turning radius V / (Omega L)",
                title=f"{strategy}, {p['quantity']} {p['reading']}")
         ax.legend(loc="lower left", fontsize=7)
