@@ -496,6 +496,8 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
 def _report(out: Path, every: list[Finding], mode: str, runs: dict[str, Run]) -> dict:
     import json
 
+    budget = next(iter(runs.values()))
+    reduced = (budget.instances, budget.episodes) != TRAINING
     rows = []
     for f in every:
         measured = {}
@@ -507,6 +509,8 @@ def _report(out: Path, every: list[Finding], mode: str, runs: dict[str, Run]) ->
             verdict = "open"
         elif not values:
             verdict = "not run"
+        elif f.trains and reduced:
+            verdict = "reduced budget"  # a share of a few short runs is no verdict on table II
         else:
             verdict = "agrees" if all(f.agrees(f.published, v) for v in values) else "differs"
         rows.append({"key": f.key, "group": f.group, "statement": f.statement, "unit": f.unit,
@@ -540,6 +544,7 @@ def markdown_report(report: dict) -> str:
             return f"{100 * value:.1f} %"
         return f"{100 * value:+.1f} points" if unit == "points" else f"{value:.2f} L"
 
+    budget = report["training"]
     lines = [
         "# The study's findings, reproduced",
         "",
@@ -547,7 +552,10 @@ def markdown_report(report: dict) -> str:
         f"agrees within {100 * report['tolerance']:.0f} points. `text` and `study` are the two "
         "protocols (docs/science.md sections 5 and 5.7). Regenerate with `trailtrack "
         f"reproduce{' --quick' if report['mode'].startswith('quick') else ''}` (its "
-        f"measurements took {report['wall_time_s']:.0f} s).",
+        f"measurements took {report['wall_time_s']:.0f} s). Table II trains "
+        f"{budget['instances']} instances of {budget['episodes']:,} episodes per cue"
+        + (" (the study's budget)." if (budget["instances"], budget["episodes"]) == TRAINING
+           else ", below the study's budget: its rows say \"reduced budget\", not a verdict."),
         "",
         "| finding | published | text | study | verdict | reason for a difference |",
         "|---|---|---|---|---|---|",

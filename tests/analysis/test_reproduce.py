@@ -90,6 +90,7 @@ def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, mon
     report = reproduce(tmp_path, only=("table2",), protocols=("study",), training=(1, 1),
                        workers=1, progress=False)
     rows = {r["key"]: r for r in report["rows"]}
+    assert rows["table2-speed-converged"]["verdict"] == "reduced budget"  # not the study's
     measured = rows["table2-speed-converged"]["measured"]["study"]
     assert rows["table2-speed-converged"]["measured"]["text"] is None  # not asked for
     final = measured["final"]

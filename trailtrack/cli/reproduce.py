@@ -49,6 +49,7 @@ def reproduce(out, quick, only, trials, protocols, train_instances, train_episod
                  training=(train_instances, train_episodes), protocols=_listed(protocols),
                  workers=workers, generate=generate, progress=progress)
     verdicts = [r["verdict"] for r in report["rows"]]
+    kinds = ("agrees", "differs", "reduced budget", "open", "not run")
     click.echo(f"wrote {out}/report.md: " + ", ".join(
-        f"{verdicts.count(v)} {v}" for v in ("agrees", "differs", "open", "not run")
-        if v in verdicts) + f" (measured in {report['wall_time_s']:.0f} s)")
+        f"{verdicts.count(v)} {v}" for v in kinds if v in verdicts)
+        + f" (measured in {report['wall_time_s']:.0f} s)")
