@@ -9,7 +9,8 @@ import json
 import pytest
 from click.testing import CliRunner
 
-from trailtrack.analysis.reproduce import TOLERANCE, reproduce
+from trailtrack.analysis.findings import TOLERANCE
+from trailtrack.analysis.reproduce import reproduce
 from trailtrack.cli import main
 
 
@@ -84,7 +85,7 @@ def test_quick_trains_nothing_and_says_how_table_two_is_measured(tmp_path):
 
 
 def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, monkeypatch):
-    import trailtrack.analysis.reproduce as module
+    import trailtrack.analysis.findings as module
 
     monkeypatch.setattr(module, "TABLE2", (("speed", "speed", None, 20, 17, 8, 9),))
     report = reproduce(tmp_path, only=("table2",), protocols=("study",), training=(1, 1),
@@ -112,7 +113,7 @@ def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, mon
 def test_the_robust_region_counts_the_cells_its_sweep_measured(tmp_path, monkeypatch):
     import numpy as np
 
-    import trailtrack.analysis.reproduce as module
+    import trailtrack.analysis.findings as module
     from trailtrack.analysis.evaluate import evaluate_named
 
     # one cell: the rules' own point (l = -0.25 L, V / (Omega L) = 0.25 / 3)

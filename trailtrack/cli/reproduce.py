@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from trailtrack.analysis.reproduce import TRAINING
+from trailtrack.analysis.findings import TRAINING
 from trailtrack.cli.options import compose, out_option, progress_option, workers_option
 
 _options = compose(

@@ -1,0 +1,410 @@
+"""The study's findings that ``trailtrack reproduce`` measures (:mod:`analysis.reproduce`):
+what each published, how trailtrack measures it under a protocol (:class:`Run`), and how close
+counts as agreeing; grouped as table III, table II, the robust region, the temporal rules, the
+vorticity statement and the text's other statements (:data:`GROUPS`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+TOLERANCE = 0.10
+"""A success rate agrees with the published one within this many (absolute), 10 points: the
+published rates are given to the percent, and a seeded subset of 5,000 trials has a sampling
+error under one point."""
+
+GROUPS = ("table3", "table2", "robust", "temporal", "vorticity", "text")
+"""The groups of findings, in report order."""
+
+TRAINING_WAKE = "foil-re5000-st0.25"
+"""The study's training wake, where its figures 2, 3 and 7 are measured (shipped)."""
+
+TRAINING = (20, 30_000)
+"""Table II's training budget: instances per cue, episodes per instance (the study's)."""
+
+STUDY_ODOR_PECLET = 100.0
+"""The odor's Peclet number in the data the study's code loads (diffusivity 0.01 U L)."""
+
+TEXT_ODOR_PECLET = 1e4
+"""The odor's Peclet number the study's text gives."""
+
+ROBUST_REGION = (np.linspace(-0.75, -0.05, 15), np.geomspace(0.025, 0.5, 12))
+"""Fig. 2f, g's region: sensor offsets l / L in [-0.75, 0), turning radii V / (Omega L) in
+[0.025, 0.5]."""
+
+ROBUST_TRIALS = 1000
+"""Trials per cell of the robust region's map, at most, in every mode: a share of cells above
+80 % needs no more (at 80 % success the sampling error of a cell is 1.3 points), and the 360
+cells of each protocol at 76,500 trials would cost 76 times as much."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """What one measurement runs under: the ``protocol``'s name, ``trials`` per evaluation
+    (None: all), the ``folder`` it keeps its work in (trained policies, sweeps, fields), the
+    training budget (``instances`` per cue, ``episodes`` each), and the worker processes of
+    sweeps and trainings (None: one per core)."""
+
+    protocol: str
+    trials: int | None
+    folder: Path
+    instances: int = TRAINING[0]
+    episodes: int = TRAINING[1]
+    workers: int | None = None
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One published finding.
+
+    ``measure(run)`` (a :class:`Run`) returns the measured value (None where there is none,
+    e.g. the classes when no instance converged) and the details that explain it; ``unit``
+    says what the value is (``rate``: a success rate or a share; ``points``: a difference of
+    success rates; ``L``: a distance); ``agrees(published, measured)`` is the verdict;
+    ``reason`` says, for a difference, what explains it and where the evidence is; ``field``
+    is the wake it needs (None: an analytic field); ``trains``: it trains policies, which
+    ``quick`` never does.
+    """
+
+    key: str
+    group: str
+    statement: str
+    published: float | None
+    measure: Callable[[Run], dict] | None
+    agrees: Callable[[float | None, float | None], bool]
+    reason: str
+    field: str | None = None
+    unit: str = "rate"
+    trains: bool = False
+
+
+def _rate_close(published: float | None, measured: float | None) -> bool:
+    return published is not None and measured is not None and \
+        abs(published - measured) <= TOLERANCE
+
+
+def _rule(flow: str, quantity: str, reading: str, strategy: str, **options) -> Callable:
+    """A measurement of one Braitenberg (or temporal) rule: its success rate and outcomes."""
+    from trailtrack.analysis.evaluate import evaluate_named
+
+    def measure(run: Run) -> dict:
+        record = evaluate_named(flow, quantity=quantity, reading=reading, strategy=strategy,
+                                protocol=run.protocol, trials=run.trials, progress=False,
+                                **options)
+        s = record["summary"]
+        return {"value": record["success_rate"], "outcomes": s["outcomes"],
+                "terminal_y_median": s["terminal_y"]["median"],
+                "terminal_abs_y_mean": s["terminal_abs_y_mean"],
+                "arrival_time_periods_mean": s["arrival_time_periods"]["mean"],
+                "n_trials": record["n_trials"]}
+
+    return measure
+
+
+def _difference(first: Callable, second: Callable, names: tuple[str, str],
+                key: str = "value") -> Callable:
+    """A measurement of ``first``'s ``key`` minus ``second``'s, both kept under ``names``."""
+    def measure(run: Run) -> dict:
+        a, b = first(run), second(run)
+        return {"value": a[key] - b[key], names[0]: a, names[1]: b}
+
+    return measure
+
+
+def _table3() -> list[Finding]:
+    wakes = [  # catalogue name, published excitatory and inhibitory success (table III)
+        ("foil-re5000-st0.25", 0.88, 1.00), ("foil-re500-st0.25", 0.88, 1.00),
+        ("foil-re5000-st0.1", 1.00, 1.00), ("foil-re500-st0.1", 1.00, 1.00),
+        ("foil-re1000-intermittent", 1.00, 0.55), ("foil-re1000-curved", 0.91, 0.05),
+        ("default", 0.99, 0.99), ("cylinder-re300", 0.80, 0.80),
+        ("cylinder-re400", 0.85, 0.84), ("cylinder-re500", 1.00, 1.00),
+    ]
+    reasons = {
+        "inhibitory": "the inhibitory speed rule fails in trailtrack's cylinder wake at Re 200 "
+                      "under either protocol and decision step, at 40 cells per diameter, in a "
+                      "larger box, with thicker sponges and at half the Mach number (0.4-2.5 %; "
+                      "docs/results.md section 11.1): not the numerics; open: that wake's mean "
+                      "centreline deficit, 0.23-0.25 at 9-16 D, is below published 2D data "
+                      "(0.38, Qu et al. 2013); Re 300-500 not varied",
+    }
+    findings = []
+    for name, ex, inh in wakes:
+        label = "cylinder-re200" if name == "default" else name
+        for strategy, published in (("excitatory", ex), ("inhibitory", inh)):
+            cylinder = label.startswith("cylinder")
+            findings.append(Finding(
+                key=f"table3-{label}-{strategy[:2]}", group="table3",
+                statement=f"table III: {strategy} rule, transverse speed at l = -0.25 lambda, "
+                          f"in the {label} wake",
+                published=published,
+                measure=_rule(name, "speed", "transverse", strategy, offset=-0.25,
+                              offset_units="lambda"),
+                agrees=_rate_close,
+                reason=reasons["inhibitory"] if cylinder and strategy == "inhibitory" else
+                "differs by more than the tolerance; not yet explained",
+                field=name))
+    findings.append(Finding(
+        key="table3-fish-3d", group="table3",
+        statement="table III: both rules in the wake of a 3D undulating fish (100 % / 76 %)",
+        published=None, measure=None, agrees=lambda p, m: False,
+        reason="open: trailtrack has no 3D fish wake (CFD of an undulating body); the 3D agent "
+               "runs in a constructed field only (docs/science.md section 3.4)"))
+    return findings
+
+
+TABLE2 = (  # cue, sensed quantity, odor's Pe; published instances, converged, ex, in among them
+    ("speed", "speed", None, 20, 17, 8, 9),
+    ("vorticity", "vorticity", None, 15, 0, None, None),
+    ("vorticity-magnitude", "vorticity-magnitude", None, 15, 0, None, None),
+    ("pressure", "pressure", None, 11, 9, 0, 9),
+    ("odor", "odor", STUDY_ODOR_PECLET, 9, 9, 9, 0),
+    ("odor-pe10000", "odor", TEXT_ODOR_PECLET, 9, 9, 9, 0),
+)
+"""Table II as published; its vorticity row stands for both readings of the cue (the code's
+signed vorticity, fig. 8's magnitude), its odor row for both Peclet numbers (the code's, the
+text's)."""
+
+TRAINED_TOLERANCE = 0.2
+"""A share of instances agrees within this many: two binomial standard deviations of a share
+near 85 % among 20 instances."""
+
+
+def odor_wake(folder: Path, peclet: float) -> str:
+    """The training wake with its odor at Peclet number ``peclet``, carried on its frames by
+    :func:`flows.cfd.scalar.carry_odor` once into ``folder/fields``; returns the file's
+    absolute path, as training records it."""
+    from trailtrack.flows.catalogue import open_wake
+    from trailtrack.flows.cfd.scalar import carry_odor
+
+    path = (folder / "fields" / f"{TRAINING_WAKE}-odor-pe{peclet:g}.npz").resolve()
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        carry_odor(open_wake(TRAINING_WAKE), peclet).save(path)
+    return str(path)
+
+
+def _trained(cue: str, quantity: str, peclet: float | None) -> Callable[[Run], dict]:
+    """A training of table II: ``run.instances`` instances of the study's PPO preset under the
+    run's protocol in the training wake (transverse readings at +-0.25 L; odor at ``peclet``),
+    kept (and resumed) under ``run.folder/train``; its final and best policies' classes
+    (:func:`train.report.report`)."""
+    def measure(run: Run) -> dict:
+        from trailtrack.train.ppo import train_run
+        from trailtrack.train.report import report
+
+        flow = TRAINING_WAKE if peclet is None else odor_wake(run.folder, peclet)
+        folder = run.folder / "train" / f"{run.protocol}-e{run.episodes}" / cue
+        train_run(folder, instances=run.instances, workers=run.workers, progress=False,
+                  flow=flow, quantity=quantity,
+                  reading="transverse", ppo_preset="study", protocol=run.protocol,
+                  episodes=run.episodes)
+
+        def summary(model: str) -> dict:
+            r = report(folder, model=model)
+            return {"converged": r["convergence_fraction"],
+                    "excitatory": r["excitatory_fraction"],
+                    "inhibitory": r["inhibitory_fraction"],
+                    "ever_converged": r["ever_converged_fraction"],
+                    "classes": [i["class"] for i in r["instances"]],
+                    "tail_response": [i["tail_response"] for i in r["instances"]],
+                    "recent_success": [i["recent_success"] for i in r["instances"]]}
+
+        final = summary("final")
+        return {"final": final, "best": summary("best"), "instances": len(final["classes"]),
+                "episodes": run.episodes, "flow": flow}
+
+    return measure
+
+
+def _table2() -> list[Finding]:
+    findings = []
+    for cue, quantity, peclet, n, converged, excitatory, _ in TABLE2:
+        trained = _trained(cue, quantity, peclet)
+        label = {"vorticity": "signed vorticity",
+                 "vorticity-magnitude": "vorticity magnitude"}.get(cue, quantity)
+        if peclet is not None:
+            label += f" (Pe {peclet:g})"
+        findings.append(Finding(
+            key=f"table2-{cue}-converged", group="table2",
+            statement=f"table II: share of RL instances on {label} that converge (success over "
+                      f"the last 1000 episodes >= 80 %; published {converged}/{n}; the study's "
+                      "PPO, training wake)",
+            published=converged / n, measure=_value(trained, "final", "converged"),
+            agrees=lambda p, m: m is not None and abs(p - m) <= TRAINED_TOLERANCE,
+            reason="open: the budget decides at what is affordable here (docs/results.md "
+                   "section 11.6: 2-3 instances of 1,000 episodes, 1/30 of the study's; over "
+                   "the last 1000 episodes none passes 80 %, over the last 200 most reach "
+                   "about 90 %)", field=TRAINING_WAKE, trains=True))
+        if excitatory is not None:
+            findings.append(Finding(
+                key=f"table2-{cue}-excitatory", group="table2",
+                statement=f"table II: share of the converged {label} instances that are "
+                          f"excitatory (published {excitatory}/{converged})",
+                published=excitatory / converged,
+                measure=_value(trained, "final", "excitatory"),
+                agrees=lambda p, m: m is not None and abs(p - m) <= TRAINED_TOLERANCE,
+                reason="open: no instance converged at the budget run (docs/results.md "
+                       "section 11.6); the final policies' tail responses are in the record",
+                field=TRAINING_WAKE, trains=True))
+    return findings
+
+
+def _value(measure: Callable[[Run], dict], *keys: str) -> Callable[[Run], dict]:
+    """``measure``'s record, its value the entry at ``keys``."""
+    def keyed(run: Run) -> dict:
+        record = measure(run)
+        value = record
+        for key in keys:
+            value = value[key]
+        return {"value": value, **record}
+
+    return keyed
+
+
+def _robust() -> list[Finding]:
+    def share(strategy: str) -> Callable[[Run], dict]:
+        def measure(run: Run) -> dict:
+            from trailtrack.analysis.sweep import STRATEGIES, grid_of, plot, sweep
+
+            offsets, radii = ROBUST_REGION
+            trials = min(run.trials or ROBUST_TRIALS, ROBUST_TRIALS)
+            stem = f"robust-{run.protocol}-{trials}"
+            record = sweep(TRAINING_WAKE, strategies=STRATEGIES, offsets=offsets,
+                           offset_units="L", radii=radii, trials=trials,
+                           protocol=run.protocol, path=run.folder / "sweeps" / f"{stem}.json",
+                           workers=run.workers, progress=False)
+            plot(record, run.folder / f"{stem}.png")
+            grid = grid_of(record, strategy)
+            return {"value": float(np.mean(grid >= 0.8)), "cells": int(grid.size),
+                    "trials_per_cell": trials,
+                    "success_median": float(np.median(grid)),
+                    "success_min": float(np.min(grid))}
+
+        return measure
+
+    return [Finding(
+        key=f"robust-{strategy}", group="robust",
+        statement=f"fig. 2f, g: the {strategy} rule succeeds in over 80 % of trials over nearly "
+                  "all of l / L in [-0.75, 0) and V / (Omega L) in [0.025, 0.5]; value: the "
+                  "share of the region's 15 x 12 cells above 80 % (transverse speed, training "
+                  "wake; 'nearly all' read as at least 90 %)",
+        published=None, measure=share(strategy), agrees=lambda p, m: m >= 0.9,
+        reason="not the protocol (52-53 % excitatory, 70-73 % inhibitory under both): the "
+               "excitatory rule fades at large turning radii (all offsets fail from 0.22), the "
+               "inhibitory one circles at small radii with the sensor far behind; open: which "
+               "turning rates the study swept (docs/results.md section 11.5)",
+        field=TRAINING_WAKE) for strategy in ("excitatory", "inhibitory")]
+
+
+def _temporal() -> list[Finding]:
+    findings = []
+    for flow in ("turbulent-plume", "turbulent-plume-plumetracknets"):
+        for strategy in ("temporal-difference", "temporal-difference-inverse"):
+            findings.append(Finding(
+                key=f"temporal-{flow}-{strategy}", group="temporal",
+                statement=f"fig. 7c: {strategy} (tau = 1, Omega = 2) succeeds in over 80 % "
+                          f"of trials in the turbulent plume ({flow})",
+                published=0.80,
+                measure=_rule(flow, "odor", "raw", strategy, offset=0.0, omega=2.0, tau=1.0),
+                agrees=lambda p, m: m >= 0.80 - TOLERANCE,
+                reason="the plume model decides it: the cited simulator's plume doubles the "
+                       "success of swimmers that never turn, the Farrell-style plume barely "
+                       "beats them (docs/results.md section 11.4)"))
+    return findings
+
+
+def _vorticity() -> list[Finding]:
+    def misses(run: Run) -> dict:
+        ex = _rule(TRAINING_WAKE, "vorticity", "transverse", "excitatory", offset=-0.25,
+                   offset_units="lambda")(run)
+        inh = _rule(TRAINING_WAKE, "vorticity", "transverse", "inhibitory", offset=-0.25,
+                    offset_units="lambda")(run)
+        return {"value": min(abs(ex["terminal_y_median"]), abs(inh["terminal_y_median"])),
+                "excitatory": ex, "inhibitory": inh}
+
+    return [Finding(
+        key="vorticity-misses-sideways", group="vorticity",
+        statement="fig. 2e and text: swimmers following (signed) vorticity move upstream but "
+                  "miss the source sideways; value: the smaller median distance from the "
+                  "centreline where the two rules cross the goal line, in L (published: no "
+                  "number; 'misses' read as at least 1 L)",
+        published=None, measure=misses, agrees=lambda p, m: m >= 1.0, unit="L",
+        field=TRAINING_WAKE,
+        reason="open: in trailtrack's training wake the signed-vorticity rules cross the goal "
+               "line within 0.4 L of the centreline; in its cylinder wake they miss it by "
+               "1.2-2.9 L (docs/results.md sections 1.7 and 11.1)")]
+
+
+def _text() -> list[Finding]:
+    longitudinal = _rule(TRAINING_WAKE, "speed", "longitudinal", "excitatory", offset=-0.25,
+                         offset_units="lambda")
+    transverse = _rule(TRAINING_WAKE, "speed", "transverse", "excitatory", offset=-0.25,
+                       offset_units="lambda")
+
+    def delayed(run: Run) -> dict:
+        from trailtrack.flows.named import build_field
+
+        # tau = 0.1 in the protocol's time unit: periods T (text) or L/U (the study's code)
+        tau = 0.1 / build_field(TRAINING_WAKE).period if run.protocol == "study" else 0.1
+        return _rule(TRAINING_WAKE, "speed", "transverse", "excitatory", offset=0.0,
+                     delay=tau)(run)
+
+    tail_reading = _difference(longitudinal, transverse, ("longitudinal", "transverse"))
+    centre_delay = _difference(delayed, transverse, ("delayed_centre", "tail"))
+    ex, inh = ({q: _rule(TRAINING_WAKE, q, "transverse", s, offset=-0.25, offset_units="lambda")
+                for q in ("odor", "pressure", "speed")} for s in ("excitatory", "inhibitory"))
+    names = ("excitatory", "inhibitory")
+
+    return [
+        Finding(key="text-longitudinal-speed", group="text",
+                statement="fig. 7a: longitudinal speed gradients at the tail work as well as "
+                          "transverse ones; value: longitudinal minus transverse success "
+                          "(excitatory, training wake)",
+                published=0.0, measure=tail_reading, agrees=lambda p, m: m >= -TOLERANCE,
+                unit="points", field=TRAINING_WAKE,
+                reason="open: in the cylinder wake the longitudinal reading reaches about half "
+                       "as often as the transverse one (docs/results.md section 1.1)"),
+        Finding(key="text-centre-delay", group="text",
+                statement="fig. 7b: a centre sensor read with a delay tau = 0.1 works nearly as "
+                          "well as the tail sensor; value: its success minus the tail's "
+                          "(excitatory, transverse speed, training wake)",
+                published=0.0, measure=centre_delay, agrees=lambda p, m: m >= -TOLERANCE,
+                unit="points", field=TRAINING_WAKE,
+                reason="open: the delayed centre sensor loses 20-26 points to the tail sensor "
+                       "here (tau is 0.1 of each protocol's time unit: 0.1 T = 0.08 L/U under "
+                       "text, 0.1 L/U under study)"),
+        Finding(key="text-odor-excitatory-only", group="text",
+                statement="fig. 9: odor works only with the excitatory rule; value: excitatory "
+                          "minus inhibitory success (transverse, training wake)",
+                published=None, measure=_difference(ex["odor"], inh["odor"], names),
+                agrees=lambda p, m: m > TOLERANCE, unit="points", field=TRAINING_WAKE,
+                reason="the shipped training wake's odor is the lattice's (Pe 1000) stored at "
+                       "0.12 L, which moves odor rules by up to 14 points (docs/results.md "
+                       "section 1.6)"),
+        Finding(key="text-pressure-inhibitory", group="text",
+                statement="fig. 9: pressure favours the inhibitory rule; value: inhibitory "
+                          "minus excitatory success (transverse, training wake)",
+                published=None,
+                measure=_difference(inh["pressure"], ex["pressure"], names[::-1]),
+                agrees=lambda p, m: m > TOLERANCE, unit="points", field=TRAINING_WAKE,
+                reason="open: not measured apart from this row"),
+        Finding(key="text-excitatory-ends-central", group="text",
+                statement="fig. 3: the excitatory rule's successes end closer to the centre line "
+                          "than the inhibitory rule's; value: inhibitory minus excitatory mean "
+                          "distance from it (transverse speed, training wake)",
+                published=None,
+                measure=_difference(inh["speed"], ex["speed"], names[::-1],
+                                    key="terminal_abs_y_mean"),
+                agrees=lambda p, m: m > 0.0, unit="L", field=TRAINING_WAKE,
+                reason="open: here the excitatory rule's successes cross the goal line 0.6-0.9 L "
+                       "farther from the centre line than the inhibitory rule's"),
+    ]
+
+
+def findings() -> list[Finding]:
+    """Every finding of the study trailtrack measures, in report order."""
+    return [*_table3(), *_table2(), *_robust(), *_temporal(), *_vorticity(), *_text()]
