@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -191,7 +192,8 @@ def _trained(cue: str, quantity: str, peclet: float | None) -> Callable[[Run], d
     """A training of table II: ``run.instances`` instances of the study's PPO preset under the
     run's protocol in the training wake (transverse readings at +-0.25 L; odor at ``peclet``),
     kept (and resumed) under ``run.folder/train``; its final and best policies' classes
-    (:func:`train.report.report`)."""
+    (:func:`train.report.report`), measured once per run for the findings that share it."""
+    @cache
     def measure(run: Run) -> dict:
         from trailtrack.train.ppo import train_run
         from trailtrack.train.report import report
@@ -266,18 +268,25 @@ def _value(measure: Callable[[Run], dict], *keys: str) -> Callable[[Run], dict]:
 
 
 def _robust() -> list[Finding]:
+    @cache
+    def swept(run: Run) -> tuple[dict, int]:  # one map of both rules per run, drawn once
+        from trailtrack.analysis.sweep import STRATEGIES, plot, sweep
+
+        offsets, radii = ROBUST_REGION
+        trials = min(run.trials or ROBUST_TRIALS, ROBUST_TRIALS)
+        stem = f"robust-{run.protocol}-{trials}"
+        record = sweep(TRAINING_WAKE, strategies=STRATEGIES, offsets=offsets, offset_units="L",
+                       radii=radii, trials=trials, protocol=run.protocol,
+                       path=run.folder / "sweeps" / f"{stem}.json", workers=run.workers,
+                       progress=False)
+        plot(record, run.folder / f"{stem}.png")
+        return record, trials
+
     def share(strategy: str) -> Callable[[Run], dict]:
         def measure(run: Run) -> dict:
-            from trailtrack.analysis.sweep import STRATEGIES, grid_of, plot, sweep
+            from trailtrack.analysis.sweep import grid_of
 
-            offsets, radii = ROBUST_REGION
-            trials = min(run.trials or ROBUST_TRIALS, ROBUST_TRIALS)
-            stem = f"robust-{run.protocol}-{trials}"
-            record = sweep(TRAINING_WAKE, strategies=STRATEGIES, offsets=offsets,
-                           offset_units="L", radii=radii, trials=trials,
-                           protocol=run.protocol, path=run.folder / "sweeps" / f"{stem}.json",
-                           workers=run.workers, progress=False)
-            plot(record, run.folder / f"{stem}.png")
+            record, trials = swept(run)
             grid = grid_of(record, strategy)
             return {"value": float(np.mean(grid >= 0.8)), "cells": int(grid.size),
                     "trials_per_cell": trials,

@@ -68,7 +68,8 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
         raise ParameterError(f"training needs at least 1 instance of 1 episode (got "
                              f"{instances} x {episodes})")
     out = Path(out)
-    chosen = [f for f in findings() if only is None or f.group in only]
+    every = findings()
+    chosen = [f for f in every if only is None or f.group in only]
     trials = trials or (QUICK_TRIALS if quick else None)
     mode = ("quick" if quick else "full") + ("" if trials in (None, QUICK_TRIALS) else
                                              f"-{trials}")
@@ -87,7 +88,7 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
                                   "trials": trials, "wall_time_s": time.perf_counter() - began,
                                   **measured})
             bar.update()
-    report = _report(out, findings(), mode, runs)
+    report = _report(out, every, mode, runs)
     write_json(out / "report.json", report)
     (out / "report.md").write_text(markdown_report(report))
     _plot_table3(report, out / "table3.png")
@@ -97,8 +98,8 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
 def _report(out: Path, every: list[Finding], mode: str, runs: dict[str, Run]) -> dict:
     import json
 
-    budget = next(iter(runs.values()))
-    reduced = (budget.instances, budget.episodes) != TRAINING
+    shared = next(iter(runs.values()))  # trials and training budget, the same in every run
+    reduced = (shared.instances, shared.episodes) != TRAINING
     rows = []
     for f in every:
         measured = {}
@@ -120,9 +121,8 @@ def _report(out: Path, every: list[Finding], mode: str, runs: dict[str, Run]) ->
                      (f.reason if verdict != "not run" else _not_run(f))})
     wall = sum(m.get("wall_time_s", 0.0) for row in rows for m in row["measured"].values()
                if m is not None)
-    run = next(iter(runs.values()))
-    return {"mode": mode, "trials": run.trials or "full", "tolerance": TOLERANCE,
-            "training": {"instances": run.instances, "episodes": run.episodes},
+    return {"mode": mode, "trials": shared.trials or "full", "tolerance": TOLERANCE,
+            "training": {"instances": shared.instances, "episodes": shared.episodes},
             "wall_time_s": wall, "rows": rows}
 
 
