@@ -30,13 +30,14 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
                    seed: int = 0, amplitude: float = 1.0, wavelength: float = 1.0,
                    frequency: float = 1.0, plot: str | Path | None = None,
                    plot_trials: int = 40, threads: int | None = None,
-                   progress: bool = True) -> dict:
+                   progress: bool = True, trust_pickle: bool = False) -> dict:
     """The protocol's record (:meth:`dynamics.evaluation.Evaluation.record`) for the swimmer of
     these options in the field ``flow`` (``flows.named.build_field``'s name; the traveling
     wave's ``amplitude``, ``wavelength`` and ``frequency``; default: the policy's training field,
     else the shipped wake), on ``trials`` protocol trials drawn at random (None: all), with the
     options under ``parameters.command``. With ``plot``, a sample of ``plot_trials`` trajectories
-    is drawn there (the unicycle only)."""
+    is drawn there (the unicycle only). ``trust_pickle``: as
+    :func:`train.policy.load_weights`."""
     from trailtrack.dynamics.protocol import named_protocol
     from trailtrack.dynamics.rules import check_timing
 
@@ -54,7 +55,7 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
     if policy is not None:
         from trailtrack.train.policy import policy_swimmer
 
-        trained, learned = policy_swimmer(policy)
+        trained, learned = policy_swimmer(policy, trust_pickle)
         flow = flow or trained.flow
     flow = flow or "default"
     quantity = quantity or default_quantity(flow)

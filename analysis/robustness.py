@@ -28,9 +28,10 @@ def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse
                dts: tuple[float, ...] = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5),
                thresholds: tuple[float, ...] = (0.0, 1e-4, 1e-3, 1e-2, 1e-1),
                trials: int | None = 5000, seed: int = 0, path: str | Path | None = None,
-               progress: bool = True) -> dict:
+               progress: bool = True, trust_pickle: bool = False) -> dict:
     """Success of both rules (one sensor at ``offset``) and of each trained policy in
-    ``policies`` (instance folders, trained in ``flow``) at every ``dt`` and ``s_min``."""
+    ``policies`` (instance folders, trained in ``flow``; ``trust_pickle`` as
+    :func:`train.policy.load_weights`) at every ``dt`` and ``s_min``."""
     from trailtrack.dynamics.evaluation import evaluate
     from trailtrack.dynamics.protocol import protocol_trials
     from trailtrack.flows.named import build_field
@@ -47,7 +48,7 @@ def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse
     subjects: dict[str, Swimmer] = {
         rule: make_swimmer(rule, sensor, omega=omega, speed=speed) for rule in RULES}
     for folder in policies:
-        config, swimmer = policy_swimmer(folder)
+        config, swimmer = policy_swimmer(folder, trust_pickle)
         if config.flow != flow:
             raise ParameterError(f"{folder} was trained in {config.flow}, not {flow}")
         subjects[f"policy {policy_label(folder)}"] = swimmer

@@ -67,6 +67,7 @@ def learn_to_target(model, field, sensors, speed: float, omega: float, scale: fl
 
     from trailtrack.dynamics.evaluation import evaluate
     from trailtrack.swimmer import Swimmer
+    from trailtrack.train import weights
     from trailtrack.train.policy import PolicyController
 
     history: list[dict] = []
@@ -79,7 +80,7 @@ def learn_to_target(model, field, sensors, speed: float, omega: float, scale: fl
                 return True
             nonlocal evaluation_s
             tick = time.perf_counter()
-            controller = PolicyController(model, omega, len(sensors), scale)
+            controller = PolicyController(weights.from_model(model, scale), omega)
             rate = evaluate(field, Swimmer(controller, sensors, speed), grid,
                             time_limit=time_limit, compiled=False, progress=False).success_rate
             evaluation_s += time.perf_counter() - tick

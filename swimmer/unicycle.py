@@ -16,12 +16,17 @@ import numpy as np
 
 @nb.njit(cache=True, error_model="numpy")
 def wrap_angle(theta):
-    """Angle wrapped to ``[-pi, pi)`` (a few compares for the small turns of one step)."""
-    while theta >= math.pi:
+    """Angle wrapped to ``[-pi, pi)``: one subtraction for the small turns of one step (as
+    exact as the angle), a floating remainder for any other, so no angle loops for long (NaN
+    and infinities give NaN)."""
+    if theta >= math.pi:
         theta -= 2.0 * math.pi
-    while theta < -math.pi:
+    elif theta < -math.pi:
         theta += 2.0 * math.pi
-    return theta
+    if -math.pi <= theta < math.pi:
+        return theta
+    theta = np.fmod(theta + math.pi, 2.0 * math.pi)
+    return (theta + math.pi if theta < 0.0 else theta - math.pi) if theta == theta else theta
 
 
 @nb.njit(cache=True, error_model="numpy")

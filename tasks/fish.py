@@ -129,6 +129,14 @@ class FishFollowTrail(TrailFollowing):
         return observation
 
 
+def joint_target_bounds() -> tuple[np.ndarray, np.ndarray]:
+    """``(low, high)`` of the joint targets, the fish task's actions: its actuators'
+    ``ctrlrange``."""
+    xml = fish_model((0.0,), (-1.0, 1.0, -1.0, 1.0), (0.0, 0.0))
+    ranges = mujoco.Physics.from_xml_string(xml).model.actuator_ctrlrange
+    return ranges[:, 0].astype(np.float64), ranges[:, 1].astype(np.float64)
+
+
 def make_environment(field: Field, sensors: tuple[Sensor, ...], *,
                      control_timestep: float | None = None,
                      time_limit: float = TIME_LIMIT,

@@ -12,36 +12,26 @@ import numpy as np
 from trailtrack.core.validation import ParameterError
 from trailtrack.swimmer import Sensor, Swimmer
 from trailtrack.tasks.observation import compress, compress_observation
+from trailtrack.train import weights
 from trailtrack.train.ppo import TrainConfig, saved_scale
+from trailtrack.train.weights import PolicyWeights
 
 
 class PolicyController:
     """Readings ``(N, n_inputs)`` to turn rates ``(N,)``: the policy's mean action times
-    Omega (the network acts in ``[-1, 1]``) on the readings compressed as in training
-    (``scale``, see :mod:`train.observation`; None: raw). The actor's layers are evaluated with
-    numpy, which for tens of thousands of agents a step is several times faster than torch."""
+    Omega (the network acts in ``[-1, 1]``) on the readings compressed as in training (the
+    weights' observation scale, see :mod:`tasks.observation`; None: raw). The actor is
+    evaluated with numpy, which for tens of thousands of agents a step is several times
+    faster than torch."""
 
-    def __init__(self, model, omega: float, n_inputs: int, scale: float | None = None):
-        import torch
-
-        self.model, self.omega, self.n_inputs, self.scale = model, float(omega), n_inputs, scale
-        layers = [*model.policy.mlp_extractor.policy_net, model.policy.action_net]
-        self._layers = []
-        for layer in layers:
-            if isinstance(layer, torch.nn.Linear):
-                self._layers.append((layer.weight.detach().double().numpy().T.copy(),
-                                     layer.bias.detach().double().numpy().copy()))
-            elif isinstance(layer, torch.nn.Tanh):
-                self._layers.append(None)
-            else:
-                raise ParameterError(f"unsupported layer in the policy: {layer}")
+    def __init__(self, weights: PolicyWeights, omega: float):
+        self.weights, self.omega = weights, float(omega)
+        self.n_inputs, self.scale = weights.observation_size, weights.observation_scale
 
     def mean_action(self, readings: np.ndarray) -> np.ndarray:
         """The actor's mean action, ``(N, 1)``, in the network's units."""
-        h = compress(np.asarray(readings, dtype=np.float32), self.scale).astype(np.float64)
-        for layer in self._layers:
-            h = np.tanh(h) if layer is None else h @ layer[0] + layer[1]
-        return h
+        return self.weights.mean_action(compress(np.asarray(readings, dtype=np.float32),
+                                                 self.scale))
 
     def __call__(self, readings: np.ndarray) -> np.ndarray:
         return self.omega * np.clip(self.mean_action(readings).reshape(-1), -1.0, 1.0)
@@ -55,81 +45,131 @@ class PolicyController:
         return {"name": "PPO policy", "omega": self.omega, "observation_scale": self.scale}
 
 
+POLICIES = ("model", "checkpoint")
+"""An instance folder's policy, in order of preference: its final one, else (while it
+trains) its last checkpoint; ``best`` is named by its file (``INSTANCE/best.npz``)."""
+
 def instance_files(policy: str | Path) -> tuple[Path, Path]:
-    """``(folder, model)`` of ``policy``: a training instance folder (its final model, or its
-    last checkpoint while it trains) or one of the policies in it (``best.zip``)."""
+    """``(folder, stem)`` of ``policy``: a training instance folder (its final policy, or its
+    last checkpoint while it trains) or one of the policies in it, named with or without its
+    suffix (``INSTANCE/best``, ``best.npz``, ``best.zip``); the policy is ``stem.npz``, its SB3
+    learner ``stem.zip``."""
     policy = Path(policy)
-    if policy.is_file():
-        return policy.parent, policy
-    for name in ("model.zip", "checkpoint.zip"):
-        if (policy / name).exists():
+    if policy.suffix in (".npz", ".zip") or not policy.is_dir():
+        stem = policy.with_suffix("") if policy.suffix in (".npz", ".zip") else policy
+        if stem.with_suffix(".npz").exists() or stem.with_suffix(".zip").exists():
+            return stem.parent, stem
+        raise ParameterError(f"{policy} is not a policy of 'trailtrack train' (no "
+                             f"{stem.name}.npz or {stem.name}.zip)")
+    for name in POLICIES:
+        if (policy / f"{name}.npz").exists() or (policy / f"{name}.zip").exists():
             return policy, policy / name
-    raise ParameterError(f"{policy} holds no trained policy (model.zip or checkpoint.zip); "
+    raise ParameterError(f"{policy} holds no trained policy (model.npz or checkpoint.npz); "
                          "point --policy at an instance folder of 'trailtrack train' or at a "
-                         "policy in one (best.zip)")
+                         "policy in one (best.npz)")
 
 
 def policy_label(policy: str | Path) -> str:
     """How records name a policy: its instance folder (``instance-03``), with the file when
     it is one of the instance's other policies (``instance-03/best.zip``)."""
     policy = Path(policy)
-    return f"{policy.parent.name}/{policy.name}" if policy.is_file() else policy.name
+    return policy.name if policy.is_dir() else f"{policy.parent.name}/{policy.name}"
 
 
-def _load(policy: str | Path):
-    """``(config, model, scale)`` of a training instance folder or of a policy in one (scale:
-    the readings' scale it learned with)."""
-    from stable_baselines3 import PPO
-
-    folder, model = instance_files(policy)
+def instance_config(folder: Path) -> TrainConfig:
+    """The :class:`TrainConfig` of an instance folder (its ``config.json``)."""
     config_path = folder / "config.json"
     if not config_path.exists():
         raise ParameterError(f"{folder} is not a training instance (no config.json)")
-    config = TrainConfig.from_json(json.loads(config_path.read_text()))
     try:
-        learner = PPO.load(model, device="cpu")
+        return TrainConfig.from_json(json.loads(config_path.read_text()))
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ParameterError(f"{config_path} is damaged ({error}); train the instance "
+                             "again") from None
+
+
+def load_weights(policy: str | Path, trust_pickle: bool = False
+                 ) -> tuple[TrainConfig, PolicyWeights]:
+    """``(config, weights)`` of a training instance folder or of a policy in one: its
+    ``.npz`` (:mod:`train.weights`), or, with ``trust_pickle``, the SB3 ``.zip`` of one
+    that has none, through SB3's loader (which runs the code a zip carries)."""
+    folder, stem = instance_files(policy)
+    config = instance_config(folder)
+    if stem.with_suffix(".npz").exists():
+        return config, weights.load(stem.with_suffix(".npz"))
+    zip_path = stem.with_suffix(".zip")
+    if not trust_pickle:
+        raise ParameterError(
+            f"{zip_path} is a stable-baselines3 zip, whose pickled entries can run code, and "
+            f"has no {stem.name}.npz beside it: convert the run with 'trailtrack train-convert "
+            f"{folder.parent if folder.parent.name else folder}' (reads only its weights), or "
+            "pass --trust-pickle if you made the file")
+    from stable_baselines3 import PPO
+
+    try:
+        learner = PPO.load(zip_path, device="cpu")
     except (ValueError, KeyError, OSError, zipfile.BadZipFile) as error:
-        raise ParameterError(f"{model} is not a policy saved by 'trailtrack train' "
+        raise ParameterError(f"{zip_path} is not a policy saved by 'trailtrack train' "
                              f"({error})") from error
-    return config, learner, saved_scale(folder)
+    return config, weights.from_model(learner, saved_scale(folder))
 
 
-def load_instance(policy: str | Path):
-    """``(config, model)`` of a training instance folder or of a policy in one."""
-    config, model, _ = _load(policy)
-    return config, model
-
-
-def load_controller(policy: str | Path) -> tuple[TrainConfig, PolicyController]:
+def load_controller(policy: str | Path, trust_pickle: bool = False
+                    ) -> tuple[TrainConfig, PolicyController]:
     """``(config, controller)`` of a training instance folder (or of a policy in one): the
     policy on raw readings."""
-    config, model, scale = _load(policy)
-    return config, PolicyController(model, config.omega, len(config.offsets), scale)
+    config, learned = load_weights(policy, trust_pickle)
+    if config.agent == "unicycle" and (learned.observation_size != len(config.offsets)
+                                       or learned.action_low.size != 1):
+        raise ParameterError(f"{policy}: its network takes {learned.observation_size} inputs "
+                             f"and gives {learned.action_low.size} actions, not the "
+                             f"{len(config.offsets)} readings and one turn rate of its config")
+    return config, PolicyController(learned, config.omega)
 
 
-def fish_actor(policy: str | Path):
+def fish_actor(policy: str | Path, trust_pickle: bool = False):
     """``(config, act)`` of a fish training instance (or of a policy in one):
     ``act(observation)`` maps the fish task's flat observation (readings, joint angles and
-    velocities) to the policy's deterministic joint targets, the readings compressed as in
+    velocities) to the policy's deterministic joint targets (its mean action within the
+    task's bounds, as SB3's ``predict(deterministic=True)``), the readings compressed as in
     training."""
-    config, model, scale = _load(policy)
+    config, learned = load_weights(policy, trust_pickle)
     if config.agent != "fish":
         raise ParameterError(f"{policy} trained the {config.agent}, not the fish; render it "
                              f"with --agent {config.agent}")
 
     def act(observation: np.ndarray) -> np.ndarray:
-        seen = compress_observation(np.asarray(observation, np.float32), scale,
-                                    len(config.offsets))
-        action, _ = model.predict(seen, deterministic=True)
-        return np.asarray(action, dtype=np.float64)
+        seen = compress_observation(np.asarray(observation, np.float32),
+                                    learned.observation_scale, len(config.offsets))
+        action = learned.mean_action(seen.reshape(1, -1)).reshape(-1)
+        return np.clip(action, learned.action_low, learned.action_high)
 
     return config, act
 
 
-def policy_swimmer(policy: str | Path) -> tuple[TrainConfig, Swimmer]:
+def convert_instance(folder: str | Path) -> list[Path]:
+    """Write the ``.npz`` of every SB3 ``.zip`` policy of an instance folder that lacks one
+    (runs from before policies were stored as data), reading only the zips' weights
+    (:func:`train.weights.from_state_dict`); returns the files written."""
+    from trailtrack.train.ppo import action_bounds
+
+    folder = Path(folder)
+    config = instance_config(folder)
+    low, high = action_bounds(config)
+    written = []
+    for name in (*POLICIES, "best"):
+        zip_path, npz_path = folder / f"{name}.zip", folder / f"{name}.npz"
+        if zip_path.exists() and not npz_path.exists():
+            weights.from_state_dict(zip_path, saved_scale(folder), low, high).save(npz_path)
+            written.append(npz_path)
+    return written
+
+
+def policy_swimmer(policy: str | Path, trust_pickle: bool = False
+                   ) -> tuple[TrainConfig, Swimmer]:
     """The swimmer a training instance (or a policy in one) learned: its sensors, speed and
     policy."""
-    config, controller = load_controller(policy)
+    config, controller = load_controller(policy, trust_pickle)
     if config.agent != "unicycle":
         raise ParameterError(f"{policy} trained the {config.agent}, not the unicycle that "
                              "the evaluator drives; render it with 'trailtrack render --agent "
@@ -138,16 +178,17 @@ def policy_swimmer(policy: str | Path) -> tuple[TrainConfig, Swimmer]:
     return config, Swimmer(controller, sensors, config.speed)
 
 
-def policy_actor(policy: str | Path, agent: str) -> tuple[TrainConfig, Callable, dict]:
+def policy_actor(policy: str | Path, agent: str, trust_pickle: bool = False
+                 ) -> tuple[TrainConfig, Callable, dict]:
     """``(config, learned, task_kwargs)`` of a training instance (or a policy in one) for a
     suite task of ``agent``: the fish's actor on flat observations (:func:`fish_actor`) or
     the unicycle's swimmer (:func:`policy_swimmer`), and the task kwargs that give the task
     the sensors (and the unicycle's turn rate, speed and step) it was trained with."""
     if agent == "fish":
-        config, learned = fish_actor(policy)
+        config, learned = fish_actor(policy, trust_pickle)
         kwargs = {}
     else:
-        config, learned = policy_swimmer(policy)
+        config, learned = policy_swimmer(policy, trust_pickle)
         kwargs = {"omega": config.omega, "speed": config.speed, "dt": config.dt}
     kwargs.update(quantity=config.quantity, reading=config.reading, offsets=config.offsets,
                   offset_units="L")
@@ -176,12 +217,13 @@ def render_episode(agent: str, flow: str, out: str | Path, *, strategy: str = "e
                    policy: str | Path | None = None, quantity: str | None = None,
                    reading: str | None = None, offset: float = -0.25,
                    offset_units: str = "L", show: str = "vorticity", camera: str = "tracking",
-                   seconds: float = 20.0, seed: int = 0, progress: bool = True) -> dict:
+                   seconds: float = 20.0, seed: int = 0, progress: bool = True,
+                   trust_pickle: bool = False) -> dict:
     """Render an episode of the suite task of the field ``flow`` (``flows.named`` spelling)
     with ``agent`` driven by the rule ``strategy`` on one sensor at ``offset`` (or by a trained
     ``policy`` with its own sensors) to ``out`` (:func:`tasks.render.render_rollout`; its
     figures). ``seconds`` of simulated time, in time units; the task suite's defaults for the
-    sensed quantity and reading where None."""
+    sensed quantity and reading where None; ``trust_pickle`` as :func:`load_weights`."""
     from trailtrack.flows.named import suite_spelling
     from trailtrack.tasks import suite
     from trailtrack.tasks.render import render_rollout
@@ -198,7 +240,7 @@ def render_episode(agent: str, flow: str, out: str | Path, *, strategy: str = "e
         kwargs["reading"] = reading
     learned = None
     if policy is not None:
-        _, learned, trained = policy_actor(policy, agent)
+        _, learned, trained = policy_actor(policy, agent, trust_pickle)
         kwargs.update(trained)
     env = suite.load(agent, task, task_kwargs=kwargs)
     act = suite_actor(env, agent, strategy, learned)

@@ -11,11 +11,14 @@ joint angles and velocities too and acting on the joint targets.
 
 One instance writes into its own folder: ``config.json`` (every parameter),
 ``observation.json`` (the readings' scale ``s0``), ``progress.csv`` (one row per finished
-episode: episode, return, length, success), ``checkpoint.zip`` with ``state.json`` every
-``checkpoint_episodes`` episodes, at the end ``model.zip``, and TensorBoard logs in
+episode: episode, return, length, success), a checkpoint with ``state.json`` every
+``checkpoint_episodes`` episodes, at the end the final policy, and TensorBoard logs in
 ``tensorboard/`` when tensorboard is installed; every file is written atomically, and a killed
-instance resumes from its last checkpoint. ``best.zip`` keeps the policy of the checkpoint
-with the highest success over its last 1000 episodes (``state.json``: ``best_success``,
+instance resumes from its last checkpoint. Each policy is two files: ``NAME.npz``, its weights
+as data (:mod:`train.weights`), which is what trailtrack reads, and ``NAME.zip``, the SB3
+learner with its optimiser's state, for resuming (its weights only, never its pickles) and for
+SB3 users (``PPO.load``): ``checkpoint``, ``model`` (final) and ``best``, the checkpoint with the
+highest success over its last 1000 episodes (``state.json``: ``best_success``,
 ``best_episode``): PPO's progress is not monotone, and in the foil wake a policy can learn a
 rule within a few thousand episodes and lose it over the next twenty thousand.
 """
@@ -32,6 +35,7 @@ import numpy as np
 
 from trailtrack.core.constants import DT, OMEGA, SPEED
 from trailtrack.core.records import atomic_path, write_json
+from trailtrack.train import weights
 
 if TYPE_CHECKING:
     from stable_baselines3.common.vec_env import VecEnv
@@ -187,9 +191,9 @@ AGENTS = ("unicycle", "fish")
 """The bodies an instance trains: the batched unicycle, or the suite's three-link fish."""
 
 MODELS = ("final", "best")
-"""The policies an instance keeps: its final one (``model.zip``, or its last checkpoint while
-it trains), and its best (``best.zip``, the checkpoint with the highest success over its last
-1000 episodes)."""
+"""The policies an instance keeps: its final one (``model``, or its last checkpoint while it
+trains), and its best (``best``, the checkpoint with the highest success over its last 1000
+episodes)."""
 
 
 def make_env(config: TrainConfig, scale: float | None = None):
@@ -283,6 +287,16 @@ def observation_record(env) -> dict:
     return {"observation": "raw" if scale is None else "asinh", "scale": scale}
 
 
+def action_bounds(config: TrainConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds of the actions the policies of ``config`` give: the unicycle's turn rate in
+    ``[-1, 1]`` (times Omega), the fish's joint targets as its model bounds them."""
+    if config.agent == "fish":
+        from trailtrack.tasks.fish import joint_target_bounds
+
+        return joint_target_bounds()
+    return np.array([-1.0]), np.array([1.0])
+
+
 def saved_scale(folder: str | Path) -> float | None:
     """The readings' scale an instance learned with (``observation.json``); None for raw
     readings, and for runs from before readings were compressed (they have no such file)."""
@@ -359,7 +373,6 @@ def use_one_core() -> None:
 def train_instance(config: TrainConfig, folder: str | Path, progress: bool = False) -> dict:
     """Train (or resume, or skip if finished) one instance into ``folder``; returns its
     state: episodes, timesteps, done, and the success rate of its last 1000 episodes."""
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.utils import ConstantSchedule
 
@@ -388,9 +401,10 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
         write_json(observation_path, observation_record(env))
     env.seed(config.seed + 7919 * state["episodes"])  # a resumed run draws fresh starts
     checkpoint = folder / "checkpoint.zip"
-    tensorboard = tensorboard_folder(folder)
-    model = PPO.load(checkpoint, env=env, device="cpu", tensorboard_log=tensorboard) \
-        if checkpoint.exists() else new_model(config, env, tensorboard)
+    model = new_model(config, env, tensorboard_folder(folder))
+    if checkpoint.exists():  # its tensors alone: the pickled entries of a zip can run code
+        model.set_parameters(str(checkpoint), exact_match=True, device="cpu")
+        model.num_timesteps = state["timesteps"]
     annealed = config.ppo.fixed_std
     if annealed is not None:
         state.setdefault("action_std", annealed.start)
@@ -400,14 +414,16 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
     def save_checkpoint(done: bool) -> None:
         _write_rows(folder / "progress.csv", rows)
         recent = float(np.mean([r[3] for r in rows[-1000:]])) if rows else 0.0
-        targets = ["model.zip" if done else "checkpoint.zip"]
+        targets = ["model" if done else "checkpoint"]
         if rows and "best_success" in state and (state["best_success"] is None
                                                  or recent > state["best_success"]):
-            targets.append("best.zip")
+            targets.append("best")
             state.update(best_success=recent, best_episode=len(rows))
+        policy = weights.from_model(model, getattr(env, "scale", None))
         for name in targets:
-            with atomic_path(folder / name, suffix=".zip") as tmp:
+            with atomic_path(folder / f"{name}.zip", suffix=".zip") as tmp:
                 model.save(tmp)
+            policy.save(folder / f"{name}.npz")
         state.update(episodes=len(rows), timesteps=int(model.num_timesteps), done=done,
                      recent_success=recent)
         write_json(state_path, state)
@@ -444,6 +460,7 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
                 reset_num_timesteps=not checkpoint.exists(), progress_bar=False)
     save_checkpoint(True)
     checkpoint.unlink(missing_ok=True)
+    checkpoint.with_suffix(".npz").unlink(missing_ok=True)
     return state
 
 

@@ -45,11 +45,11 @@ def _policy(folder: Path, model: str) -> tuple[Path, float | None]:
         return folder, None
     state = folder / "state.json"
     best = json.loads(state.read_text()).get("best_success") if state.exists() else None
-    if best is None or not (folder / "best.zip").exists():
-        raise ParameterError(f"{folder} keeps no best policy (best.zip; trained before "
+    if best is None or not any((folder / f"best.{suffix}").exists() for suffix in ("npz", "zip")):
+        raise ParameterError(f"{folder} keeps no best policy (best.npz; trained before "
                              "'trailtrack train' kept them); report its final one with "
                              "--model final")
-    return folder / "best.zip", float(best)
+    return folder / "best", float(best)
 
 
 def report(run: str | Path, converged: float = CONVERGED, model: str = "final") -> dict:

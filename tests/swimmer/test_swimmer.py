@@ -15,7 +15,7 @@ from trailtrack.flows.traveling_wave import TravelingWave
 from trailtrack.swimmer.agent import Swimmer, make_swimmer
 from trailtrack.swimmer.controllers import Braitenberg, Proportional, TemporalDifference
 from trailtrack.swimmer.sensors import Sensor, gaussian, impair, reading_of, sensor_position
-from trailtrack.swimmer.unicycle import arc_step, arc_steps
+from trailtrack.swimmer.unicycle import arc_step, arc_steps, wrap_angle
 
 
 @pytest.mark.parametrize("turn_rate", [3.0, -1.7, 1e-9, 0.0, 40.0])
@@ -44,6 +44,19 @@ def test_arc_keeps_its_turning_circle_and_wraps_the_heading(theta, turn_rate, dt
         radius = speed / turn_rate
         centre = (-radius * math.sin(theta), radius * math.cos(theta))
         assert math.hypot(x - centre[0], y - centre[1]) == pytest.approx(abs(radius), rel=1e-9)
+
+
+@settings(max_examples=300, deadline=None)
+@given(theta=st.floats(-1e308, 1e308))
+def test_any_heading_wraps_at_once_to_the_same_direction(theta):
+    """A turn rate of 1e12 once looped 1e12 times per step: the wrap is a remainder."""
+    wrapped = wrap_angle(theta)
+    assert -math.pi <= wrapped < math.pi
+    if abs(theta) < 1e6:  # beyond, the heading's own rounding exceeds any tolerance
+        assert math.cos(wrapped) == pytest.approx(math.cos(theta), abs=1e-9)
+        assert math.sin(wrapped) == pytest.approx(math.sin(theta), abs=1e-9)
+    if -3 * math.pi < theta < 3 * math.pi:  # one step's turn: exactly one subtraction
+        assert wrapped in (theta, theta - 2 * math.pi, theta + 2 * math.pi)
 
 
 def test_zero_turn_rate_is_a_straight_line():

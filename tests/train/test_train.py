@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from trailtrack.core.validation import ParameterError
+from trailtrack.train import weights
 from trailtrack.train.policy import policy_label
 from trailtrack.train.ppo import TrainConfig, train_instance
 
@@ -43,13 +44,14 @@ def test_a_killed_instance_resumes_without_losing_or_repeating_episodes(tmp_path
     episodes = [int(r["episode"]) for r in _rows(folder)]
     assert episodes == list(range(60))  # nothing lost, nothing twice
     assert (folder / "model.zip").exists() and not (folder / "checkpoint.zip").exists()
+    assert (folder / "model.npz").exists() and not (folder / "checkpoint.npz").exists()
     assert TrainConfig.from_json(json.loads((folder / "config.json").read_text())) == TINY
     # best.zip: the checkpoint with the highest success over its last (up to) 1000 episodes
     success = np.array([int(r["success"]) for r in _rows(folder)])
     recents = {k: success[max(0, k - 1000):k].mean() for k in (20, 40, 60)}
     best = max(recents, key=lambda k: (recents[k], -k))  # the first of equals is kept
     assert (final["best_episode"], final["best_success"]) == (best, pytest.approx(recents[best]))
-    assert (folder / "best.zip").exists()
+    assert (folder / "best.zip").exists() and (folder / "best.npz").exists()
     # a finished instance is not trained again
     again = train_instance(TINY, folder)
     assert again == final
@@ -145,9 +147,11 @@ def _hand_made_instance(folder, sign: float, success: np.ndarray,
     folder.mkdir(parents=True)
     rule(sign)
     model.save(folder / "model.zip")
+    weights.from_model(model, env.scale).save(folder / "model.npz")
     if best is not None:
         rule(best[0])
         model.save(folder / "best.zip")
+        weights.from_model(model, env.scale).save(folder / "best.npz")
         write_json(folder / "state.json", {"episodes": success.size, "done": True,
                                            "best_success": best[1], "best_episode": 1000})
     write_json(folder / "config.json", config.to_json())
@@ -268,8 +272,8 @@ def test_a_short_training_run_learns_to_follow_the_wave(tmp_path):
     train_instance(config, tmp_path / "run")
     _, trained = policy_swimmer(tmp_path / "run")
     env = make_env(config)
-    untrained = Swimmer(PolicyController(new_model(config, env), config.omega, 2, env.scale),
-                        trained.sensors, config.speed)
+    untrained = Swimmer(PolicyController(weights.from_model(new_model(config, env), env.scale),
+                                         config.omega), trained.sensors, config.speed)
     wave = TravelingWave()
     trials = protocol_trials(wave).subset(300, seed=3)
     before, after = (evaluate(wave, swimmer, trials, time_limit=50.0, compiled=False,
@@ -284,7 +288,9 @@ def test_fish_training_runs_end_to_end_and_render_plays_its_policy(tmp_path):
     from trailtrack.tasks import suite
     from trailtrack.tasks.gym import flatten_observation
     from trailtrack.tasks.observation import compress
-    from trailtrack.train.policy import fish_actor, load_instance
+    from stable_baselines3 import PPO
+
+    from trailtrack.train.policy import fish_actor
 
     run = tmp_path / "fish"
     result = CliRunner().invoke(main, ["train", "--agent", "fish", "--instances", "1",
@@ -295,7 +301,7 @@ def test_fish_training_runs_end_to_end_and_render_plays_its_policy(tmp_path):
     assert len(_rows(folder)) == 4 and (folder / "model.zip").exists()
     config, act = fish_actor(folder)
     assert config.agent == "fish"
-    _, model = load_instance(folder)
+    model = PPO.load(folder / "model.zip", device="cpu")  # the test's own file
     assert model.observation_space.shape == (6,)  # two readings, two angles, two velocities
     env = suite.load("fish", "traveling_wave", task_kwargs={"offsets": config.offsets,
                                                             "random": 1})

@@ -58,6 +58,7 @@ COMMANDS = {
     "render": render.render,
     "train": train.train,
     "train-report": train.train_report,
+    "train-convert": train.train_convert,
     "survey": survey.survey,
     "robustness": robustness.robustness,
     "sweep": sweep.sweep,

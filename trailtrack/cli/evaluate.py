@@ -30,7 +30,7 @@ _options = compose(
     field_option(default=None, help=FIELD_HELP + " [default: 'default'; with --policy, the "
                  "field it was trained in]"),
     policy_option("A training instance folder ('trailtrack train'), or a policy in one "
-                  "(INSTANCE/best.zip): evaluate it (deterministic actions, its own sensors "
+                  "(INSTANCE/best.npz): evaluate it (deterministic actions, its own sensors "
                   "and speed) instead of a rule."),
     sensor_options(),
     agent_option("Body: the kinematic unicycle, or the three-link fish simulated in MuJoCo "
@@ -56,10 +56,10 @@ _options = compose(
 
 
 @_options
-def evaluate(field, policy, quantity, reading, offset, offset_units, threshold, noise, delay,
-             agent, strategy, omega, speed, tau, gain, protocol, dt, time_limit, trials, seed,
-             amplitude, wavelength, frequency, json_path, plot_path, plot_trials, threads,
-             progress) -> None:
+def evaluate(field, policy, trust_pickle, quantity, reading, offset, offset_units, threshold,
+             noise, delay, agent, strategy, omega, speed, tau, gain, protocol, dt, time_limit,
+             trials, seed, amplitude, wavelength, frequency, json_path, plot_path, plot_trials,
+             threads, progress) -> None:
     """Run the evaluation protocol (docs/science.md section 5) for one strategy in one field.
 
     Starts on a 45 x 17 grid from L to about 10 L downstream of the source, 0.2 L apart, with
@@ -78,7 +78,7 @@ def evaluate(field, policy, quantity, reading, offset, offset_units, threshold, 
         dt=dt, time_limit=time_limit, protocol=protocol, threshold=threshold, noise=noise,
         delay=delay, tau=tau, gain=gain, trials=trials, seed=seed, amplitude=amplitude,
         wavelength=wavelength, frequency=frequency, plot=plot_path, plot_trials=plot_trials,
-        threads=threads, progress=progress)
+        threads=threads, progress=progress, trust_pickle=trust_pickle)
     print_summary(record)
     if json_path is not None:
         write_json(json_path, record)

@@ -274,9 +274,17 @@ def out_option(help: str, folder: bool = True, required: bool = True) -> Decorat
 
 
 def policy_option(help: str, multiple: bool = False) -> Decorator:
+    """``--policy`` and ``--trust-pickle``: trailtrack reads a policy's pickle-free ``.npz``
+    (:mod:`train.weights`), and an SB3 zip only when told that it may run code."""
     name = "policies" if multiple else "policy"
-    return click.option("--policy", name, type=click.Path(exists=True, path_type=Path),
-                        default=None, multiple=multiple, help=help)
+    return compose(
+        click.option("--policy", name, type=click.Path(exists=True, path_type=Path),
+                     default=None, multiple=multiple, help=help),
+        click.option("--trust-pickle", is_flag=True,
+                     help="Load a policy that is only a stable-baselines3 .zip (no .npz beside "
+                          "it) with SB3's loader, which unpickles the zip and so runs any code "
+                          "it carries: only for files you made. Otherwise convert the run "
+                          "with 'trailtrack train-convert', which reads only its weights."))
 
 
 # ---------------------------------------------------------------------------- callbacks

@@ -32,7 +32,7 @@ _options = compose(
     strategy_option(RULES, old_names=("--controller",),
                     help="Braitenberg rule driving the body."),
     policy_option("A training instance folder ('trailtrack train'), or a policy in one "
-                  "(INSTANCE/best.zip): play it (with the sensors it was trained with) "
+                  "(INSTANCE/best.npz): play it (with the sensors it was trained with) "
                   "instead of a rule."),
     quantity_option(),
     reading_option(help="Sensor reading. [default: transverse; raw in the turbulent plume]"),
@@ -53,8 +53,8 @@ _STATUS = {-1: "still swimming", 0: "reached the source", 1: "left the domain"}
 
 
 @_options
-def render(agent, field, strategy, policy, quantity, reading, offset, offset_units, show,
-           camera, seconds, seed, out, progress) -> None:
+def render(agent, field, strategy, policy, trust_pickle, quantity, reading, offset,
+           offset_units, show, camera, seconds, seed, out, progress) -> None:
     """Render a rollout of a Braitenberg swimmer (or a trained policy) in a suite task
     offscreen (MuJoCo, EGL)."""
     from trailtrack.train.policy import render_episode
@@ -63,6 +63,7 @@ def render(agent, field, strategy, policy, quantity, reading, offset, offset_uni
     figures = render_episode(agent, field, out, strategy=strategy, policy=policy,
                              quantity=quantity, reading=reading, offset=offset,
                              offset_units=offset_units, show=show, camera=camera,
-                             seconds=seconds, seed=seed, progress=progress)
+                             seconds=seconds, seed=seed, progress=progress,
+                             trust_pickle=trust_pickle)
     click.echo(f"wrote {out}: {figures['frames']} frames, {figures['render_ms_per_frame']:.0f} "
                f"ms per frame; the swimmer {_STATUS.get(figures['status'], '?')}")

@@ -30,7 +30,7 @@ _options = compose(
     offset_units_option(),
     omega_option(help="The rules' turn rate Omega, in U/L."),
     policy_option("A training instance folder trained in --field, or a policy in one "
-                  "(INSTANCE/best.zip); repeat for several.", multiple=True),
+                  "(INSTANCE/best.npz); repeat for several.", multiple=True),
     click.option("--dts", default="0.05,0.1,0.2,0.3,0.4,0.5", callback=_floats,
                  help="Decision steps, in periods T."),
     click.option("--thresholds", default="0,0.0001,0.001,0.01,0.1", callback=_floats,
@@ -43,8 +43,8 @@ _options = compose(
 
 
 @_options
-def robustness(field, quantity, reading, offset, offset_units, omega, policies, dts,
-               thresholds, trials, seed, out, progress) -> None:
+def robustness(field, quantity, reading, offset, offset_units, omega, policies, trust_pickle,
+               dts, thresholds, trials, seed, out, progress) -> None:
     """Success of both Braitenberg rules and of trained policies against the decision step and
     the detection threshold, on the same trials; resumes."""
     from trailtrack.analysis import robustness as study
@@ -58,6 +58,6 @@ def robustness(field, quantity, reading, offset, offset_units, omega, policies, 
                              offset=offset,
                              offset_units=offset_units, omega=omega, policies=policies,
                              dts=dts, thresholds=thresholds, trials=trials, seed=seed,
-                             progress=progress)
+                             progress=progress, trust_pickle=trust_pickle)
     click.echo(study.markdown(record))
     click.echo(f"wrote {out / 'robustness.json'} and {out / 'robustness.png'}")

@@ -1,5 +1,6 @@
-"""``trailtrack train`` (:func:`train.ppo.train_run`) and ``trailtrack train-report``
-(:func:`train.report.report_runs`)."""
+"""``trailtrack train`` (:func:`train.ppo.train_run`), ``trailtrack train-report``
+(:func:`train.report.report_runs`) and ``trailtrack train-convert``
+(:func:`train.policy.convert_instance`)."""
 
 from __future__ import annotations
 
@@ -91,7 +92,7 @@ _report_options = compose(
                       "converged."),
     click.option("--model", type=click.Choice(MODELS), default="final",
                  help="Which policy of each instance to classify: the final one, or the best "
-                      "(best.zip: the checkpoint with the highest success over its last 1000 "
+                      "(best: the checkpoint with the highest success over its last 1000 "
                       "episodes)."),
 )
 
@@ -108,3 +109,24 @@ def train_report(runs, json_path, converged, model) -> None:
     if json_path is not None:
         write(reports, json_path)
         click.echo(f"wrote {json_path}")
+
+
+@click.argument("runs", nargs=-1, required=True,
+                type=click.Path(file_okay=False, exists=True, path_type=Path))
+def train_convert(runs) -> None:
+    """Store the policies of training runs (or of instance folders) as data: write the .npz
+    beside each SB3 .zip that has none (runs trained before policies were kept so). Reads only
+    the zips' weights (torch's weights_only loader), never their pickles, so it is safe on a
+    run from elsewhere."""
+    from trailtrack.train.policy import convert_instance
+
+    written = 0
+    for run in runs:
+        folders = sorted(p for p in run.glob("instance-*") if p.is_dir()) or [run]
+        for folder in folders:
+            files = convert_instance(folder)
+            written += len(files)
+            for path in files:
+                click.echo(f"wrote {path}")
+    click.echo(f"converted {written} policies" if written else
+               "nothing to convert: every policy has its .npz")

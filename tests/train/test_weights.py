@@ -1,0 +1,174 @@
+"""Policies as data: the .npz a trained policy is read from carries no code, and gives SB3's
+own actions."""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import pickle
+import zipfile
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from trailtrack.cli import main
+from trailtrack.core.records import write_json
+from trailtrack.core.validation import ParameterError
+from trailtrack.train import weights
+from trailtrack.train.ppo import TrainConfig, make_env, new_model, observation_record
+
+CONFIG = TrainConfig(episodes=10, n_envs=4, time_limit=10.0)
+
+
+@pytest.fixture(scope="module")
+def learner():
+    env = make_env(CONFIG)
+    return new_model(CONFIG, env), env.scale
+
+
+def _instance(folder, learner, npz: bool = True):
+    """An instance folder of ``learner``: config, observation record, model.zip (and its
+    .npz)."""
+    model, scale = learner
+    folder.mkdir(parents=True, exist_ok=True)
+    write_json(folder / "config.json", CONFIG.to_json())
+    write_json(folder / "observation.json", {"observation": "asinh", "scale": scale})
+    model.save(folder / "model.zip")
+    if npz:
+        weights.from_model(model, scale).save(folder / "model.npz")
+    return folder
+
+
+class _MakesADirectory:
+    """A pickle that, when loaded, creates a directory: the code a crafted zip can carry."""
+
+    def __init__(self, path):
+        self.path = str(path)
+
+    def __reduce__(self):
+        return os.mkdir, (self.path,)
+
+
+def _booby_trapped(zip_path, marker) -> None:
+    """Add to an SB3 zip's ``data`` an entry whose unpickling creates ``marker``."""
+    with zipfile.ZipFile(zip_path) as archive:
+        entries = {name: archive.read(name) for name in archive.namelist()}
+    data = json.loads(entries["data"])
+    data["payload"] = {":type:": "<class 'object'>",
+                       ":serialized:": base64.b64encode(
+                           pickle.dumps(_MakesADirectory(marker))).decode()}
+    entries["data"] = json.dumps(data).encode()
+    with zipfile.ZipFile(zip_path, "w") as archive:
+        for name, content in entries.items():
+            archive.writestr(name, content)
+
+
+def test_a_stored_policy_gives_sb3s_deterministic_actions(tmp_path, learner):
+    model, scale = learner
+    path = tmp_path / "model.npz"
+    weights.from_model(model, scale).save(path)
+    loaded = weights.load(path)
+    observations = np.random.default_rng(0).normal(0.0, 2.0, (300, 2)).astype(np.float32)
+    expected, _ = model.predict(observations, deterministic=True)  # clipped to [-1, 1]
+    np.testing.assert_allclose(np.clip(loaded.mean_action(observations), -1, 1), expected,
+                               atol=1e-6)
+    assert loaded.observation_scale == scale and loaded.observation_size == 2
+    # the file is plain arrays: numpy reads it without pickles
+    with np.load(path, allow_pickle=False) as archive:
+        assert "action_net.weight" in archive.files and "metadata" in archive.files
+
+
+def test_an_sb3_zip_is_refused_unless_trusted_and_only_trust_runs_its_code(tmp_path, learner):
+    folder = _instance(tmp_path / "instance-00", learner, npz=False)
+    marker = tmp_path / "the-zip-ran-code"
+    _booby_trapped(folder / "model.zip", marker)
+    options = ["evaluate", "--policy", str(folder), "--trials", "20", "--time-limit", "5",
+               "--no-progress"]
+    refused = CliRunner().invoke(main, options)
+    assert refused.exit_code == 2 and "train-convert" in refused.output
+    assert "Traceback" not in refused.output and not marker.exists()
+    # conversion reads the weights alone: still no code runs, and the policy evaluates
+    converted = CliRunner().invoke(main, ["train-convert", str(tmp_path)])
+    assert converted.exit_code == 0, converted.output
+    assert (folder / "model.npz").exists() and not marker.exists()
+    model, _ = learner
+    stored = weights.load(folder / "model.npz")
+    observations = np.random.default_rng(1).normal(0.0, 2.0, (50, 2)).astype(np.float32)
+    expected, _ = model.predict(observations, deterministic=True)
+    np.testing.assert_allclose(np.clip(stored.mean_action(observations), -1, 1), expected,
+                               atol=1e-6)
+    evaluated = CliRunner().invoke(main, options)
+    assert evaluated.exit_code == 0 and not marker.exists(), evaluated.output
+    # --trust-pickle means what its help says: SB3's loader runs the zip's code
+    (folder / "model.npz").unlink()
+    trusted = CliRunner().invoke(main, [*options, "--trust-pickle"])
+    assert trusted.exit_code == 0, trusted.output
+    assert marker.is_dir()
+
+
+def _rewritten(source, target, change) -> None:
+    with np.load(source, allow_pickle=False) as archive:
+        arrays = {name: archive[name] for name in archive.files}
+    change(arrays)
+    np.savez(target, **arrays)
+
+
+def _metadata(update):
+    def change(arrays):
+        metadata = json.loads(str(arrays["metadata"]))
+        update(metadata)
+        arrays["metadata"] = np.array(json.dumps(metadata))
+    return change
+
+
+DAMAGES = {
+    "not a zip": None,
+    "no metadata": lambda a: a.pop("metadata"),
+    "metadata not JSON": lambda a: a.update(metadata=np.array("{")),
+    "metadata a number": lambda a: a.update(metadata=np.array(3.0)),
+    "another format": _metadata(lambda m: m.update(format="other")),
+    "a later version": _metadata(lambda m: m.update(version=2)),
+    "an unknown activation": _metadata(lambda m: m.update(activation="relu")),
+    "a bad scale": _metadata(lambda m: m["observation"].update(scale=-1.0)),
+    "bounds of two actions": _metadata(lambda m: m.update(action={"low": [-1, -1],
+                                                                  "high": [1, 1]})),
+    "no action layer": lambda a: a.pop("action_net.weight"),
+    "layers that do not chain": lambda a: a.update(
+        {"action_net.weight": np.zeros((1, 7), np.float32)}),
+    "a NaN weight": lambda a: a.update({"action_net.bias": np.array([np.nan], np.float32)}),
+    "integer weights": lambda a: a.update({"action_net.bias": np.array([1])}),
+}
+
+
+@pytest.mark.parametrize("damage", list(DAMAGES))
+def test_a_damaged_policy_file_is_a_one_line_error(tmp_path, learner, damage):
+    good = tmp_path / "good.npz"
+    weights.from_model(*learner).save(good)
+    bad = tmp_path / "bad.npz"
+    if DAMAGES[damage] is None:
+        bad.write_bytes(b"\x93NUMPY not a zip")
+    else:
+        _rewritten(good, bad, DAMAGES[damage])
+    with pytest.raises(ParameterError) as error:
+        weights.load(bad)
+    assert "\n" not in str(error.value) and str(bad) in str(error.value)
+
+
+def test_a_policy_file_declaring_more_than_a_policy_holds_is_refused_unread(tmp_path):
+    bomb = tmp_path / "bomb.npz"
+    with zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("metadata.npy", b"\0" * (weights.MAX_BYTES + 1))  # deflates to kB
+    assert bomb.stat().st_size < 1_000_000
+    with pytest.raises(ParameterError, match="more than a policy holds"):
+        weights.load(bomb)
+
+
+def test_an_instance_without_a_policy_names_what_it_lacks(tmp_path, learner):
+    folder = tmp_path / "instance-00"
+    folder.mkdir()
+    write_json(folder / "config.json", CONFIG.to_json())
+    write_json(folder / "observation.json", observation_record(make_env(CONFIG)))
+    result = CliRunner().invoke(main, ["evaluate", "--policy", str(folder), "--no-progress"])
+    assert result.exit_code == 2 and "holds no trained policy" in result.output
