@@ -283,13 +283,12 @@ def test_a_short_training_run_learns_to_follow_the_wave(tmp_path):
 
 def test_fish_training_runs_end_to_end_and_render_plays_its_policy(tmp_path):
     from click.testing import CliRunner
+    from stable_baselines3 import PPO
 
     from trailtrack.cli import main
     from trailtrack.tasks import suite
     from trailtrack.tasks.gym import flatten_observation
     from trailtrack.tasks.observation import compress
-    from stable_baselines3 import PPO
-
     from trailtrack.train.policy import fish_actor
 
     run = tmp_path / "fish"
