@@ -20,6 +20,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from trailtrack.core.records import write_json
+from trailtrack.core.validation import output_folder
 
 Cell = dict
 Worker = Callable[[dict, list[Cell]], list[dict]]
@@ -114,7 +115,7 @@ def study_in_folder(study: Callable[..., dict], plot: Callable[[dict, Path], Non
     """Run ``study(**options)`` into the folder ``out`` (made if need be): its record saved to
     (and resumed from) ``out/NAME.json``, drawn by ``plot`` to ``out/NAME.png``. Returns the
     record."""
-    out = Path(out)
+    out = output_folder("out", out)
     out.mkdir(parents=True, exist_ok=True)
     record = study(**options, path=out / f"{name}.json")
     plot(record, out / f"{name}.png")

@@ -15,7 +15,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from trailtrack.core.constants import DT, FISH_CONTROL_TIMESTEP, OMEGA, SPEED, TIME_LIMIT
-from trailtrack.core.validation import ParameterError
+from trailtrack.core.validation import (
+    ParameterError,
+    non_negative,
+    output_file,
+    swimming_speed,
+    turn_rate,
+)
 from trailtrack.swimmer.agent import default_quantity, default_reading
 
 
@@ -42,8 +48,14 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
     from trailtrack.dynamics.rules import check_timing
 
     rules = named_protocol(protocol)
+    if plot is not None:
+        output_file("plot", plot, (".png",))
     # before any work (a policy or a turbulent plume is slow): the values given, in periods
     check_timing(DT if dt is None else dt, TIME_LIMIT if time_limit is None else time_limit)
+    turn_rate(omega)
+    swimming_speed(speed)
+    if non_negative("sensor delay", delay) > (TIME_LIMIT if time_limit is None else time_limit):
+        raise ParameterError(f"sensor delay ({delay:g} T) must be at most the time limit")
     if agent == "fish" and strategy not in ("excitatory", "inhibitory"):
         raise ParameterError(f"the fish runs the Braitenberg rules only (excitatory or "
                              f"inhibitory), not {strategy}")
@@ -147,6 +159,8 @@ def evaluate_volume(flow: str = "wave3d", *, strategy: str = "excitatory",
     from trailtrack.flows.volume import open_volume
     from trailtrack.tasks.plots import plot_trajectories_3d
 
+    if plot is not None:
+        output_file("plot", plot, (".png",))
     field = open_volume(flow)
     scale = field.wavelength if offset_units == "lambda" else 1.0
     starts = random_starts_3d(field, trials, seed)

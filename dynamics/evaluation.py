@@ -44,7 +44,13 @@ from trailtrack.dynamics.rules import (
 from trailtrack.flows.base import Field
 from trailtrack.swimmer.agent import Swimmer
 from trailtrack.swimmer.controllers import CompiledRule, control
-from trailtrack.swimmer.sensors import SensorTable, impair, reading_of, sensor_position
+from trailtrack.swimmer.sensors import (
+    SensorTable,
+    check_delays,
+    impair,
+    reading_of,
+    sensor_position,
+)
 from trailtrack.swimmer.unicycle import arc_chord, wrap_angle
 
 # Kernels made around a field's compiled functions are compiled once per process: numba
@@ -553,5 +559,6 @@ def _prepare(field: Field, swimmer: Swimmer, trials: Trials, dt: float, time_lim
     step = dt * field.period
     max_steps = round(time_limit / dt)
     _check_time_span(field, trials, max_steps * step)
+    check_delays(swimmer.sensors, time_limit * field.period)
     quantities = [field.quantity_id(s.quantity) for s in swimmer.sensors]
     return step, max_steps, SensorTable.build(swimmer.sensors, quantities, step)

@@ -32,14 +32,24 @@ BONUS = 50.0
 """Terminal bonus ``50 exp(-y^2)`` for reaching the source (docs/science.md section 4.3)."""
 
 
+MAX_TRIAL_STEPS = 10**7
+"""The most decisions one trial may take (the protocol's take 4,000: 200 T at 0.05 T); beyond,
+a full protocol would run for weeks."""
+
+
 def check_timing(dt: float, time_limit: float) -> None:
-    """Refuse a decision step outside ``(0, 1]`` periods or a time limit shorter than a step."""
+    """Refuse a decision step outside ``(0, 1]`` periods, a time limit shorter than a step, or
+    more than :data:`MAX_TRIAL_STEPS` steps a trial."""
     positive("decision step dt", dt)
     if dt > 1.0:
         raise ParameterError(f"decision step dt must be at most one period T (got {dt:g} T)")
     positive("time limit", time_limit)
     if time_limit < dt:
         raise ParameterError(f"time limit ({time_limit:g} T) must be at least one step dt")
+    if time_limit / dt > MAX_TRIAL_STEPS:
+        raise ParameterError(f"a time limit of {time_limit:g} T at a step of {dt:g} T is "
+                             f"{time_limit / dt:.3g} decisions a trial, more than "
+                             f"{MAX_TRIAL_STEPS:.0e}; lengthen the step or shorten the limit")
 
 
 @nb.njit(cache=True)

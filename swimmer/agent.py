@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from trailtrack.core.constants import OMEGA, SPEED
-from trailtrack.core.validation import ParameterError, choice, positive
+from trailtrack.core.validation import ParameterError, choice, positive, swimming_speed
 from trailtrack.swimmer.controllers import Braitenberg, Controller, Proportional, TemporalDifference
 from trailtrack.swimmer.sensors import Sensor
 
@@ -49,7 +49,7 @@ class Swimmer:
     speed: float = SPEED
 
     def __post_init__(self) -> None:
-        positive("swimming speed V", self.speed)
+        swimming_speed(self.speed)
         if not isinstance(self.controller, Controller):
             raise ParameterError(
                 "controller must be callable on (N, n_inputs) readings and have n_inputs and omega"

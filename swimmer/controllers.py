@@ -17,7 +17,7 @@ from typing import Protocol, runtime_checkable
 import numba as nb
 import numpy as np
 
-from trailtrack.core.validation import ParameterError, choice, positive
+from trailtrack.core.validation import ParameterError, choice, turn_rate
 
 BRAITENBERG, TEMPORAL_DIFFERENCE, PROPORTIONAL = 0, 1, 2
 
@@ -64,7 +64,7 @@ class CompiledRule:
     code: int
 
     def __init__(self, omega: float, k: float) -> None:
-        self.omega = positive("turn rate Omega", omega)
+        self.omega = turn_rate(omega)
         self.params = np.array([self.omega, k], dtype=np.float64)
 
     def __call__(self, readings: np.ndarray) -> np.ndarray:

@@ -69,6 +69,15 @@ class Sensor:
         return steps
 
 
+def check_delays(sensors: tuple[Sensor, ...], time_limit: float) -> None:
+    """Refuse a sensor delay longer than the trial (``time_limit``, time units): its
+    swimmer would never read anything, and its delay line would hold every step of it."""
+    for sensor in sensors:
+        if sensor.delay > time_limit:
+            raise ParameterError(f"sensor delay tau ({sensor.delay:g}) must be at most the "
+                                 f"time limit ({time_limit:g}, in time units)")
+
+
 @dataclass(frozen=True)
 class SensorTable:
     """Several sensors as the flat arrays compiled code reads."""

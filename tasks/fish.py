@@ -23,12 +23,12 @@ from dm_env import specs
 from trailtrack.core.constants import FISH_CONTROL_TIMESTEP, FISH_HEADING_WINDOW, TIME_LIMIT
 from trailtrack.core.validation import ParameterError
 from trailtrack.dynamics.fish import HeadingAverage, control_substeps, step_fish
-from trailtrack.dynamics.rules import field_geometry, goal_rule
+from trailtrack.dynamics.rules import check_timing, field_geometry, goal_rule
 from trailtrack.flows.base import Field
 from trailtrack.models import fish_model
 from trailtrack.swimmer.fish import FlowForcing, LinkForces
 from trailtrack.swimmer.sensors import Sensor
-from trailtrack.tasks.trail import TrailFollowing
+from trailtrack.tasks.trail import TrailFollowing, checked_action
 
 
 class Physics(mujoco.Physics):
@@ -107,6 +107,7 @@ class FishFollowTrail(TrailFollowing):
 
     def before_step(self, action, physics: Physics) -> None:
         self._before = physics.centre()
+        action = checked_action(action, self.action_spec(physics))
         super().before_step(action, physics)  # sets the controls
 
     def after_step(self, physics: Physics) -> None:
@@ -162,6 +163,7 @@ def make_environment(field: Field, sensors: tuple[Sensor, ...], *,
             options.pop("n_sub_steps") * physics.model.opt.timestep
     control_timestep = FISH_CONTROL_TIMESTEP if control_timestep is None else control_timestep
     control_substeps(control_timestep, physics.model.opt.timestep)
+    check_timing(control_timestep / field.period, time_limit)
     physics.couple(field, forcing, density, viscosity)
     task = FishFollowTrail(field, sensors, control_timestep=control_timestep,
                            heading_window=heading_window, starts=starts,

@@ -23,6 +23,7 @@ from trailtrack.dynamics.rules import SUCCESS
 from trailtrack.flows.named import field_name, suite_spelling
 from trailtrack.tasks.observation import OBSERVATIONS, compress_observation, reading_scale
 from trailtrack.tasks.suite import FIELDS, load
+from trailtrack.tasks.trail import checked_action
 
 _NUMERIC_LIMIT = np.float32(np.finfo(np.float32).max)
 
@@ -85,7 +86,7 @@ class DmControlEnv(gym.Env):
         return self._observe(timestep.observation), self._info()
 
     def step(self, action):
-        action = np.asarray(action, dtype=np.float64).reshape(self._low.shape)
+        action = checked_action(action, self.env.action_spec())
         if self.normalize_actions:
             action = self._low + (np.clip(action, -1.0, 1.0) + 1.0) * (self._high - self._low) / 2
         timestep = self.env.step(action)

@@ -22,10 +22,9 @@ import numpy as np
 from dm_control.rl import control
 from tqdm.auto import tqdm
 
+from trailtrack.core.constants import RENDER_FORMATS
 from trailtrack.core.records import atomic_path
-from trailtrack.core.validation import ParameterError
-
-FORMATS = (".mp4", ".gif", ".png")
+from trailtrack.core.validation import output_file, positive
 
 
 class FloorPainter:
@@ -207,10 +206,8 @@ def render_rollout(env: control.Environment, act: Callable[[object], np.ndarray]
     import imageio.v2 as imageio
 
     out = Path(out)
-    if out.suffix not in FORMATS:
-        raise ParameterError(f"--out must end in one of {', '.join(FORMATS)} (got {out.name})")
-    if seconds <= 0:
-        raise ParameterError(f"seconds must be positive (got {seconds})")
+    output_file("out", out, RENDER_FORMATS)
+    positive("seconds", seconds)
     physics, task = env.physics, env.task
     model = physics.model.ptr
     every = max(1, round(1.0 / (fps * env.control_timestep())))

@@ -19,6 +19,7 @@ from dm_control.suite import base
 from dm_env import specs
 
 from trailtrack.core.constants import DT, OMEGA, SPEED
+from trailtrack.core.validation import ParameterError, positive, swimming_speed, turn_rate
 from trailtrack.dynamics.delay import DelayLine
 from trailtrack.dynamics.protocol import Trials, draw_starts
 from trailtrack.dynamics.rules import (
@@ -77,6 +78,22 @@ class SensorReadout:
         return delayed
 
 
+def checked_action(action, spec: specs.BoundedArray) -> np.ndarray:
+    """``action`` as an array of ``spec``'s shape, refused when it holds another number of
+    values or a non-finite one (rather than cut, broadcast or passed to MuJoCo)."""
+    try:
+        array = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(f"the action must be numbers of shape {spec.shape} (got "
+                             f"{action!r})") from None
+    if array.size != int(np.prod(spec.shape)):
+        raise ParameterError(f"the action must have shape {spec.shape} (got shape "
+                             f"{array.shape})")
+    if not np.all(np.isfinite(array)):
+        raise ParameterError(f"the action must be finite (got {array.reshape(-1).tolist()})")
+    return array.reshape(spec.shape)
+
+
 class TrailFollowing(base.Task):
     """Follow the trail to its source: start in the evaluation region, act on the readings of
     body-mounted sensors, earn the progress toward the source, end at it or out of bounds.
@@ -90,7 +107,7 @@ class TrailFollowing(base.Task):
         """``dt``: the decision step in periods T; ``starts``: fixed initial conditions, one per
         episode in turn (default: drawn from the evaluation region with the task's random)."""
         self.field = field
-        self.step_time = dt * field.period
+        self.step_time = positive("decision step dt", dt) * field.period
         self.readout = SensorReadout(field, sensors, self.step_time, noise_seed)
         self._seed: int | None = None
         self._starts = starts
@@ -193,11 +210,12 @@ class TurnRateTask(TrailFollowing):
 
     def __init__(self, field: Field, sensors: Sequence[Sensor], *, omega: float = OMEGA,
                  speed: float = SPEED, **kwargs):
-        self.omega, self.speed = float(omega), float(speed)
+        self.omega, self.speed = turn_rate(omega), swimming_speed(speed)
         super().__init__(field, sensors, **kwargs)
 
     def action_spec(self, physics) -> specs.BoundedArray:
         return specs.BoundedArray((1,), np.float64, -self.omega, self.omega, name="turn_rate")
 
     def turn_rate(self, action) -> float:
-        return clip_turn(float(np.asarray(action, dtype=np.float64).reshape(-1)[0]), self.omega)
+        action = checked_action(action, self.action_spec(None))
+        return clip_turn(float(action[0]), self.omega)

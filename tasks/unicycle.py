@@ -17,7 +17,7 @@ from dm_control.rl import control
 
 from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
 from trailtrack.core.validation import ParameterError
-from trailtrack.dynamics.rules import advance, field_geometry
+from trailtrack.dynamics.rules import advance, check_timing, field_geometry
 from trailtrack.flows.base import Field
 from trailtrack.models import unicycle_model
 from trailtrack.swimmer.sensors import Sensor
@@ -91,6 +91,7 @@ def make_environment(field: Field, sensors: tuple[Sensor, ...], *, omega: float 
                                  "environment_kwargs control_timestep (time units)")
         dt = options.pop("control_timestep") / field.period
     dt = DT if dt is None else dt
+    check_timing(dt, time_limit)
     xml = unicycle_model(tuple(s.offset for s in sensors), dt * field.period,
                          field.bounds.as_tuple(), field.source)
     physics = Physics.from_xml_string(xml)

@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from trailtrack.core.validation import ParameterError
+from trailtrack.core.constants import RENDER_FORMATS
+from trailtrack.core.validation import ParameterError, output_file, positive
 from trailtrack.swimmer import Sensor, Swimmer
 from trailtrack.tasks.observation import compress, compress_observation
 from trailtrack.train import weights
@@ -228,6 +229,8 @@ def render_episode(agent: str, flow: str, out: str | Path, *, strategy: str = "e
     from trailtrack.tasks import suite
     from trailtrack.tasks.render import render_rollout
 
+    output_file("out", out, RENDER_FORMATS)  # before the wake loads or the rollout runs
+    positive("seconds", seconds)
     task = suite_spelling(flow)
     if suite.FIELDS.get(task) != flow:
         raise ParameterError(f"render plays the suite's fields: {', '.join(suite.FIELDS.values())}"

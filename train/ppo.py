@@ -46,7 +46,10 @@ from trailtrack.core.validation import (
     in_range,
     non_negative,
     positive,
+    swimming_speed,
+    turn_rate,
 )
+from trailtrack.core.validation import seed as check_seed
 
 
 @dataclass(frozen=True)
@@ -166,6 +169,18 @@ class TrainConfig:
     episode length)."""
     signals: int = SIGNALS
     """The definitions of the sensed quantities the run was made with (:data:`SIGNALS`)."""
+
+    def __post_init__(self) -> None:
+        from trailtrack.dynamics.rules import check_timing
+
+        check_timing(self.dt, self.time_limit)
+        turn_rate(self.omega)
+        swimming_speed(self.speed)
+        check_seed(self.seed)
+        for name in ("episodes", "n_envs", "checkpoint_episodes"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ParameterError(f"{name} must be a whole number >= 1 (got {value!r})")
 
     def to_json(self) -> dict:
         return json.loads(json.dumps(asdict(self)))

@@ -84,6 +84,65 @@ def test_bad_input_gets_a_one_line_error(runner, arguments, message):
     assert len(errors) == 1 and message in errors[0], result.output
 
 
+BAD_OUTPUTS = [
+    (["evaluate", "--json", "{file}/result.json"], "is a file, so no folder can be made"),
+    (["evaluate", "--json", ""], "empty path"),
+    (["evaluate", "--json", "{folder}"], "is a folder; name a file in it"),
+    (["evaluate", "--json", "result.txt"], "must end in .json"),
+    (["evaluate", "--plot", "paths.txt"], "must end in .png"),
+    (["evaluate3d", "--plot", "{file}/paths.png"], "is a file"),
+    (["survey", "--json", "{folder}"], "is a folder"),
+    (["sweep", "--out", "{file}"], "is a file"),
+    (["stats", "--out", ""], "empty path"),
+    (["train", "--out", "{file}/run"], "is a file"),
+    (["train-report", "{folder}", "--json", "report"], "must end in .json"),
+    (["render", "--out", "rollout.avi"], "must end in .mp4 or .gif or .png"),
+    (["wake", "pack", "default", "--out", "wake.zip"], "must end in .npz"),
+    (["wake", "show", "default", "--out", "{file}/frame.png"], "is a file"),
+    (["reproduce", "--out", "{file}"], "is a file"),
+]
+
+
+@pytest.mark.parametrize(("arguments", "message"), BAD_OUTPUTS)
+def test_a_bad_output_path_is_refused_before_any_work(runner, tmp_path, arguments, message):
+    """The JSON, picture or folder a command writes at its end is checked as it starts, so
+    no result is computed and then lost."""
+    file = tmp_path / "a-file"
+    file.write_text("")
+    arguments = [a.format(file=file, folder=tmp_path) for a in arguments]
+    result = runner.invoke(main, [*arguments, "--no-progress"] if arguments[0] not in
+                           ("wake", "train-report") else arguments)
+    assert result.exit_code == 2, result.output
+    error = result.output.strip().splitlines()[-1]
+    assert error.startswith("Error: Invalid value for '--") and message in error, error
+    assert "Traceback" not in result.output
+
+
+BAD_NUMBERS = [
+    (["evaluate", "--omega", "1e12"], "at most 1000 U/L"),  # once looped 1e12 times a step
+    (["evaluate", "--omega", "nan"], "finite"),
+    (["robustness", "--out", "{folder}", "--omega", "0"], "must be > 0"),
+    (["evaluate", "--speed", "-1"], "must be > 0"),
+    (["evaluate", "--seed", str(2**64)], "from 0 to 2^63 - 1"),  # once a numba typing error
+    (["train", "--seed", "-1", "--out", "{folder}"], "from 0 to 2^63 - 1"),
+    (["evaluate", "--dt", "1e-9"], "decisions a trial"),
+    (["evaluate", "--time-limit", "1e300"], "decisions a trial"),  # once an OverflowError
+    (["evaluate", "--delay", "1e9"], "at most the time limit"),  # once a MemoryError
+    (["train", "--time-limit", "0", "--out", "{folder}"], "time limit must be > 0"),
+    (["render", "--seconds", "nan", "--out", "{folder}/x.png"], "finite"),
+]
+
+
+@pytest.mark.parametrize(("arguments", "message"), BAD_NUMBERS)
+def test_a_number_out_of_range_is_refused_before_any_work(runner, tmp_path, arguments, message):
+    arguments = [a.format(folder=tmp_path / "out") for a in arguments]
+    result = runner.invoke(main, [*arguments, "--no-progress"])
+    assert result.exit_code == 2, result.output
+    error = result.output.strip().splitlines()[-1]
+    assert error.startswith("Error: ") and message in error, error
+    assert "Traceback" not in result.output and not (tmp_path / "out").exists()
+
+
 def test_the_console_command_is_installed():
     result = subprocess.run([sys.executable, "-m", "trailtrack.cli", "--version"],
                             capture_output=True, text=True, check=True)

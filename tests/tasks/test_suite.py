@@ -204,3 +204,33 @@ def test_leaving_the_domain_terminates_and_the_time_limit_truncates():
         step = env.step(np.zeros(1))
         steps += 1
     assert steps == 40 and step.discount == 1.0  # 2 T at dt = 0.05 T: truncated, not failed
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"omega": 0.0}, "turn rate Omega must be > 0"),
+    ({"omega": float("nan")}, "turn rate Omega must be a finite number"),
+    ({"speed": -0.25}, "swimming speed V must be > 0"),
+    ({"dt": 0.0}, "decision step dt must be > 0"),  # once a ZeroDivisionError at the first step
+    ({"dt": 5.0}, "at most one period"),
+    ({"time_limit": 0.0}, "time limit must be > 0"),
+])
+def test_a_task_refuses_motion_and_timing_it_cannot_simulate(kwargs, message):
+    with pytest.raises(ParameterError, match=message):
+        suite.load("unicycle", "traveling_wave", task_kwargs={"random": 0, **kwargs})
+
+
+@pytest.mark.parametrize("domain", ["unicycle", "fish"])
+@pytest.mark.parametrize(("action", "message"), [
+    (np.zeros(3), "must have shape"), (np.array([]), "must have shape"),
+    (np.full(2, np.nan), "must be finite"), ("left", "must be numbers"),
+])
+def test_an_action_of_the_wrong_shape_or_not_finite_is_refused_with_the_shape(domain, action,
+                                                                             message):
+    env = _load(domain, "traveling_wave")
+    env.reset()
+    shape = env.action_spec().shape
+    if message == "must be finite":
+        action = action[: int(np.prod(shape))]
+    with pytest.raises(ParameterError, match=message) as error:
+        env.step(action)
+    assert message != "must have shape" or str(shape) in str(error.value)

@@ -24,6 +24,7 @@ from trailtrack.cli.options import (
     progress_option,
     quantity_option,
     rules,
+    seed_option,
     strategy_option,
     time_limit_option,
     together,
@@ -93,7 +94,7 @@ _options = compose(
     click.option("--joints", default=None, callback=_names,
                  help="Fish, with --model: the joints the gait drives, head to tail, "
                       "comma-separated."),
-    click.option("--seed", type=int, default=0, help="Fish: seed of the trial subset."),
+    seed_option(help="Fish: seed of the trial subset."),
     workers_option(),
     out_option("Fish: folder for fish-design.json (resumed from) and fish-design.png.",
                required=False),

@@ -15,6 +15,7 @@ from trailtrack.cli.options import (
     omega_option,
     plot_option,
     progress_option,
+    seed_option,
     sensor_offset,
     speed_option,
     strategy_option,
@@ -41,7 +42,7 @@ _options = compose(
     click.option("--trials", type=click.IntRange(1), default=90_000,
                  help="Random starts: L to 9.8 L downstream, within 1.6 L of the source in y "
                       "and z, headings uniform on the sphere, phases uniform in [0, T)."),
-    click.option("--seed", type=int, default=0, help="Seed of the random starts."),
+    seed_option(help="Seed of the random starts."),
     json_option(),
     plot_option("Draw the first --plot-trials trajectories in 3D to this PNG."),
     click.option("--plot-trials", type=click.IntRange(1, 200), default=40,

@@ -11,12 +11,20 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import click
 import numpy as np
 
 from trailtrack.core.constants import DT, FISH_CONTROL_TIMESTEP, OMEGA, SPEED, TIME_LIMIT
-from trailtrack.core.validation import ParameterError
+from trailtrack.core.validation import (
+    ParameterError,
+    output_file,
+    output_folder,
+    swimming_speed,
+    turn_rate,
+)
+from trailtrack.core.validation import seed as check_seed
 from trailtrack.flows import QUANTITIES
 from trailtrack.flows.named import ANALYTIC_FIELDS, field_name
 from trailtrack.swimmer import READINGS, STRATEGIES
@@ -167,14 +175,31 @@ def strategy_option(choices: Sequence[str] = STRATEGIES, default: str = "excitat
                         type=click.Choice(choices), default=default, help=help)
 
 
+def checked(validator: Callable[[Any], Any]):
+    """A callback running ``validator`` (one of :mod:`core.validation`'s, which the library
+    runs too) on an option's value as the command line is read, before any work."""
+
+    def check(ctx, param, value):
+        if value is None:
+            return None
+        try:
+            return validator(value)
+        except ParameterError as error:
+            raise click.BadParameter(str(error), ctx, param) from None
+
+    return check
+
+
 def omega_option(default: float = OMEGA,
                  help: str = "Maximum turn rate Omega, in U/L.") -> Decorator:
-    return click.option("--omega", type=float, default=default, help=help)
+    return click.option("--omega", type=float, default=default, callback=checked(turn_rate),
+                        help=help)
 
 
 def speed_option(default: float = SPEED,
                  help: str = "Swimming speed V, in U.") -> Decorator:
-    return click.option("--speed", type=float, default=default, help=help)
+    return click.option("--speed", type=float, default=default,
+                        callback=checked(swimming_speed), help=help)
 
 
 def tau_option() -> Decorator:
@@ -244,7 +269,7 @@ def trials_option(default: str = "full",
 
 def seed_option(help: str = "Seed of every random choice: trial subset, sensor noise, "
                             "turbulent plume.") -> Decorator:
-    return click.option("--seed", type=int, default=0, help=help)
+    return click.option("--seed", type=int, default=0, callback=checked(check_seed), help=help)
 
 
 def workers_option() -> Decorator:
@@ -256,21 +281,40 @@ def progress_option() -> Decorator:
     return click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
 
 
+def output_path(suffixes: tuple[str, ...] | None):
+    """A callback checking an output path before the command's work: a file with one of
+    ``suffixes``, or a folder (None); see :func:`core.validation.output_file`."""
+
+    def check(ctx, param, value):
+        if value is None:
+            return None
+        name = f"--{param.name.removesuffix('_path').replace('_', '-')}"
+        try:
+            return output_folder(name, value) if suffixes is None else \
+                output_file(name, value, suffixes)
+        except ParameterError as error:
+            message = str(error).removeprefix(f"{name}: ").removeprefix(f"{name} ")
+            raise click.BadParameter(message, ctx, param) from None
+
+    return check
+
+
 def json_option(help: str = "Write every parameter and the results here as JSON.") -> Decorator:
-    return click.option("--json", "json_path", type=click.Path(dir_okay=False, path_type=Path),
-                        default=None, help=help)
+    return click.option("--json", "json_path", type=click.Path(),
+                        callback=output_path((".json",)), default=None, help=help)
 
 
 def plot_option(help: str) -> Decorator:
-    return click.option("--plot", "plot_path", type=click.Path(dir_okay=False, path_type=Path),
-                        default=None, help=help)
+    return click.option("--plot", "plot_path", type=click.Path(),
+                        callback=output_path((".png",)), default=None, help=help)
 
 
-def out_option(help: str, folder: bool = True, required: bool = True) -> Decorator:
-    """``--out``: a folder (``folder``) or a file."""
-    kind = {"file_okay": False} if folder else {"dir_okay": False}
-    return click.option("--out", type=click.Path(path_type=Path, **kind), required=required,
-                        default=None, help=help)
+def out_option(help: str, folder: bool = True, required: bool = True,
+               suffixes: tuple[str, ...] = ()) -> Decorator:
+    """``--out``: a folder (``folder``) or a file with one of ``suffixes``."""
+    return click.option("--out", type=click.Path(), required=required,
+                        callback=output_path(None if folder else suffixes), default=None,
+                        help=help)
 
 
 def policy_option(help: str, multiple: bool = False) -> Decorator:

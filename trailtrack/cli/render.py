@@ -16,9 +16,11 @@ from trailtrack.cli.options import (
     progress_option,
     quantity_option,
     reading_option,
+    seed_option,
     sensor_offset,
     strategy_option,
 )
+from trailtrack.core.constants import RENDER_FORMATS
 from trailtrack.flows import QUANTITIES
 from trailtrack.swimmer.controllers import RULES
 
@@ -44,8 +46,9 @@ _options = compose(
                  help="Camera: following the swimmer, or the whole domain."),
     click.option("--seconds", type=float, default=20.0,
                  help="Simulated time to render, in time units L/U (not periods T)."),
-    click.option("--seed", type=int, default=0, help="Seed of the episode's start."),
-    out_option("Output: .mp4, .gif, or .png (the final frame).", folder=False),
+    seed_option(help="Seed of the episode's start."),
+    out_option("Output: .mp4, .gif, or .png (the final frame).", folder=False,
+               suffixes=RENDER_FORMATS),
     progress_option(),
 )
 

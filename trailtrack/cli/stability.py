@@ -14,6 +14,7 @@ from trailtrack.cli.options import (
     out_option,
     progress_option,
     reading_option,
+    seed_option,
     speed_option,
     strategy_option,
 )
@@ -36,7 +37,7 @@ _options = compose(
                  help="Random starts of the reduced system per map cell."),
     click.option("--trials", type=click.IntRange(10), default=2000,
                  help="Protocol trials of the evaluator per map cell."),
-    click.option("--seed", type=int, default=0, help="Seed of the starts and trials."),
+    seed_option(help="Seed of the starts and trials."),
     progress_option(),
 )
 

@@ -19,6 +19,7 @@ from trailtrack.cli.options import (
     protocol_option,
     quantity_option,
     reading_option,
+    seed_option,
     time_limit_option,
     workers_option,
 )
@@ -59,7 +60,7 @@ _train_options = compose(
                       "final_learning_rate (anneal linearly over the episodes to it), n_steps, "
                       "batch_size, n_epochs, gamma, gae_lambda, clip_range, ent_coef, vf_coef, "
                       "max_grad_norm, log_std_init. [defaults: the preset's]"),
-    click.option("--seed", type=int, default=0, help="Seed of instance 0 (instance i: seed + i)."),
+    seed_option(help="Seed of instance 0 (instance i: seed + i)."),
     workers_option(),
     out_option("Folder of the run: one instance-NN folder per instance."),
     progress_option(),

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from trailtrack.cli.options import compose
+from trailtrack.cli.options import compose, output_path
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.catalogue import (
     CATALOGUE,
@@ -50,7 +50,8 @@ def wake_list() -> None:
 
 @compose(
     click.argument("name", type=click.Choice(list(CATALOGUE))),
-    click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+    click.option("--out", type=click.Path(),
+                 callback=output_path((".npz",)), default=None,
                  help="Write the wake here. [default: its cache entry, where NAME (with the "
                       "same options) then loads from]"),
     click.option("--cells-per-length", type=click.IntRange(4), default=None,
@@ -85,7 +86,8 @@ def wake_remove(entry: str) -> None:
 
 @compose(
     click.argument("name"),
-    click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+    click.option("--out", type=click.Path(),
+                 callback=output_path((".npz",)), required=True,
                  help="Wake file (.npz) to write."),
     click.option("--box", type=float, nargs=4, default=None,
                  help="Keep the grid inside xmin xmax ymin ymax, in L. [default: all of it]"),
@@ -112,7 +114,8 @@ def wake_pack(name: str, out: Path, box, stride: int, precision: str) -> None:
     click.option("--peclet", type=click.FloatRange(0.0, min_open=True), required=True,
                  help="Peclet number U L / D of the odor (the study's code loads 100, its "
                       "text says 1e4)."),
-    click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+    click.option("--out", type=click.Path(),
+                 callback=output_path((".npz",)), required=True,
                  help="Wake file (.npz) to write: NAME's frames with the new odor."),
     click.option("--refine", type=click.IntRange(1), default=1,
                  help="Solve and store on a grid this many times finer (the velocity's "
@@ -160,7 +163,8 @@ def wake_info(name: str, as_json: bool) -> None:
 
 @compose(
     click.argument("name"),
-    click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+    click.option("--out", type=click.Path(),
+                 callback=output_path((".png",)), required=True,
                  help="PNG to draw to."),
     click.option("--time", "phase", type=float, default=0.0,
                  help="Time of the frame, in periods T."),
@@ -178,7 +182,8 @@ def wake_show(name: str, out: Path, phase: float) -> None:
 _import_options = compose(
     click.argument("files", nargs=-1, required=True,
                    type=click.Path(exists=True, dir_okay=False)),
-    click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+    click.option("--out", type=click.Path(),
+                 callback=output_path((".npz",)), required=True,
                  help="Wake file (.npz) to write."),
     click.option("--cycle", type=float, required=True,
                  help="Time the frames span before they repeat (frames evenly spaced over it), "

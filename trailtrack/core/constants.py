@@ -26,3 +26,5 @@ FISH_CONTROL_TIMESTEP = 0.02
 FISH_HEADING_WINDOW = 0.5
 """Time over which the fish's sensing heading is averaged (one gait cycle at 2 Hz), in time
 units."""
+RENDER_FORMATS = (".mp4", ".gif", ".png")
+"""The files a rollout renders to: a video, an animation, or its final frame."""

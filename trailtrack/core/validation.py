@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable
+from pathlib import Path
 
 import numpy as np
 
@@ -67,8 +69,79 @@ def finite_array(name: str, values: np.ndarray) -> np.ndarray:
     return array
 
 
+SEED_LIMIT = 2**63
+"""Seeds lie below this: the compiled kernels key their noise with 64-bit integers."""
+
+
 def seed(value: int) -> int:
-    """A random seed: a whole number >= 0."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise ParameterError(f"seed must be a whole number >= 0 (got {value!r})")
+    """A random seed: a whole number in ``[0, 2^63)``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or \
+            not 0 <= value < SEED_LIMIT:
+        raise ParameterError(f"seed must be a whole number from 0 to 2^63 - 1 (got {value!r})")
     return int(value)
+
+
+MAX_TURN_RATE = 1e3
+"""The largest turn rate Omega taken, in U/L: a turning radius of a thousandth of the speed
+(the study's swimmers turn at 3 U/L)."""
+MAX_SPEED = 1e2
+"""The largest swimming speed V taken, in U (the study's swimmers swim at 0.25 U)."""
+
+
+def turn_rate(value: float) -> float:
+    """A turn rate Omega in ``(0, MAX_TURN_RATE]`` U/L."""
+    value = positive("turn rate Omega", value)
+    if value > MAX_TURN_RATE:
+        raise ParameterError(f"turn rate Omega must be at most {MAX_TURN_RATE:g} U/L (got "
+                             f"{value:g}); the study's swimmers turn at 3 U/L")
+    return value
+
+
+def swimming_speed(value: float) -> float:
+    """A swimming speed V in ``(0, MAX_SPEED]`` U."""
+    value = positive("swimming speed V", value)
+    if value > MAX_SPEED:
+        raise ParameterError(f"swimming speed V must be at most {MAX_SPEED:g} U (got "
+                             f"{value:g}); the study's swimmers swim at 0.25 U")
+    return value
+
+
+def output_file(name: str, path: str | os.PathLike, suffixes: Iterable[str] = ()) -> Path:
+    """A file a job will write when it is done, checked before it starts: named, with one
+    of ``suffixes`` (any when empty), not a folder, and in a folder that exists or can be
+    made and that may be written."""
+    if not str(path).strip():
+        raise ParameterError(f"{name} must name a file (got an empty path)")
+    path = Path(path)
+    if path.is_dir():
+        raise ParameterError(f"{name} {str(path)!r} is a folder; name a file in it")
+    suffixes = tuple(suffixes)
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise ParameterError(f"{name} must end in {' or '.join(suffixes)} (got {str(path)!r})")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ParameterError(f"{name} {str(path)!r} may not be written; choose another path")
+    _writable_folder(name, path.parent)
+    return path
+
+
+def output_folder(name: str, path: str | os.PathLike) -> Path:
+    """A folder a job will write into, checked before it starts: named, not a file, and
+    existing or makeable where it may be written."""
+    if not str(path).strip():
+        raise ParameterError(f"{name} must name a folder (got an empty path)")
+    path = Path(path)
+    _writable_folder(name, path)
+    return path
+
+
+def _writable_folder(name: str, folder: Path) -> None:
+    """``folder`` exists (or its first existing ancestor does) as a writable folder."""
+    existing = folder.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ParameterError(f"{name}: {str(existing)!r} is a file, so no folder can be made "
+                             "in it; choose another path")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ParameterError(f"{name}: the folder {str(existing)!r} may not be written; "
+                             "choose another path")
