@@ -133,6 +133,22 @@ BAD_NUMBERS = [
 ]
 
 
+IGNORED = [
+    (["evaluate", "--agent", "fish", "--omega", "2"], "--omega: not an option of --agent fish"),
+    (["evaluate", "--agent", "fish", "--dt", "0.1"], "--dt: not an option of --agent fish"),
+    (["evaluate", "--tau", "0.5"], "--tau: not an option of --strategy excitatory"),
+    (["evaluate", "--strategy", "temporal-difference", "--gain", "2"],
+     "--gain: not an option of --strategy temporal-difference"),
+]
+
+
+@pytest.mark.parametrize(("arguments", "message"), IGNORED)
+def test_an_option_the_run_would_ignore_is_refused(runner, arguments, message):
+    """Given, an option is used or refused: never silently dropped."""
+    result = runner.invoke(main, [*arguments, "--no-progress"])
+    assert result.exit_code == 2 and result.output.strip().endswith(message), result.output
+
+
 @pytest.mark.parametrize(("arguments", "message"), BAD_NUMBERS)
 def test_a_number_out_of_range_is_refused_before_any_work(runner, tmp_path, arguments, message):
     arguments = [a.format(folder=tmp_path / "out") for a in arguments]

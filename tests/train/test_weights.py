@@ -101,6 +101,9 @@ def test_an_sb3_zip_is_refused_unless_trusted_and_only_trust_runs_its_code(tmp_p
                                atol=1e-6)
     evaluated = CliRunner().invoke(main, options)
     assert evaluated.exit_code == 0 and not marker.exists(), evaluated.output
+    # the policy senses and turns as it was trained: a rule's options are refused, not dropped
+    ignored = CliRunner().invoke(main, [*options, "--omega", "2", "--sensor", "pressure"])
+    assert ignored.exit_code == 2 and "no effect with --policy" in ignored.output
     # --trust-pickle means what its help says: SB3's loader runs the zip's code
     (folder / "model.npz").unlink()
     trusted = CliRunner().invoke(main, [*options, "--trust-pickle"])

@@ -8,14 +8,17 @@ import click
 from trailtrack.cli.options import (
     FIELD_HELP,
     agent_option,
+    belongs_to,
     compose,
     dt_option,
     field_option,
+    ignored_with,
     json_option,
     plot_option,
     policy_option,
     progress_option,
     protocol_option,
+    rules,
     seed_option,
     sensor_offset,
     sensor_options,
@@ -56,6 +59,15 @@ _options = compose(
 
 
 @_options
+@rules(ignored_with("policy", ("strategy", "quantity", "reading", "offset", "offset_units",
+                               "threshold", "noise", "delay", "omega", "speed", "tau", "gain",
+                               "dt"),
+                    "which senses, turns, swims and decides as it was trained"),
+       belongs_to("agent", {"unicycle": ("dt", "omega", "speed", "tau", "gain", "policy",
+                                         "plot_path", "plot_trials"), "fish": ()}),
+       belongs_to("strategy", {"temporal-difference": ("tau",),
+                               "temporal-difference-inverse": ("tau",),
+                               "proportional": ("gain",)}))
 def evaluate(field, policy, trust_pickle, quantity, reading, offset, offset_units, threshold,
              noise, delay, agent, strategy, omega, speed, tau, gain, protocol, dt, time_limit,
              trials, seed, amplitude, wavelength, frequency, json_path, plot_path, plot_trials,

@@ -420,12 +420,28 @@ def belongs_to(option: str, table: dict[str, Sequence[str]]) -> Rule:
 
     def rule(ctx: click.Context) -> None:
         value = ctx.params[option]
-        other = [name for key, names in table.items() if key != value for name in names
-                 if name not in table.get(value, ())]
+        other = list(dict.fromkeys(name for key, names in table.items() if key != value
+                                   for name in names if name not in table.get(value, ())))
         given = _given(ctx, other)
         if given:
             flag = next(p.opts[0] for p in ctx.command.params if p.name == option)
             raise ParameterError(f"{', '.join(given)}: not an option of {flag} {value}")
+
+    return rule
+
+
+def ignored_with(option: str, names: Sequence[str], why: str) -> Rule:
+    """With ``option`` given, the options ``names`` would have no effect (``why``): given,
+    they are refused rather than silently dropped."""
+
+    def rule(ctx: click.Context) -> None:
+        if ctx.params[option] in (None, (), False):
+            return
+        given = _given(ctx, names)
+        if given:
+            flag = next(p.opts[0] for p in ctx.command.params if p.name == option)
+            raise ParameterError(f"{', '.join(given)}: no effect with {flag}, {why}; "
+                                 f"leave {'it' if len(given) == 1 else 'them'} out")
 
     return rule
 
@@ -444,7 +460,8 @@ def needs(option: str, value: str, name: str, why: str = "") -> Rule:
 
 def rules(*checks: Rule) -> Decorator:
     """Check ``checks`` (:func:`exclusive`, :func:`together`, :func:`belongs_to`,
-    :func:`needs`) before the command runs; place it right above the function."""
+    :func:`ignored_with`, :func:`needs`) before the command runs; place it right above the
+    function."""
 
     def decorate(function: Callable) -> Callable:
         @functools.wraps(function)
