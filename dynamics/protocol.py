@@ -15,7 +15,7 @@ from dataclasses import field as dataclass_field
 import numpy as np
 
 from trailtrack.core.constants import DT, START_X, START_Y, TIME_LIMIT
-from trailtrack.core.validation import ParameterError, choice, positive
+from trailtrack.core.validation import ParameterError, choice, finite_array, positive
 from trailtrack.core.validation import seed as check_seed
 from trailtrack.flows.base import Bounds, Field
 
@@ -31,6 +31,18 @@ class Trials:
     heading: np.ndarray
     phase: np.ndarray
     trial_id: np.ndarray
+
+    def __post_init__(self) -> None:
+        # the compiled kernels index every column by the trial: all must be 1D of one length
+        columns = {"x": self.x, "y": self.y, "heading": self.heading, "phase": self.phase,
+                   "trial_id": self.trial_id}
+        shapes = {name: np.shape(column) for name, column in columns.items()}
+        if len(set(shapes.values())) > 1 or len(shapes["x"]) != 1:
+            raise ParameterError("the trials' x, y, heading, phase and trial_id must be 1D "
+                                 "arrays of one length (got shapes "
+                                 + ", ".join(f"{k} {v}" for k, v in shapes.items()) + ")")
+        for name in ("x", "y", "heading", "phase"):
+            finite_array(f"trial {name}", columns[name])
 
     def __len__(self) -> int:
         return self.x.size

@@ -114,3 +114,19 @@ def test_an_unknown_protocol_is_refused_with_the_choices():
     with pytest.raises(ParameterError, match="text, study"):
         named_protocol("paper")
     assert tuple(PROTOCOLS) == ("text", "study")
+
+
+@pytest.mark.parametrize("column", ["x", "y", "heading", "phase", "trial_id"])
+def test_trials_with_a_column_of_another_length_are_refused(column):
+    """The compiled kernels read every column at each trial's index: a shorter column once
+    let them read past its end and report success 1.0."""
+    columns = {name: np.zeros(4) for name in ("x", "y", "heading", "phase")}
+    columns["trial_id"] = np.arange(4)
+    columns[column] = columns[column][:3]
+    with pytest.raises(ParameterError, match="of one length"):
+        Trials(**columns)
+    columns[column] = np.zeros(4)
+    if column != "trial_id":
+        columns[column][1] = np.nan
+        with pytest.raises(ParameterError, match="must be finite"):
+            Trials(**columns)
