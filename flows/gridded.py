@@ -46,12 +46,16 @@ from typing import Any, NoReturn
 import numba as nb
 import numpy as np
 
+from trailtrack.core.archives import declared_bytes
 from trailtrack.core.records import atomic_path
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.base import Bounds, Field, FieldKernel
 
 FORMAT = "trailtrack-wake"
 VERSION = 1
+MAX_FILE_BYTES = 4 * 10**9
+"""The most a wake (or volume) file may hold once read: 4 GB (a catalogue wake holds 0.1-0.2
+GB); a file declaring more is refused before anything inflates."""
 FIELDS = ("u", "v", "p", "vorticity", "odor")
 _STORED_AS = {"speed": "u", "pressure": "p", "vorticity": "vorticity", "odor": "odor",
               "vorticity-magnitude": "vorticity"}
@@ -223,9 +227,17 @@ class GriddedWake(Field):
         """Read a wake file, refusing anything corrupt or inconsistent with a one-line error."""
         path = Path(path)
         try:
-            archive = np.load(path, allow_pickle=False)
+            size = declared_bytes(path)  # before anything inflates
         except FileNotFoundError:
             raise WakeFileError(f"wake file {path} does not exist") from None
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
+            raise WakeFileError(f"wake file {path} is not a readable .npz archive of arrays "
+                                f"({error})") from None
+        if size > MAX_FILE_BYTES:
+            raise WakeFileError(f"wake file {path} declares {size / 1e9:.3g} GB of arrays, "
+                                f"more than the {MAX_FILE_BYTES / 1e9:g} GB a wake may hold")
+        try:
+            archive = np.load(path, allow_pickle=False)
         except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
             raise WakeFileError(f"wake file {path} is not a readable .npz archive ({error})") \
                 from None
@@ -245,7 +257,7 @@ class GriddedWake(Field):
                 metadata = json.loads(str(archive["metadata"]))
                 fields = {k: _decode(archive, k, path) for k in FIELDS if k in keys}
                 x, y, t = archive["x"], archive["y"], archive["t"]
-            except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
+            except (zipfile.BadZipFile, OSError, ValueError, TypeError, EOFError) as error:
                 raise WakeFileError(f"wake file {path} is corrupt or truncated ({error})") \
                     from None
         return cls(x, y, t, fields, metadata, origin=str(path))
@@ -358,6 +370,8 @@ def check_frames(axes: dict[str, np.ndarray], fields: dict[str, np.ndarray],
     of shape ``(nt, [nz,] ny, nx)``, float32 or float64, finite and of one dtype, and the
     ``required`` metadata, with a cycle of ``nt`` frame spacings and a positive period and
     wavelength. ``fail(message)`` raises the format's own error."""
+    if not isinstance(metadata, dict):
+        fail(f"metadata must be a JSON object of named values (got {type(metadata).__name__})")
     for name, axis in axes.items():
         if axis.ndim != 1 or axis.size < 2:
             fail(f"{name} must be a 1-D array of at least 2 values (got shape {axis.shape})")
@@ -393,10 +407,18 @@ def check_frames(axes: dict[str, np.ndarray], fields: dict[str, np.ndarray],
     if not (isinstance(cycle, (int, float)) and abs(cycle - t.size * spacing) <= 1e-6 * cycle):
         fail(f"metadata cycle ({cycle}) must equal nt times the frame spacing "
              f"({t.size} x {spacing:g} = {t.size * spacing:g})")
-    for key in ("period", "wavelength"):
+    for key in ("period", "wavelength", *(["U"] if "U" in metadata else [])):
         value = metadata[key]
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        if isinstance(value, bool) or not (isinstance(value, (int, float))
+                                           and math.isfinite(value) and value > 0):
             fail(f"metadata {key} must be a positive number (got {value!r})")
+    if metadata["period"] > cycle * (1 + 1e-6):
+        fail(f"metadata period ({metadata['period']:g}) must be at most the stored cycle "
+             f"({cycle:g}): the frames hold at least one period")
+    extent = axes["x"][-1] - axes["x"][0]
+    if metadata["wavelength"] > extent:
+        fail(f"metadata wavelength ({metadata['wavelength']:g}) must be at most the grid's "
+             f"streamwise extent ({extent:g}): a wake shows at least one wavelength")
 
 
 def _check_grid(x, y, t, fields, metadata, origin) -> None:

@@ -49,10 +49,17 @@ from typing import Any, NamedTuple
 import numba as nb
 import numpy as np
 
+from trailtrack.core.archives import declared_bytes
 from trailtrack.core.records import atomic_path
 from trailtrack.core.validation import ParameterError, finite, finite_array, positive
 from trailtrack.flows.base import EMPTY_DATA, PARALLEL_POINTS, QUANTITIES, SignalField
-from trailtrack.flows.gridded import GriddedWake, check_frames, locate_axis, locate_time
+from trailtrack.flows.gridded import (
+    MAX_FILE_BYTES,
+    GriddedWake,
+    check_frames,
+    locate_axis,
+    locate_time,
+)
 
 FORMAT = "trailtrack-volume"
 VERSION = 1
@@ -350,12 +357,21 @@ class GriddedVolume(VolumeField):
         """Read a volume file, refusing anything corrupt or inconsistent with a one-line error."""
         path = Path(path)
         try:
-            archive = np.load(path, allow_pickle=False)
+            size = declared_bytes(path)  # before anything inflates
         except FileNotFoundError:
             raise VolumeFileError(f"volume file {path} does not exist") from None
         except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
-            raise VolumeFileError(f"volume file {path} is not a readable .npz archive "
-                                  f"({error})") from None
+            raise VolumeFileError(f"volume file {path} is not a readable .npz archive of "
+                                  f"arrays ({error})") from None
+        if size > MAX_FILE_BYTES:
+            raise VolumeFileError(f"volume file {path} declares {size / 1e9:.3g} GB of "
+                                  f"arrays, more than the {MAX_FILE_BYTES / 1e9:g} GB a "
+                                  "volume may hold")
+        try:
+            archive = np.load(path, allow_pickle=False)
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
+            raise VolumeFileError(f"volume file {path} is not a readable .npz archive ({error})") \
+                from None
         with archive:
             try:
                 keys = set(archive.files)
@@ -378,7 +394,7 @@ class GriddedVolume(VolumeField):
                                           f"quantity: {', '.join(QUANTITIES)}")
                 fields = {q: archive[q] for q in QUANTITIES if q in keys}
                 x, y, z, t = archive["x"], archive["y"], archive["z"], archive["t"]
-            except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
+            except (zipfile.BadZipFile, OSError, ValueError, TypeError, EOFError) as error:
                 raise VolumeFileError(f"volume file {path} is corrupt or truncated ({error})") \
                     from None
         return cls(x, y, z, t, fields, metadata, origin=str(path))

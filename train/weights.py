@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from trailtrack.core.archives import declared_bytes
 from trailtrack.core.records import atomic_path
 from trailtrack.core.validation import ParameterError
 
@@ -141,17 +142,17 @@ def load(path: str | Path) -> PolicyWeights:
     else."""
     path = Path(path)
     try:
-        with zipfile.ZipFile(path) as archive:
-            inflated = sum(info.file_size for info in archive.infolist())
-    except (zipfile.BadZipFile, OSError) as error:
-        raise ParameterError(f"{path} is not a trailtrack policy file (.npz): {error}") from None
-    if inflated > MAX_BYTES:
-        raise ParameterError(f"{path} declares {inflated} bytes of arrays, more than a policy "
+        size = declared_bytes(path)  # before anything inflates
+    except (zipfile.BadZipFile, OSError, ValueError, EOFError) as error:
+        raise ParameterError(f"{path} is not a trailtrack policy file (.npz of arrays): "
+                             f"{error}") from None
+    if size > MAX_BYTES:
+        raise ParameterError(f"{path} declares {size} bytes of arrays, more than a policy "
                              f"holds ({MAX_BYTES}); it is not a trailtrack policy")
     try:
         with np.load(path, allow_pickle=False) as archive:
             arrays = {name: archive[name] for name in archive.files}
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as error:
+    except (ValueError, TypeError, OSError, EOFError, zipfile.BadZipFile) as error:
         raise ParameterError(f"{path} is corrupt or truncated ({error})") from None
     metadata = _metadata(arrays.pop("metadata", None), path)
     try:

@@ -185,13 +185,14 @@ def test_int16_storage_and_cropping(wave_wake, tmp_path):
         small.save(path, precision="float8")
 
 
+_METADATA = {"period": 1.0, "cycle": 1.0, "wavelength": 1.0, "trailing_edge": [0.0, 0.0]}
+
+
 def _write(path, **overrides):
     x, y, t = np.linspace(-2, 1, 7), np.linspace(-1, 1, 5), np.arange(4) * 0.25
     field = np.zeros((4, 5, 7), np.float32)
     content = dict(format="trailtrack-wake", version=1, x=x, y=y, t=t, u=field - 1, v=field,
-                   vorticity=field, metadata=json.dumps({"period": 1.0, "cycle": 1.0,
-                                                         "wavelength": 1.0,
-                                                         "trailing_edge": [0.0, 0.0]}))
+                   vorticity=field, metadata=json.dumps(_METADATA))
     content.update(overrides)
     np.savez_compressed(path, **{k: v for k, v in content.items() if v is not None})
     return path
@@ -210,6 +211,13 @@ def _write(path, **overrides):
         ({"metadata": json.dumps({"period": 1.0, "cycle": 2.0, "wavelength": 1.0,
                                   "trailing_edge": [0, 0]})}, "cycle .* must equal nt"),
         ({"format": "something-else"}, "is not a trailtrack wake file"),
+        ({"version": np.array([1, 1])}, "corrupt"),
+        ({"metadata": "3"}, "metadata must be a JSON object"),
+        ({"metadata": json.dumps({**_METADATA, "U": -1})}, "metadata U must be a positive"),
+        ({"metadata": json.dumps({**_METADATA, "U": "fast"})}, "metadata U must be a positive"),
+        ({"metadata": json.dumps({**_METADATA, "wavelength": 1e300})},
+         "at most the grid's streamwise extent"),
+        ({"metadata": json.dumps({**_METADATA, "period": 2.0})}, "at most the stored cycle"),
     ],
 )
 def test_inconsistent_files_are_refused(tmp_path, overrides, message):
@@ -232,3 +240,49 @@ def test_corrupt_and_missing_files_are_refused(tmp_path):
     with pytest.raises(WakeFileError, match="does not exist"):
         GriddedWake.load(tmp_path / "absent.npz")
     assert zipfile.is_zipfile(good)
+
+
+def _with_member(source, target, name, content: bytes) -> None:
+    """``source`` with its member ``name`` replaced by ``content``."""
+    with zipfile.ZipFile(source) as archive:
+        members = {i.filename: archive.read(i) for i in archive.infolist()}
+    members[name] = content
+    with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as archive:
+        for member, data in members.items():
+            archive.writestr(member, data)
+
+
+def test_a_file_declaring_more_than_a_wake_holds_is_refused_before_it_inflates(tmp_path,
+                                                                               monkeypatch):
+    import io
+
+    from trailtrack.flows import gridded
+
+    good = _write(tmp_path / "good.npz")
+    # a header declaring 68 GB over a few bytes: numpy would allocate it all before reading
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(header, {"descr": "<f8", "fortran_order": False,
+                                                  "shape": (8_500_000_000,)})
+    huge = tmp_path / "huge.npz"
+    _with_member(good, huge, "u.npy", header.getvalue() + b"\0" * 64)
+    with pytest.raises(WakeFileError, match="declares 68 GB of arrays"):
+        GriddedWake.load(huge)
+    # a zip bomb: a member that deflates from kilobytes to more than the limit (lowered here
+    # to 10 MB, so the test need not write gigabytes)
+    monkeypatch.setattr(gridded, "MAX_FILE_BYTES", 10**7)
+    bomb = tmp_path / "bomb.npz"
+    zeros = io.BytesIO()
+    np.save(zeros, np.zeros(2 * 10**6))  # 16 MB of zeros
+    _with_member(good, bomb, "u.npy", zeros.getvalue())
+    assert bomb.stat().st_size < 10**6
+    with pytest.raises(WakeFileError, match="more than the 0.01 GB a wake may hold"):
+        GriddedWake.load(bomb)
+
+
+def test_an_npy_file_named_npz_is_refused_in_one_line(tmp_path):
+    renamed = tmp_path / "renamed.npz"
+    with renamed.open("wb") as handle:
+        np.save(handle, np.zeros(10))
+    with pytest.raises(WakeFileError, match="not a readable .npz archive") as error:
+        GriddedWake.load(renamed)
+    assert "\n" not in str(error.value)

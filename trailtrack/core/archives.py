@@ -1,0 +1,39 @@
+"""``.npz`` files from elsewhere, sized before they are read.
+
+``np.load(..., allow_pickle=False)`` keeps an archive from running code, but not from
+exhausting memory: a member may inflate to gigabytes (a zip bomb), or declare in its header an
+array far larger than the file (numpy allocates it before reading). :func:`declared_bytes`
+reads only the zip's directory and each member's ``.npy`` header, so a reader can refuse such a
+file before it inflates anything.
+"""
+
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+_HEADER_READERS = {(1, 0): np.lib.format.read_array_header_1_0,
+                   (2, 0): np.lib.format.read_array_header_2_0}
+
+
+def declared_bytes(path: str | Path) -> int:
+    """The most memory reading the ``.npz`` at ``path`` could take: the larger of its members'
+    inflated sizes and the arrays their headers declare. Raises ``zipfile.BadZipFile`` for a
+    file that is not a zip and ``ValueError`` for a member that is not a plain ``.npy`` array
+    (an object array would need pickles)."""
+    inflated = declared = 0
+    with zipfile.ZipFile(path) as archive:
+        for info in archive.infolist():
+            inflated += info.file_size
+            with archive.open(info) as member:
+                version = np.lib.format.read_magic(member)
+                reader = _HEADER_READERS.get(version)
+                if reader is None:
+                    raise ValueError(f"member {info.filename} has .npy version {version}")
+                shape, _, dtype = reader(member)
+            if dtype.hasobject:
+                raise ValueError(f"member {info.filename} holds Python objects")
+            declared += int(np.prod(shape, dtype=object)) * dtype.itemsize
+    return max(inflated, declared)
