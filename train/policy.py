@@ -235,8 +235,10 @@ def render_episode(agent: str, flow: str, out: str | Path, *, strategy: str = "e
     if suite.FIELDS.get(task) != flow:
         raise ParameterError(f"render plays the suite's fields: {', '.join(suite.FIELDS.values())}"
                              f" (got {flow!r})")
+    # the episode outlasts any rendering (``seconds`` ends it); the wake generated on first use,
+    # as every command generates it
     kwargs = {"random": seed, "offsets": (offset,), "offset_units": offset_units,
-              "time_limit": 1e6, "generate": True}  # as every command, on first use
+              "time_limit": 1e5, "generate": True}
     if quantity:
         kwargs["quantity"] = quantity
     if reading:

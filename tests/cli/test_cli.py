@@ -72,7 +72,7 @@ def test_plumes_default_to_odor_and_temporal_difference_to_raw(runner, tmp_path)
         (["--trials", "many"], "must be 'full' or a whole number"),
         (["--delay", "0.12"], "whole number of decision steps"),
         (["--threshold", "-1"], "threshold s_min must be >= 0"),
-        (["--seed", "-1"], "seed must be a whole number >= 0"),
+        (["--seed", "-1"], "seed must be a whole number from 0 to 2^63 - 1"),
         (["--offset", "nan"], "sensor offset must be a finite number"),
     ],
 )

@@ -4,6 +4,7 @@ own actions."""
 from __future__ import annotations
 
 import base64
+import io
 import json
 import os
 import pickle
@@ -161,8 +162,10 @@ def test_a_damaged_policy_file_is_a_one_line_error(tmp_path, learner, damage):
 
 def test_a_policy_file_declaring_more_than_a_policy_holds_is_refused_unread(tmp_path):
     bomb = tmp_path / "bomb.npz"
+    zeros = io.BytesIO()
+    np.save(zeros, np.zeros(weights.MAX_BYTES // 8 + 1))  # deflates to kilobytes
     with zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as archive:
-        archive.writestr("metadata.npy", b"\0" * (weights.MAX_BYTES + 1))  # deflates to kB
+        archive.writestr("metadata.npy", zeros.getvalue())
     assert bomb.stat().st_size < 1_000_000
     with pytest.raises(ParameterError, match="more than a policy holds"):
         weights.load(bomb)
