@@ -275,7 +275,7 @@ def test_a_file_declaring_more_than_a_wake_holds_is_refused_before_it_inflates(t
     np.save(zeros, np.zeros(2 * 10**6))  # 16 MB of zeros
     _with_member(good, bomb, "u.npy", zeros.getvalue())
     assert bomb.stat().st_size < 10**6
-    with pytest.raises(WakeFileError, match="more than the 0.01 GB a wake may hold"):
+    with pytest.raises(WakeFileError, match=r"more than the 0\.01 GB a wake may hold"):
         GriddedWake.load(bomb)
 
 
@@ -283,6 +283,6 @@ def test_an_npy_file_named_npz_is_refused_in_one_line(tmp_path):
     renamed = tmp_path / "renamed.npz"
     with renamed.open("wb") as handle:
         np.save(handle, np.zeros(10))
-    with pytest.raises(WakeFileError, match="not a readable .npz archive") as error:
+    with pytest.raises(WakeFileError, match=r"not a readable \.npz archive") as error:
         GriddedWake.load(renamed)
     assert "\n" not in str(error.value)
