@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -10,11 +9,12 @@ from pathlib import Path
 import numpy as np
 
 from trailtrack.core.constants import RENDER_FORMATS
+from trailtrack.core.records import read_record
 from trailtrack.core.validation import ParameterError, output_file, positive
 from trailtrack.swimmer import Sensor, Swimmer
 from trailtrack.tasks.observation import compress, compress_observation
 from trailtrack.train import weights
-from trailtrack.train.ppo import TrainConfig, saved_scale
+from trailtrack.train.ppo import DAMAGED, TrainConfig, saved_scale
 from trailtrack.train.weights import PolicyWeights
 
 
@@ -82,11 +82,7 @@ def instance_config(folder: Path) -> TrainConfig:
     config_path = folder / "config.json"
     if not config_path.exists():
         raise ParameterError(f"{folder} is not a training instance (no config.json)")
-    try:
-        return TrainConfig.from_json(json.loads(config_path.read_text()))
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise ParameterError(f"{config_path} is damaged ({error}); train the instance "
-                             "again") from None
+    return TrainConfig.from_json(read_record(config_path, DAMAGED))
 
 
 def load_weights(policy: str | Path, trust_pickle: bool = False

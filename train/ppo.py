@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import csv
 import json
+import zipfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -34,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from trailtrack.core.constants import DT, OMEGA, SPEED
-from trailtrack.core.records import atomic_path, write_json
+from trailtrack.core.records import atomic_path, read_record, write_json
 from trailtrack.train import weights
 
 if TYPE_CHECKING:
@@ -316,7 +317,7 @@ def saved_scale(folder: str | Path) -> float | None:
     """The readings' scale an instance learned with (``observation.json``); None for raw
     readings, and for runs from before readings were compressed (they have no such file)."""
     record = Path(folder) / "observation.json"
-    return json.loads(record.read_text())["scale"] if record.exists() else None
+    return read_record(record, DAMAGED)["scale"] if record.exists() else None
 
 
 def new_model(config: TrainConfig, env, tensorboard_log: str | None = None):
@@ -359,11 +360,15 @@ def tensorboard_folder(folder: Path) -> str | None:
 
 
 def _read_rows(path: Path, keep: int) -> list[list]:
+    """The first ``keep`` episodes of ``progress.csv``; a damaged row is a one-line error."""
     if not path.exists():
         return []
-    with path.open() as handle:
+    with path.open(newline="") as handle:
         rows = list(csv.reader(handle))[1:keep + 1]
-    return [[int(e), float(r), int(n), int(s)] for e, r, n, s in rows]
+    try:
+        return [[int(e), float(r), int(n), int(s)] for e, r, n, s in rows]
+    except ValueError as error:  # a row of other length or a value that is no number
+        raise ParameterError(f"{path} is damaged ({error}); {DAMAGED}") from None
 
 
 def _write_rows(path: Path, rows: list[list]) -> None:
@@ -385,6 +390,10 @@ def use_one_core() -> None:
     torch.set_num_threads(1)
 
 
+DAMAGED = "delete the instance folder to train it again from its start"
+"""How to recover an instance whose records are damaged: they cannot be resumed from."""
+
+
 def train_instance(config: TrainConfig, folder: str | Path, progress: bool = False) -> dict:
     """Train (or resume, or skip if finished) one instance into ``folder``; returns its
     state: episodes, timesteps, done, and the success rate of its last 1000 episodes."""
@@ -396,14 +405,14 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
     folder.mkdir(parents=True, exist_ok=True)
     config_path, state_path = folder / "config.json", folder / "state.json"
     if config_path.exists():
-        if TrainConfig.from_json(json.loads(config_path.read_text())) != config:
+        if TrainConfig.from_json(read_record(config_path, DAMAGED)) != config:
             raise ParameterError(f"{folder} holds a run with other parameters; choose another "
                                  "--out or delete it")
     else:
         write_json(config_path, config.to_json())
     # best_success None: no best policy yet; a run begun before best policies were kept
     # (no such key) keeps none, since the best of its earlier checkpoints is gone
-    state = json.loads(state_path.read_text()) if state_path.exists() else {
+    state = read_record(state_path, DAMAGED) if state_path.exists() else {
         "episodes": 0, "timesteps": 0, "done": False, "best_success": None}
     if state["done"]:
         return state
@@ -418,7 +427,11 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
     checkpoint = folder / "checkpoint.zip"
     model = new_model(config, env, tensorboard_folder(folder))
     if checkpoint.exists():  # its tensors alone: the pickled entries of a zip can run code
-        model.set_parameters(str(checkpoint), exact_match=True, device="cpu")
+        try:
+            model.set_parameters(str(checkpoint), exact_match=True, device="cpu")
+        except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError, EOFError,
+                AssertionError) as error:
+            raise ParameterError(f"{checkpoint} is damaged ({error}); {DAMAGED}") from None
         model.num_timesteps = state["timesteps"]
     annealed = config.ppo.fixed_std
     if annealed is not None:

@@ -9,11 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
+from trailtrack.core.records import read_record
 from trailtrack.core.validation import ParameterError, choice
 from trailtrack.flows.named import build_field
 from trailtrack.train.classify import classify, policy_map
 from trailtrack.train.policy import load_controller
-from trailtrack.train.ppo import MODELS
+from trailtrack.train.ppo import DAMAGED, MODELS
 
 CONVERGED = 0.8
 """Success over an instance's last 1000 training episodes that counts as converged."""
@@ -23,9 +24,16 @@ COLOURS = {"excitatory": "tab:red", "inhibitory": "tab:blue", "neither": "tab:gr
 
 
 def _progress(folder: Path) -> np.ndarray:
-    with (folder / "progress.csv").open() as handle:
+    """``(return, success)`` of each episode of ``progress.csv``; damaged, a one-line error."""
+    path = folder / "progress.csv"
+    if not path.exists():
+        raise ParameterError(f"{folder} has no progress.csv: it is not a training instance")
+    with path.open(newline="") as handle:
         rows = list(csv.DictReader(handle))
-    return np.array([[float(r["return"]), float(r["success"])] for r in rows]).reshape(-1, 2)
+    try:
+        return np.array([[float(r["return"]), float(r["success"])] for r in rows]).reshape(-1, 2)
+    except (KeyError, TypeError, ValueError) as error:
+        raise ParameterError(f"{path} is damaged ({error!r}); {DAMAGED}") from None
 
 
 def _recent_and_peak(success: np.ndarray, window: int = 1000) -> tuple[float, float]:
@@ -44,7 +52,7 @@ def _policy(folder: Path, model: str) -> tuple[Path, float | None]:
     if model == "final":
         return folder, None
     state = folder / "state.json"
-    best = json.loads(state.read_text()).get("best_success") if state.exists() else None
+    best = read_record(state, DAMAGED).get("best_success") if state.exists() else None
     if best is None or not any((folder / f"best.{suffix}").exists() for suffix in ("npz", "zip")):
         raise ParameterError(f"{folder} keeps no best policy (best.npz; trained before "
                              "'trailtrack train' kept them); report its final one with "

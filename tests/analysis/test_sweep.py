@@ -61,3 +61,16 @@ def test_a_sweep_under_the_study_protocol_runs_its_trials_and_records_it():
     text = sweep("traveling-wave", strategies=("inhibitory",), offsets=np.array([-0.25]),
                  radii=np.array([0.25 / 3.0]), trials=300, workers=1, progress=False)
     assert "protocol" not in text["parameters"]  # earlier records stay resumable
+
+
+def test_a_truncated_sweep_record_is_a_one_line_error_and_not_overwritten(tmp_path):
+    from click.testing import CliRunner
+
+    from trailtrack.cli import main
+
+    record = tmp_path / "sweep.json"
+    record.write_text('{"parameters": {"flow": "traveling-wave", "cel')
+    result = CliRunner().invoke(main, ["sweep", "--out", str(tmp_path), "--no-progress"])
+    assert result.exit_code == 2, result.output
+    assert result.output.strip().splitlines()[-1].startswith(f"Error: {record} is damaged")
+    assert record.read_text().endswith('"cel')  # kept for the user to inspect

@@ -401,3 +401,28 @@ def test_the_study_preset_holds_the_deviation_out_of_the_optimisation_and_anneal
     train_instance(TINY, tmp_path / "learned")
     learned = PPO.load(tmp_path / "learned" / "model.zip", device="cpu").policy.log_std.item()
     assert learned != pytest.approx(TINY.ppo.log_std_init, abs=1e-6)  # the default learns it
+
+
+@pytest.mark.parametrize(("name", "content", "where"), [
+    ("state.json", '{"episodes": 20, "timest', "state.json is damaged"),
+    ("config.json", "\x00\x01", "config.json is damaged"),
+    ("progress.csv", "episode,return,length,success\n0,1.5,100,1\n1,abc,100,0\n",
+     "progress.csv is damaged"),
+    ("checkpoint.zip", "PK\x03\x04 truncated", "checkpoint.zip is damaged"),
+])
+def test_a_damaged_record_of_an_instance_is_a_one_line_error_naming_it(tmp_path, name,
+                                                                      content, where):
+    from trailtrack.core.records import write_json
+
+    folder = tmp_path / "instance-00"
+    folder.mkdir()
+    write_json(folder / "config.json", TINY.to_json())
+    write_json(folder / "state.json", {"episodes": 2, "timesteps": 64, "done": False,
+                                       "best_success": None})
+    (folder / "progress.csv").write_text("episode,return,length,success\n0,1.0,32,0\n"
+                                         "1,2.0,32,1\n")
+    (folder / name).write_text(content)
+    with pytest.raises(ParameterError, match=where) as error:
+        train_instance(TINY, folder)
+    message = str(error.value)
+    assert "\n" not in message and "delete the instance folder" in message

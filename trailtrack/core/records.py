@@ -39,13 +39,24 @@ def write_json(path: str | Path, data: Any) -> None:
         tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
+def read_record(path: str | Path, recovery: str = "delete it to start that work over") -> Any:
+    """The JSON record at ``path``; one that is damaged (truncated, not JSON, not text) is a
+    one-line :class:`ParameterError` naming it and ``recovery``, never a traceback."""
+    from trailtrack.core.validation import ParameterError
+
+    try:
+        return json.loads(Path(path).read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ParameterError(f"{path} is damaged ({error}); {recovery}") from None
+
+
 def resumed_record(path: str | Path | None, parameters: dict) -> dict:
     """The record of a cell-by-cell job: ``{"parameters": ..., "cells": [...]}``, read back
     from ``path`` when it holds one made with the same ``parameters`` (so its finished cells
     are not run again), else a new one."""
     parameters = json.loads(json.dumps(parameters))
     if path is not None and Path(path).exists():
-        previous = json.loads(Path(path).read_text())
-        if previous.get("parameters") == parameters:
+        previous = read_record(path, "delete it to run its cells again")
+        if isinstance(previous, dict) and previous.get("parameters") == parameters:
             return previous
     return {"parameters": parameters, "cells": []}
