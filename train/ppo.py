@@ -509,8 +509,13 @@ def train_instances(config: TrainConfig, instances: int, out: str | Path,
     out = Path(out)
     jobs = {i: replace(config, seed=config.seed + i) for i in range(instances)}
     folders = {i: out / f"instance-{i:02d}" for i in jobs}
-    write_json(out / "run.json", {"config": config.to_json(), "instances": instances,
-                                  "seeds": [c.seed for c in jobs.values()]})
+    run_path = out / "run.json"
+    if run_path.exists() and TrainConfig.from_json(
+            read_record(run_path, "delete it")["config"]) != config:
+        raise ParameterError(f"{out} holds a run with other parameters; choose another --out "
+                             "or delete it")  # before anything of it is overwritten
+    write_json(run_path, {"config": config.to_json(), "instances": instances,
+                          "seeds": [c.seed for c in jobs.values()]})
     states: dict[int, dict] = {}
     workers = min(workers or os.cpu_count() or 1, instances)
     with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool, \

@@ -426,3 +426,16 @@ def test_a_damaged_record_of_an_instance_is_a_one_line_error_naming_it(tmp_path,
         train_instance(TINY, folder)
     message = str(error.value)
     assert "\n" not in message and "delete the instance folder" in message
+
+
+def test_a_run_with_other_parameters_is_refused_before_its_record_is_touched(tmp_path):
+    from dataclasses import replace
+
+    from trailtrack.core.records import write_json
+    from trailtrack.train.ppo import train_instances
+
+    write_json(tmp_path / "run.json", {"config": TINY.to_json(), "instances": 1, "seeds": [0]})
+    before = (tmp_path / "run.json").read_text()
+    with pytest.raises(ParameterError, match="holds a run with other parameters"):
+        train_instances(replace(TINY, omega=2.0), 1, tmp_path, progress=False)
+    assert (tmp_path / "run.json").read_text() == before
