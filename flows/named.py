@@ -34,6 +34,9 @@ def field_name(name: str) -> str:
     """A field's name in either spelling, the command line's (``traveling-wave``,
     ``cylinder-re200``, ``default``) or the task suite's (``traveling_wave``, ``cylinder_re200``,
     ``wake``), as the library's functions take it; a wake file's path unchanged."""
+    if not str(name).strip():
+        raise ParameterError("a field must be named (got an empty name): "
+                             f"{', '.join(FIELD_NAMES)}, a named wake or a wake file")
     return name if name in FIELD_NAMES else _SPELLINGS.get(name, name)
 
 

@@ -8,7 +8,7 @@ import math
 import numba as nb
 import numpy as np
 
-from trailtrack.core.validation import positive
+from trailtrack.core.validation import ParameterError, positive
 from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, Bounds, Field, FieldKernel, no_velocity
 
 
@@ -17,6 +17,10 @@ def _sample(params, data, x, y, t, q):
     amplitude, k, phase_speed = params[0], params[1], params[2]
     phase = k * (x + phase_speed * t)
     return amplitude * math.cos(phase), -amplitude * k * math.sin(phase), 0.0
+
+
+MIN_WAVELENGTH = 1e-3
+"""The shortest wavelength taken, in L: a thousandth of the body (the protocol's is 1 L)."""
 
 
 class TravelingWave(Field):
@@ -45,6 +49,11 @@ class TravelingWave(Field):
         params = np.array([self.amplitude, 2.0 * math.pi / self._wavelength,
                            self._wavelength * self.frequency])
         super().__init__(FieldKernel(_sample, no_velocity, params, EMPTY_DATA), source, bounds)
+        extent = self.bounds.xmax - self.bounds.xmin
+        if not MIN_WAVELENGTH <= wavelength <= extent:
+            raise ParameterError(f"wavelength lambda must lie in [{MIN_WAVELENGTH:g}, "
+                                 f"{extent:g}] L, from a thousandth of the body to the "
+                                 f"domain's length (got {wavelength:g})")
 
     @property
     def wavelength(self) -> float:

@@ -130,6 +130,9 @@ BAD_NUMBERS = [
     (["evaluate", "--delay", "1e9"], "at most the time limit"),  # once a MemoryError
     (["train", "--time-limit", "0", "--out", "{folder}"], "time limit must be > 0"),
     (["render", "--seconds", "nan", "--out", "{folder}/x.png"], "finite"),
+    (["evaluate", "--field", ""], "a field must be named"),  # once silently the default wake
+    (["evaluate", "--field", "traveling-wave", "--wavelength", "1e-300"], "must lie in"),
+    (["evaluate", "--field", "traveling-wave", "--wavelength", "1e6"], "must lie in"),
 ]
 
 

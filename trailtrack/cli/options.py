@@ -62,7 +62,7 @@ class AliasedOption(click.Option):
 # ---------------------------------------------------------------------------- field names
 
 def _field(ctx, param, value: str | None) -> str | None:
-    return None if value is None else field_name(value)
+    return None if value is None else checked(field_name)(ctx, param, value)
 
 
 FIELD_HELP = (f"Field: {', '.join(ANALYTIC_FIELDS)}; 'default' (the shipped cylinder wake); a "
