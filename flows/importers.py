@@ -18,7 +18,7 @@ from scipy.spatial import Delaunay
 from tqdm.auto import tqdm
 
 from trailtrack.core.validation import ParameterError, positive
-from trailtrack.flows.gridded import GriddedWake, WakeFileError
+from trailtrack.flows.gridded import MAX_FILE_BYTES, GriddedWake, WakeFileError
 
 
 def _component(point_data: dict, spec: str, path: Path) -> np.ndarray:
@@ -35,6 +35,26 @@ def _component(point_data: dict, spec: str, path: Path) -> np.ndarray:
     if values.ndim != 1:
         raise WakeFileError(f"{path}: {name!r} is a vector; name a component as {name}:0")
     return values
+
+
+def _check_spec(spec: str) -> None:
+    """A point-data name, or ``name:index`` with a whole index >= 0 (``U:-1`` would read the
+    last component, z, as a velocity)."""
+    name, colon, index = spec.partition(":")
+    if not name or (colon and not index.isdigit()):
+        raise ParameterError(f"point data must be named as name or name:index with a whole "
+                             f"index >= 0 (got {spec!r})")
+
+
+def _check_box(box) -> tuple[float, float, float, float]:
+    if len(box) != 4 or not all(np.isfinite(b) for b in box):
+        raise ParameterError(f"the grid box must be four finite numbers xmin xmax ymin ymax "
+                             f"(got {tuple(box)})")
+    xmin, xmax, ymin, ymax = (float(b) for b in box)
+    if not (xmin < xmax and ymin < ymax):
+        raise ParameterError(f"the grid box must have xmin < xmax and ymin < ymax (got "
+                             f"{tuple(box)})")
+    return xmin, xmax, ymin, ymax
 
 
 def import_meshio(
@@ -68,22 +88,59 @@ def import_meshio(
         period, wavelength, trailing_edge: as for :meth:`GriddedWake.from_arrays`.
     """
     import meshio
+    from scipy.spatial import QhullError
 
+    # every option before any file is read or interpolated
     if not files:
         raise ParameterError("no files to import")
+    for path in map(Path, files):
+        if path.suffix == ".npz":
+            raise ParameterError(f"{path} is a wake file already; import reads CFD meshes "
+                                 "(VTK, VTU, XDMF, ...); use the .npz as a --field directly")
+        if not path.is_file():
+            raise ParameterError(f"{path} does not exist or is not a file")
     positive("cycle", cycle)
     positive("grid spacing", spacing)
+    if period is not None and positive("period", period) > cycle * (1 + 1e-9):
+        raise ParameterError(f"period ({period:g}) must be at most the cycle ({cycle:g})")
+    if wavelength is not None:
+        positive("wavelength", wavelength)
+    if len(trailing_edge) != 2 or not all(np.isfinite(e) for e in trailing_edge):
+        raise ParameterError(f"the trailing edge must be two finite numbers (got "
+                             f"{tuple(trailing_edge)})")
+    for spec in (*velocity, pressure, vorticity, odor):
+        if spec:
+            _check_spec(spec)
+    if box is not None:
+        box = _check_box(box)
     first = meshio.read(files[0])
     points = np.asarray(first.points[:, :2], dtype=np.float64)
+    if not np.all(np.isfinite(points)):
+        raise WakeFileError(f"{files[0]}: its mesh has NaN or infinite coordinates")
     sign = -1.0 if flip_x else 1.0
     points[:, 0] *= sign
     if box is None:
         box = (points[:, 0].min(), points[:, 0].max(), points[:, 1].min(), points[:, 1].max())
-    xmin, xmax, ymin, ymax = box
-    x = np.linspace(xmin, xmax, round((xmax - xmin) / spacing) + 1)
-    y = np.linspace(ymin, ymax, round((ymax - ymin) / spacing) + 1)
+    xmin, xmax, ymin, ymax = _check_box(box)
+    nx, ny = round((xmax - xmin) / spacing) + 1, round((ymax - ymin) / spacing) + 1
+    if min(nx, ny) < 2:
+        raise ParameterError(f"grid spacing {spacing:g} L leaves fewer than two points across "
+                             f"the box {tuple(box)}; choose a spacing below "
+                             f"{min(xmax - xmin, ymax - ymin) / 2:g}")
+    size = nx * ny * len(files) * (2 + sum(1 for f in (pressure, odor) if f) + 1) * 4
+    if size > MAX_FILE_BYTES:
+        raise ParameterError(f"a grid of {nx} x {ny} points over {len(files)} frames takes "
+                             f"{size / 1e9:.3g} GB, more than the {MAX_FILE_BYTES / 1e9:g} GB "
+                             "a wake may hold; choose a larger spacing or a smaller box")
+    x = np.linspace(xmin, xmax, nx)
+    y = np.linspace(ymin, ymax, ny)
     grid = np.stack(np.meshgrid(x, y), axis=-1)
-    triangulation = Delaunay(points)
+    try:
+        triangulation = Delaunay(points)
+    except (QhullError, ValueError) as error:
+        raise WakeFileError(f"{files[0]}: its {points.shape[0]} mesh points cannot be "
+                            "triangulated (fewer than three, or all on one line): "
+                            f"{str(error).splitlines()[0]}") from None
     names = {"u": velocity[0], "v": velocity[1], "p": pressure, "vorticity": vorticity,
              "odor": odor}
     names = {k: v for k, v in names.items() if v}

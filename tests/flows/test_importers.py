@@ -61,3 +61,49 @@ def test_import_errors_are_clear(tmp_path):
         import_meshio(files, cycle=1.0, velocity=("velocity:0", "velocity:1"), progress=False)
     with pytest.raises(WakeFileError, match="reaches outside the data"):
         import_meshio(files, cycle=1.0, box=(-1.0, 8.0, -2.0, 2.0), progress=False)
+
+
+def _mesh_file(path, xy):
+    points = np.column_stack([xy, np.zeros(len(xy))])
+    meshio.Mesh(points, [("vertex", np.arange(len(xy))[:, None])],
+                point_data={"U": np.ones((len(xy), 3)), "p": np.zeros(len(xy))}).write(path)
+    return path
+
+
+@pytest.mark.parametrize(("options", "message"), [
+    ({"box": (2.0, 1.0, -1.0, 1.0)}, "xmin < xmax"),
+    ({"box": (0.0, float("nan"), -1.0, 1.0)}, "four finite numbers"),
+    ({"spacing": 100.0}, "fewer than two points across"),  # once an IndexError
+    ({"spacing": 1e-7}, "more than the 4 GB"),  # petabytes
+    ({"period": -1.0}, "period must be > 0"),  # once found after interpolating every frame
+    ({"period": 2.0}, "at most the cycle"),
+    ({"velocity": ("U:-1", "U:0")}, "whole index >= 0"),  # -1 read z as u
+    ({"wavelength": 0.0}, "wavelength must be > 0"),
+])
+def test_bad_import_options_are_refused_before_any_interpolation(tmp_path, options, message):
+    from trailtrack.core.validation import ParameterError
+
+    files = _write_frames(tmp_path, n=2)
+    with pytest.raises(ParameterError, match=message) as error:
+        import_meshio(files, cycle=1.0, progress=False, **options)
+    assert "\n" not in str(error.value)
+
+
+def test_degenerate_meshes_and_wrong_inputs_are_one_line_errors(tmp_path):
+    from trailtrack.core.validation import ParameterError
+
+    line = _mesh_file(tmp_path / "line.vtu", np.column_stack([np.linspace(0, 1, 10),
+                                                              np.zeros(10)]))
+    single = _mesh_file(tmp_path / "single.vtu", np.array([[0.0, 0.0]]))
+    for path in (line, single):
+        with pytest.raises(WakeFileError, match="cannot be triangulated") as error:
+            import_meshio([path], cycle=1.0, box=(0.0, 1.0, -1.0, 1.0), progress=False)
+        assert "\n" not in str(error.value)
+    xy = np.random.default_rng(0).uniform(0, 1, (50, 2))
+    xy[3] = np.nan
+    with pytest.raises(WakeFileError, match="NaN or infinite coordinates"):
+        import_meshio([_mesh_file(tmp_path / "nan.vtu", xy)], cycle=1.0, progress=False)
+    wake = tmp_path / "wake.npz"
+    wake.write_bytes(b"")
+    with pytest.raises(ParameterError, match="is a wake file already"):
+        import_meshio([wake], cycle=1.0, progress=False)
