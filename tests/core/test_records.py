@@ -1,0 +1,51 @@
+"""Records on disk: written whole or not at all, and a killed writer's leftovers cleared."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+
+import pytest
+
+from trailtrack.core.records import atomic_path, read_record, write_json
+from trailtrack.core.validation import ParameterError
+
+
+def _write_and_hang(path, ready):
+    with atomic_path(path, suffix=".npz") as tmp:
+        tmp.write_bytes(b"half a wake")
+        ready.set()
+        signal.pause()  # killed here, mid-write
+
+
+def test_a_writer_killed_mid_write_leaves_the_target_untouched_and_its_leftover_cleared(
+        tmp_path):
+    target = tmp_path / "wake.npz"
+    target.write_bytes(b"the old wake")
+    context = multiprocessing.get_context("spawn")
+    ready = context.Event()
+    writer = context.Process(target=_write_and_hang, args=(target, ready))
+    writer.start()
+    assert ready.wait(60)
+    os.kill(writer.pid, signal.SIGKILL)
+    writer.join()
+    (leftover,) = [p for p in tmp_path.iterdir() if p != target]
+    assert leftover.name.startswith(".wake.npz.") and target.read_bytes() == b"the old wake"
+    # the next write clears the orphan; a live writer's temporary (this process's) is kept
+    busy = tmp_path / f".wake.npz.{os.getpid()}.another-writer.npz"
+    busy.write_bytes(b"being written")
+    with atomic_path(target, suffix=".npz") as tmp:
+        tmp.write_bytes(b"the new wake")
+        assert not leftover.exists() and busy.exists()
+    assert target.read_bytes() == b"the new wake"
+    assert sorted(tmp_path.iterdir()) == sorted([target, busy])
+
+
+def test_a_damaged_record_names_itself_and_the_recovery(tmp_path):
+    path = tmp_path / "sweep.json"
+    write_json(path, {"cells": [1, 2]})
+    assert read_record(path) == {"cells": [1, 2]}
+    path.write_text('{"cells": [1,')
+    with pytest.raises(ParameterError, match="sweep.json is damaged .*; delete it"):
+        read_record(path)
