@@ -47,5 +47,5 @@ def test_a_damaged_record_names_itself_and_the_recovery(tmp_path):
     write_json(path, {"cells": [1, 2]})
     assert read_record(path) == {"cells": [1, 2]}
     path.write_text('{"cells": [1,')
-    with pytest.raises(ParameterError, match="sweep.json is damaged .*; delete it"):
+    with pytest.raises(ParameterError, match=r"sweep\.json is damaged .*; delete it"):
         read_record(path)
