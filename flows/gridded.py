@@ -164,6 +164,10 @@ class GriddedWake(Field):
     def __init__(self, x: np.ndarray, y: np.ndarray, t: np.ndarray,
                  fields: dict[str, np.ndarray], metadata: dict[str, Any],
                  origin: str = "arrays") -> None:
+        for name, axis in zip("xyt", (x, y, t), strict=True):
+            if np.asarray(axis).dtype.kind not in "fiu":
+                raise WakeFileError(f"{origin}: {name} must be numbers (got "
+                                    f"{np.asarray(axis).dtype})")
         x, y, t = (np.asarray(a, dtype=np.float64) for a in (x, y, t))
         _check_grid(x, y, t, fields, metadata, origin)
         self.x, self.y, self.t = x, y, t

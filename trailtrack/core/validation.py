@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -142,6 +143,9 @@ def _writable_folder(name: str, folder: Path) -> None:
     if not existing.is_dir():
         raise ParameterError(f"{name}: {str(existing)!r} is a file, so no folder can be made "
                              "in it; choose another path")
-    if not os.access(existing, os.W_OK | os.X_OK):
-        raise ParameterError(f"{name}: the folder {str(existing)!r} may not be written; "
-                             "choose another path")
+    try:  # a probe, as permissions, read-only mounts and special file systems all decide
+        with tempfile.TemporaryFile(dir=existing):
+            pass
+    except OSError as error:
+        raise ParameterError(f"{name}: the folder {str(existing)!r} cannot be written "
+                             f"({error.strerror}); choose another path") from None
