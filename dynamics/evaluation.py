@@ -47,6 +47,7 @@ from trailtrack.swimmer.controllers import CompiledRule, control
 from trailtrack.swimmer.sensors import (
     SensorTable,
     check_delays,
+    check_offsets,
     impair,
     reading_of,
     sensor_position,
@@ -560,5 +561,6 @@ def _prepare(field: Field, swimmer: Swimmer, trials: Trials, dt: float, time_lim
     max_steps = round(time_limit / dt)
     _check_time_span(field, trials, max_steps * step)
     check_delays(swimmer.sensors, time_limit * field.period)
+    check_offsets(swimmer.sensors, field.bounds.xmax - field.bounds.xmin)
     quantities = [field.quantity_id(s.quantity) for s in swimmer.sensors]
     return step, max_steps, SensorTable.build(swimmer.sensors, quantities, step)

@@ -69,6 +69,15 @@ class Sensor:
         return steps
 
 
+def check_offsets(sensors: tuple[Sensor, ...], extent: float) -> None:
+    """Refuse a sensor farther from the body than the field is long (``extent``, L): it
+    would read outside the field wherever the swimmer is."""
+    for sensor in sensors:
+        if abs(sensor.offset) > extent:
+            raise ParameterError(f"sensor offset l ({sensor.offset:g} L) must be within the "
+                                 f"field's length ({extent:g} L) of the body")
+
+
 def check_delays(sensors: tuple[Sensor, ...], time_limit: float) -> None:
     """Refuse a sensor delay longer than the trial (``time_limit``, time units): its
     swimmer would never read anything, and its delay line would hold every step of it."""

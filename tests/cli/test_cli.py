@@ -133,6 +133,7 @@ BAD_NUMBERS = [
     (["evaluate", "--field", ""], "a field must be named"),  # once silently the default wake
     (["evaluate", "--field", "traveling-wave", "--wavelength", "1e-300"], "must lie in"),
     (["evaluate", "--field", "traveling-wave", "--wavelength", "1e6"], "must lie in"),
+    (["evaluate", "--field", "traveling-wave", "--offset", "1e6"], "within the field's length"),
 ]
 
 
