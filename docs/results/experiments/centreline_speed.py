@@ -38,7 +38,7 @@ def main(names: list[str]) -> None:
     for name in names:
         speeds = centreline_speed(name)
         kind = "a jet" if speeds.mean() > 1.0 else "a deficit"
-        print(f"{name}: " + " / ".join(f"{s:.2f}" for s in speeds) + f" U at "
+        print(f"{name}: " + " / ".join(f"{s:.2f}" for s in speeds) + " U at "
               + " / ".join(f"{d:g}" for d in DISTANCES) + f" L: {kind}")
 
 
