@@ -135,6 +135,19 @@ def _table3() -> list[Finding]:
                                              "every drag wake here (the cylinders, 0.3-6.7 %) "
                                              "and loses 15 points in this one (docs/results.md "
                                              "section 11.10)",
+        ("foil-re500-st0.1", "inhibitory"):
+            "trailtrack's foil wake at Re 500, St 0.1 is a drag wake on its centre line (mean "
+            "downstream speed 0.90-0.93 U at 2-8 L), as the study's table calls it; the "
+            "inhibitory speed rule fails in every drag wake here (the cylinders 0.3-6.7 %, "
+            "this one 55 % / 0.9 %, the Re 500 St 0.25 foil 84-85 %) and succeeds in the jets "
+            "(docs/results.md section 11.10); open: the study reports it succeeding in its "
+            "drag wakes, whose CFD is not published",
+        ("foil-re1000-intermittent", "excitatory"):
+            "open: in trailtrack's burst-and-coast wake (pitching 3 of every 5 periods) the "
+            "excitatory rule steers out of the street into the still water beside it (|y| 3-4 "
+            "L) and circles there until the time limit (72-73 % time out, none leaves the "
+            "domain; docs/results.md section 11.10, docs/figures/intermittent-excitatory.png); "
+            "the study's intermittent CFD is not published, and its wake would settle it",
         ("cylinder", "inhibitory"):
             "the inhibitory speed rule fails in every trailtrack cylinder wake, Re 200-500, "
             "under either protocol (0.3-6.7 %); at Re 200 also at 40 cells per diameter, in a "
