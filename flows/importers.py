@@ -57,6 +57,30 @@ def _check_box(box) -> tuple[float, float, float, float]:
     return xmin, xmax, ymin, ymax
 
 
+def _check_options(files, cycle, spacing, period, wavelength, trailing_edge, specs) -> None:
+    """Every option of :func:`import_meshio`, before any file is read or interpolated."""
+    if not files:
+        raise ParameterError("no files to import")
+    for path in map(Path, files):
+        if path.suffix == ".npz":
+            raise ParameterError(f"{path} is a wake file already; import reads CFD meshes "
+                                 "(VTK, VTU, XDMF, ...); use the .npz as a --field directly")
+        if not path.is_file():
+            raise ParameterError(f"{path} does not exist or is not a file")
+    positive("cycle", cycle)
+    positive("grid spacing", spacing)
+    if period is not None and positive("period", period) > cycle * (1 + 1e-9):
+        raise ParameterError(f"period ({period:g}) must be at most the cycle ({cycle:g})")
+    if wavelength is not None:
+        positive("wavelength", wavelength)
+    if len(trailing_edge) != 2 or not all(np.isfinite(e) for e in trailing_edge):
+        raise ParameterError(f"the trailing edge must be two finite numbers (got "
+                             f"{tuple(trailing_edge)})")
+    for spec in specs:
+        if spec:
+            _check_spec(spec)
+
+
 def import_meshio(
     files: Sequence[str | Path],
     cycle: float,
@@ -90,27 +114,8 @@ def import_meshio(
     import meshio
     from scipy.spatial import QhullError
 
-    # every option before any file is read or interpolated
-    if not files:
-        raise ParameterError("no files to import")
-    for path in map(Path, files):
-        if path.suffix == ".npz":
-            raise ParameterError(f"{path} is a wake file already; import reads CFD meshes "
-                                 "(VTK, VTU, XDMF, ...); use the .npz as a --field directly")
-        if not path.is_file():
-            raise ParameterError(f"{path} does not exist or is not a file")
-    positive("cycle", cycle)
-    positive("grid spacing", spacing)
-    if period is not None and positive("period", period) > cycle * (1 + 1e-9):
-        raise ParameterError(f"period ({period:g}) must be at most the cycle ({cycle:g})")
-    if wavelength is not None:
-        positive("wavelength", wavelength)
-    if len(trailing_edge) != 2 or not all(np.isfinite(e) for e in trailing_edge):
-        raise ParameterError(f"the trailing edge must be two finite numbers (got "
-                             f"{tuple(trailing_edge)})")
-    for spec in (*velocity, pressure, vorticity, odor):
-        if spec:
-            _check_spec(spec)
+    _check_options(files, cycle, spacing, period, wavelength, trailing_edge,
+                   (*velocity, pressure, vorticity, odor))
     if box is not None:
         box = _check_box(box)
     first = meshio.read(files[0])

@@ -2,34 +2,35 @@
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import signal
+import subprocess
+import sys
 
 import pytest
 
 from trailtrack.core.records import atomic_path, read_record, write_json
 from trailtrack.core.validation import ParameterError
 
-
-def _write_and_hang(path, ready):
-    with atomic_path(path, suffix=".npz") as tmp:
-        tmp.write_bytes(b"half a wake")
-        ready.set()
-        signal.pause()  # killed here, mid-write
+WRITE_AND_HANG = """
+import sys, time
+from trailtrack.core.records import atomic_path
+with atomic_path(sys.argv[1], suffix=".npz") as tmp:
+    tmp.write_bytes(b"half a wake")
+    print("ready", flush=True)
+    time.sleep(600)  # killed here, mid-write
+"""
 
 
 def test_a_writer_killed_mid_write_leaves_the_target_untouched_and_its_leftover_cleared(
         tmp_path):
     target = tmp_path / "wake.npz"
     target.write_bytes(b"the old wake")
-    context = multiprocessing.get_context("spawn")
-    ready = context.Event()
-    writer = context.Process(target=_write_and_hang, args=(target, ready))
-    writer.start()
-    assert ready.wait(60)
-    os.kill(writer.pid, signal.SIGKILL)
-    writer.join()
+    writer = subprocess.Popen([sys.executable, "-c", WRITE_AND_HANG, str(target)],
+                              stdout=subprocess.PIPE, text=True)
+    assert writer.stdout.readline().strip() == "ready"
+    writer.send_signal(signal.SIGKILL)
+    writer.wait(30)
     (leftover,) = [p for p in tmp_path.iterdir() if p != target]
     assert leftover.name.startswith(".wake.npz.") and target.read_bytes() == b"the old wake"
     # the next write clears the orphan; a live writer's temporary (this process's) is kept
