@@ -19,6 +19,7 @@ The ``.zip`` stays for resuming training and for SB3 users (``PPO.load``).
 
 from __future__ import annotations
 
+import functools
 import io
 import json
 import re
@@ -52,10 +53,13 @@ class PolicyWeights:
     action_low: np.ndarray
     action_high: np.ndarray
 
+    @functools.cached_property
     def actor(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The actor's affine layers ``(weight (out, in), bias)`` in order: the hidden layers
-        (each followed by the activation), then the action layer."""
-        return [(self.tensors[f"{name}.weight"], self.tensors[f"{name}.bias"])
+        """The actor's affine layers in order, the hidden ones (each followed by the
+        activation) then the action layer, as float64 ``(weight (in, out), bias)``: made once,
+        as every decision step of every agent goes through them."""
+        return [(np.ascontiguousarray(self.tensors[f"{name}.weight"].T, dtype=np.float64),
+                 self.tensors[f"{name}.bias"].astype(np.float64))
                 for name in _actor_layers(self.tensors)]
 
     def mean_action(self, observations: np.ndarray) -> np.ndarray:
@@ -63,10 +67,9 @@ class PolicyWeights:
         float64 (SB3's ``predict(deterministic=True)`` before its clip to the bounds)."""
         h = np.asarray(observations, dtype=np.float64)
         activation = ACTIVATIONS[self.activation]
-        layers = self.actor()
-        for k, (weight, bias) in enumerate(layers):
-            h = h @ weight.T.astype(np.float64) + bias.astype(np.float64)
-            if k < len(layers) - 1:
+        for k, (weight, bias) in enumerate(self.actor):
+            h = h @ weight + bias
+            if k < len(self.actor) - 1:
                 h = activation(h)
         return h
 
