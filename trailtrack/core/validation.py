@@ -89,22 +89,23 @@ MAX_SPEED = 1e2
 """The largest swimming speed V taken, in U (the study's swimmers swim at 0.25 U)."""
 
 
+def _positive_at_most(name: str, value: float, high: float, unit: str, study: str) -> float:
+    """A finite number in ``(0, high]``; above, the error says what the study used."""
+    value = positive(name, value)
+    if value > high:
+        raise ParameterError(f"{name} must be at most {high:g} {unit} (got {value:g}); the "
+                             f"study's swimmers {study}")
+    return value
+
+
 def turn_rate(value: float) -> float:
     """A turn rate Omega in ``(0, MAX_TURN_RATE]`` U/L."""
-    value = positive("turn rate Omega", value)
-    if value > MAX_TURN_RATE:
-        raise ParameterError(f"turn rate Omega must be at most {MAX_TURN_RATE:g} U/L (got "
-                             f"{value:g}); the study's swimmers turn at 3 U/L")
-    return value
+    return _positive_at_most("turn rate Omega", value, MAX_TURN_RATE, "U/L", "turn at 3 U/L")
 
 
 def swimming_speed(value: float) -> float:
     """A swimming speed V in ``(0, MAX_SPEED]`` U."""
-    value = positive("swimming speed V", value)
-    if value > MAX_SPEED:
-        raise ParameterError(f"swimming speed V must be at most {MAX_SPEED:g} U (got "
-                             f"{value:g}); the study's swimmers swim at 0.25 U")
-    return value
+    return _positive_at_most("swimming speed V", value, MAX_SPEED, "U", "swim at 0.25 U")
 
 
 def output_file(name: str, path: str | os.PathLike, suffixes: Iterable[str] = ()) -> Path:
