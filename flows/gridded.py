@@ -46,7 +46,7 @@ from typing import Any, NoReturn
 import numba as nb
 import numpy as np
 
-from trailtrack.core.archives import declared_bytes
+from trailtrack.core.archives import open_arrays
 from trailtrack.core.records import atomic_path
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.base import Bounds, Field, FieldKernel
@@ -230,21 +230,7 @@ class GriddedWake(Field):
     def load(cls, path: str | Path) -> GriddedWake:
         """Read a wake file, refusing anything corrupt or inconsistent with a one-line error."""
         path = Path(path)
-        try:
-            size = declared_bytes(path)  # before anything inflates
-        except FileNotFoundError:
-            raise WakeFileError(f"wake file {path} does not exist") from None
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
-            raise WakeFileError(f"wake file {path} is not a readable .npz archive of arrays "
-                                f"({error})") from None
-        if size > MAX_FILE_BYTES:
-            raise WakeFileError(f"wake file {path} declares {size / 1e9:.3g} GB of arrays, "
-                                f"more than the {MAX_FILE_BYTES / 1e9:g} GB a wake may hold")
-        try:
-            archive = np.load(path, allow_pickle=False)
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
-            raise WakeFileError(f"wake file {path} is not a readable .npz archive ({error})") \
-                from None
+        archive = open_arrays(path, MAX_FILE_BYTES, "wake", WakeFileError)
         with archive:
             try:
                 keys = set(archive.files)

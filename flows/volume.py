@@ -49,7 +49,7 @@ from typing import Any, NamedTuple
 import numba as nb
 import numpy as np
 
-from trailtrack.core.archives import declared_bytes
+from trailtrack.core.archives import open_arrays
 from trailtrack.core.records import atomic_path
 from trailtrack.core.validation import ParameterError, finite, finite_array, positive
 from trailtrack.flows.base import EMPTY_DATA, PARALLEL_POINTS, QUANTITIES, SignalField
@@ -356,22 +356,7 @@ class GriddedVolume(VolumeField):
     def load(cls, path: str | Path) -> GriddedVolume:
         """Read a volume file, refusing anything corrupt or inconsistent with a one-line error."""
         path = Path(path)
-        try:
-            size = declared_bytes(path)  # before anything inflates
-        except FileNotFoundError:
-            raise VolumeFileError(f"volume file {path} does not exist") from None
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
-            raise VolumeFileError(f"volume file {path} is not a readable .npz archive of "
-                                  f"arrays ({error})") from None
-        if size > MAX_FILE_BYTES:
-            raise VolumeFileError(f"volume file {path} declares {size / 1e9:.3g} GB of "
-                                  f"arrays, more than the {MAX_FILE_BYTES / 1e9:g} GB a "
-                                  "volume may hold")
-        try:
-            archive = np.load(path, allow_pickle=False)
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as error:
-            raise VolumeFileError(f"volume file {path} is not a readable .npz archive ({error})") \
-                from None
+        archive = open_arrays(path, MAX_FILE_BYTES, "volume", VolumeFileError)
         with archive:
             try:
                 keys = set(archive.files)

@@ -37,3 +37,24 @@ def declared_bytes(path: str | Path) -> int:
                 raise ValueError(f"member {info.filename} holds Python objects")
             declared += int(np.prod(shape, dtype=object)) * dtype.itemsize
     return max(inflated, declared)
+
+
+def open_arrays(path: str | Path, limit: int, kind: str,
+                error: type[Exception]) -> np.lib.npyio.NpzFile:
+    """The ``.npz`` at ``path`` (a ``kind`` file: ``wake``, ``volume``) opened without pickles,
+    once :func:`declared_bytes` shows it holds at most ``limit`` bytes; a missing, unreadable
+    or oversized file is one line of ``error``."""
+    try:
+        size = declared_bytes(path)  # before anything inflates
+    except FileNotFoundError:
+        raise error(f"{kind} file {path} does not exist") from None
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as failure:
+        raise error(f"{kind} file {path} is not a readable .npz archive of arrays "
+                    f"({failure})") from None
+    if size > limit:
+        raise error(f"{kind} file {path} declares {size / 1e9:.3g} GB of arrays, more than "
+                    f"the {limit / 1e9:g} GB a {kind} may hold")
+    try:
+        return np.load(path, allow_pickle=False)
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as failure:
+        raise error(f"{kind} file {path} is not a readable .npz archive ({failure})") from None
