@@ -152,6 +152,39 @@ class BatchedTrailEnv(VecEnv):
             observation[index] = self._observe(index)
         return observation, reward.astype(np.float32), done, infos
 
+    # --- checkpoints ----------------------------------------------------------------------------
+
+    _STATE = ("x", "y", "theta", "phase", "steps", "reads", "episodes", "distance", "returns",
+              "_blank")
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        """Everything the next steps depend on, as arrays (copies): every agent's pose, clock,
+        counters, delay line and stream of starts (:mod:`train.resume`)."""
+        streams = [r.get_state() for r in self._random]
+        return {**{name: getattr(self, name).copy() for name in self._STATE},
+                "delay": self._delay.history.copy(),
+                "random_keys": np.stack([s[1] for s in streams]),
+                "random_positions": np.array([s[2] for s in streams], np.int64),
+                "random_gauss": np.array([[s[3], s[4]] for s in streams], np.float64)}
+
+    def set_state(self, state: dict[str, np.ndarray]) -> None:
+        """Continue from ``state`` (:meth:`get_state` of an environment built alike)."""
+        shapes = {**{name: getattr(self, name).shape for name in self._STATE},
+                  "delay": self._delay.history.shape, "random_keys": (self.num_envs, 624)}
+        for name, shape in shapes.items():
+            if state[name].shape != shape:
+                raise ValueError(f"its environment state {name} has shape "
+                                 f"{state[name].shape}, not {shape}")
+        for name in self._STATE:
+            getattr(self, name)[:] = state[name]
+        self._delay.history[:] = state["delay"]
+        for stream, keys, position, (has_gauss, cached) in zip(
+                self._random, state["random_keys"], state["random_positions"],
+                state["random_gauss"], strict=True):
+            stream.set_state(("MT19937", keys.astype(np.uint32), int(position), int(has_gauss),
+                              float(cached)))
+        self._reset_seeds()  # the streams are restored: a later reset() must not reseed them
+
     # --- the VecEnv plumbing -------------------------------------------------------------------
 
     def close(self) -> None:

@@ -11,16 +11,19 @@ joint angles and velocities too and acting on the joint targets.
 
 One instance writes into its own folder: ``config.json`` (every parameter),
 ``observation.json`` (the readings' scale ``s0``), ``progress.csv`` (one row per finished
-episode: episode, return, length, success), a checkpoint with ``state.json`` every
-``checkpoint_episodes`` episodes, at the end the final policy, and TensorBoard logs in
-``tensorboard/`` when tensorboard is installed; every file is written atomically, and a killed
-instance resumes from its last checkpoint. Each policy is two files: ``NAME.npz``, its weights
-as data (:mod:`train.weights`), which is what trailtrack reads, and ``NAME.zip``, the SB3
-learner with its optimiser's state, for resuming (its weights only, never its pickles) and for
-SB3 users (``PPO.load``): ``checkpoint``, ``model`` (final) and ``best``, the checkpoint with the
-highest success over its last 1000 episodes (``state.json``: ``best_success``,
-``best_episode``): PPO's progress is not monotone, and in the foil wake a policy can learn a
-rule within a few thousand episodes and lose it over the next twenty thousand.
+episode: episode, return, length, success), a checkpoint with ``state.json`` at the first
+rollout boundary after every ``checkpoint_episodes`` episodes, at the end the final policy, and
+TensorBoard logs in ``tensorboard/`` when tensorboard is installed; every file is written
+atomically, and a killed instance resumes from its last checkpoint: the unicycle's exactly, to
+the episodes and policy of an uninterrupted run, from ``resume.npz`` (:mod:`train.resume`);
+the fish's learner alone, its agents starting new episodes. Each policy is two files:
+``NAME.npz``, its weights as data (:mod:`train.weights`), which is what trailtrack reads, and
+``NAME.zip``, the SB3 learner with its optimiser's state, for SB3 users (``PPO.load``) and for
+resuming the fish (its weights only, never its pickles): ``checkpoint``, ``model`` (final)
+and ``best``, the checkpoint with the highest success over its last 1000 episodes
+(``state.json``: ``best_success``, ``best_episode``): PPO's progress is not monotone, and in
+the foil wake a policy can learn a rule within a few thousand episodes and lose it over the
+next twenty thousand.
 """
 
 from __future__ import annotations
@@ -36,7 +39,7 @@ import numpy as np
 
 from trailtrack.core.constants import DT, OMEGA, SPEED
 from trailtrack.core.records import atomic_path, read_record, write_json
-from trailtrack.train import weights
+from trailtrack.train import resume, weights
 
 if TYPE_CHECKING:
     from stable_baselines3.common.vec_env import VecEnv
@@ -416,23 +419,27 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
         "episodes": 0, "timesteps": 0, "done": False, "best_success": None}
     if state["done"]:
         return state
-    rows = _read_rows(folder / "progress.csv", state["episodes"])
     observation_path = folder / "observation.json"
     if observation_path.exists():  # the scale the network learned with, whatever the field
         env = make_env(config, saved_scale(folder))
     else:
         env = make_env(config)
         write_json(observation_path, observation_record(env))
-    env.seed(config.seed + 7919 * state["episodes"])  # a resumed run draws fresh starts
-    checkpoint = folder / "checkpoint.zip"
+    checkpoint, resume_path = folder / "checkpoint.zip", folder / "resume.npz"
     model = new_model(config, env, tensorboard_folder(folder))
-    if checkpoint.exists():  # its tensors alone: the pickled entries of a zip can run code
+    exact = resume.resumes_exactly(env)
+    resumed = (exact and resume_path.exists()) or (checkpoint.exists() and state["episodes"] > 0)
+    if exact and resume_path.exists():  # the learner, its streams and its agents, mid-run
+        state = resume.load(resume_path, model, env, DAMAGED)
+    elif resumed:  # the fish's, or a run's from before resume files: the learner alone, from
+        # the checkpoint's tensors (the pickled entries of a zip can run code)
         try:
             model.set_parameters(str(checkpoint), exact_match=True, device="cpu")
         except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError, EOFError,
                 AssertionError) as error:
             raise ParameterError(f"{checkpoint} is damaged ({error}); {DAMAGED}") from None
-        model.num_timesteps = state["timesteps"]
+        model.num_timesteps = state["timesteps"]  # its agents start new episodes
+    rows = _read_rows(folder / "progress.csv", state["episodes"])
     annealed = config.ppo.fixed_std
     if annealed is not None:
         state.setdefault("action_std", annealed.start)
@@ -454,9 +461,13 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
             policy.save(folder / f"{name}.npz")
         state.update(episodes=len(rows), timesteps=int(model.num_timesteps), done=done,
                      recent_success=recent)
+        if exact and not done:
+            resume.save(resume_path, model, env, state)  # the checkpoint's commit point
         write_json(state_path, state)
 
     class Bookkeeping(BaseCallback):
+        due = False  # a checkpoint, at the next rollout boundary
+
         def _on_step(self) -> bool:
             for info in self.locals["infos"]:
                 if "episode" in info and len(rows) < config.episodes:
@@ -467,14 +478,16 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
                         state["action_std"], state["std_threshold"] = annealed.next(
                             state["action_std"], state["std_threshold"],
                             [r[1] for r in rows[-annealed.window:]])
-                    if len(rows) % config.checkpoint_episodes == 0:
-                        save_checkpoint(False)
+                    self.due |= len(rows) % config.checkpoint_episodes == 0
             return len(rows) < config.episodes
 
         def _on_rollout_start(self) -> None:
             # after the update: a rollout is sampled and trained on with one deviation
             if annealed is not None:
                 hold_std(self.model, state["action_std"])
+            if self.due:  # between rollouts, where the learner's state is whole
+                save_checkpoint(False)
+                self.due = False
 
         def _on_rollout_end(self) -> None:
             # annealed over episodes, which SB3's schedules (over timesteps) cannot see
@@ -485,10 +498,10 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
                     p.learning_rate + (p.final_learning_rate - p.learning_rate) * done)
 
     model.learn(total_timesteps=10**12, callback=Bookkeeping(), tb_log_name="ppo",
-                reset_num_timesteps=not checkpoint.exists(), progress_bar=False)
+                reset_num_timesteps=not resumed, progress_bar=False)
     save_checkpoint(True)
-    checkpoint.unlink(missing_ok=True)
-    checkpoint.with_suffix(".npz").unlink(missing_ok=True)
+    for leftover in (checkpoint, checkpoint.with_suffix(".npz"), resume_path):
+        leftover.unlink(missing_ok=True)
     return state
 
 

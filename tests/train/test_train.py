@@ -25,36 +25,58 @@ def _rows(folder):
         return list(csv.DictReader(handle))
 
 
-def test_a_killed_instance_resumes_without_losing_or_repeating_episodes(tmp_path):
-    folder = tmp_path / "instance-00"
+def _arrays(path):
+    with np.load(path, allow_pickle=False) as archive:
+        return {name: archive[name] for name in archive.files}
+
+
+def _study_tiny() -> TrainConfig:
+    """TINY under the study's protocol and PPO: its annealed deviation and blank-reading rule."""
+    from dataclasses import replace
+
+    from trailtrack.train.ppo import STUDY_PPO, AnnealedStd
+
+    return replace(TINY, protocol="study", ppo=replace(
+        STUDY_PPO, n_steps=32, batch_size=512, n_epochs=2,
+        fixed_std=AnnealedStd(window=20, threshold=-100.0)))
+
+
+@pytest.mark.parametrize(("preset", "kill_at"), [("default", 0.0), ("default", 0.6),
+                                                 ("study", 0.3)])
+def test_an_instance_killed_at_any_moment_resumes_to_the_uninterrupted_run_bit_for_bit(
+        tmp_path, preset, kill_at):
+    config = TINY if preset == "default" else _study_tiny()
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    uninterrupted = train_instance(config, whole)
     context = multiprocessing.get_context("spawn")
-    worker = context.Process(target=train_instance, args=(TINY, folder))
+    worker = context.Process(target=train_instance, args=(config, killed))
     worker.start()
-    state = folder / "state.json"
+    resume = killed / "resume.npz"
     deadline = time.monotonic() + 240
-    while not (state.exists() and json.loads(state.read_text())["episodes"] >= 20):
+    while not resume.exists():  # the first checkpoint, then a moment after it
         assert worker.is_alive() and time.monotonic() < deadline, "no checkpoint was written"
-        time.sleep(0.2)
-    worker.kill()  # mid-run, after the first checkpoint
+        time.sleep(0.05)
+    time.sleep(kill_at)
+    worker.kill()
     worker.join()
-    saved = json.loads(state.read_text())
-    assert not saved["done"] and (folder / "checkpoint.zip").exists()
-    final = train_instance(TINY, folder)
-    assert final["done"] and final["episodes"] == 60
-    episodes = [int(r["episode"]) for r in _rows(folder)]
+    state = json.loads((killed / "state.json").read_text())
+    final = train_instance(config, killed)
+    assert final == uninterrupted and final["done"] and final["episodes"] == 60
+    for name in ("progress.csv", "state.json", "config.json", "observation.json"):
+        assert (killed / name).read_bytes() == (whole / name).read_bytes(), name
+    for name in ("model.npz", "best.npz"):
+        a, b = _arrays(killed / name), _arrays(whole / name)
+        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a), name
+    assert state["episodes"] >= 20  # it was killed after a checkpoint, mid-run
+    for leftover in ("checkpoint.zip", "checkpoint.npz", "resume.npz"):
+        assert not (killed / leftover).exists()
+    episodes = [int(r["episode"]) for r in _rows(killed)]
     assert episodes == list(range(60))  # nothing lost, nothing twice
-    assert (folder / "model.zip").exists() and not (folder / "checkpoint.zip").exists()
-    assert (folder / "model.npz").exists() and not (folder / "checkpoint.npz").exists()
-    assert TrainConfig.from_json(json.loads((folder / "config.json").read_text())) == TINY
-    # best.zip: the checkpoint with the highest success over its last (up to) 1000 episodes
-    success = np.array([int(r["success"]) for r in _rows(folder)])
-    recents = {k: success[max(0, k - 1000):k].mean() for k in (20, 40, 60)}
-    best = max(recents, key=lambda k: (recents[k], -k))  # the first of equals is kept
-    assert (final["best_episode"], final["best_success"]) == (best, pytest.approx(recents[best]))
-    assert (folder / "best.zip").exists() and (folder / "best.npz").exists()
-    # a finished instance is not trained again
-    again = train_instance(TINY, folder)
-    assert again == final
+    # best: the checkpoint with the highest success over its last (up to) 1000 episodes
+    success = np.array([int(r["success"]) for r in _rows(killed)])
+    k = final["best_episode"]
+    assert final["best_success"] == pytest.approx(success[max(0, k - 1000):k].mean())
+    assert train_instance(config, killed) == final  # a finished instance is not trained again
 
 
 def test_the_learning_rate_anneals_over_the_episode_budget(tmp_path):

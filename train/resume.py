@@ -1,0 +1,114 @@
+"""A training instance's state at a rollout boundary, as data, so that a killed instance resumes
+to the same episodes, bit for bit, as one never interrupted.
+
+After PPO's update and before its next rollout, what a learner does next depends on its
+network and optimiser (their tensors), the random streams that sample its actions (torch's) and
+shuffle its minibatches (numpy's global one; Python's too, for safety), the observations and
+episode starts it acts on next, its step count, and its environment's own state (every agent's
+pose, clock, delay line and stream of starts: ``get_state`` / ``set_state`` of the batched
+environment). :func:`save` writes them with the instance's bookkeeping (``state.json``'s
+entries) as one ``.npz`` of arrays and a JSON header, atomically: the file is the commit point
+of a checkpoint, so a kill before it leaves the last one whole. :func:`load` reads it without
+pickles. The optimiser's state round-trips through ``state_dict``, so its moments and step
+counts are the saved ones exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from trailtrack.core.archives import declared_bytes
+from trailtrack.core.records import atomic_path
+from trailtrack.core.validation import ParameterError
+
+FORMAT, VERSION = "trailtrack-resume", 1
+
+MAX_BYTES = 512 * 2**20
+"""The most a resume file may declare: a learner of a few thousand weights and the state of a
+few thousand agents need well under a megabyte."""
+
+
+def base_env(env):
+    """The environment under ``env``'s ``VecEnvWrapper`` layers."""
+    while hasattr(env, "venv"):
+        env = env.venv
+    return env
+
+
+def resumes_exactly(env) -> bool:
+    """Whether ``env`` can hand over its state (:func:`save` needs it to resume exactly)."""
+    return hasattr(base_env(env), "get_state")
+
+
+def save(path: str | Path, model, env, state: dict) -> None:
+    """Write ``model``'s learner, the random streams, the next observations and ``env``'s
+    state, with the instance's bookkeeping ``state``, to ``path`` (``.npz``), atomically."""
+    import torch
+
+    arrays = {f"policy/{k}": v.detach().cpu().numpy() for k, v in
+              model.policy.state_dict().items()}
+    optimiser = model.policy.optimizer.state_dict()
+    for index, moments in optimiser["state"].items():
+        for key, value in moments.items():
+            arrays[f"optimizer/{index}/{key}"] = value.detach().cpu().numpy()
+    arrays.update({f"env/{k}": np.asarray(v) for k, v in base_env(env).get_state().items()})
+    _, keys, position, has_gauss, cached = np.random.get_state()  # noqa: NPY002 (SB3 shuffles with it)
+    python = random.getstate()
+    arrays.update({"random/torch": torch.get_rng_state().numpy(), "random/numpy": keys,
+                   "random/python": np.array(python[1], np.int64),
+                   "last_obs": np.asarray(model._last_obs),
+                   "last_episode_starts": np.asarray(model._last_episode_starts)})
+    header = {"format": FORMAT, "version": VERSION, "state": state,
+              "timesteps": int(model.num_timesteps), "updates": int(model._n_updates),
+              "optimizer_groups": optimiser["param_groups"],
+              "numpy_random": [int(position), int(has_gauss), float(cached)],
+              "python_random": [python[0], python[2]]}
+    with atomic_path(path, suffix=".npz") as tmp:
+        np.savez(tmp, header=np.array(json.dumps(header)), **arrays)
+
+
+def load(path: str | Path, model, env, recovery: str) -> dict:
+    """Restore what :func:`save` wrote to ``path`` into ``model`` and ``env`` (built as the
+    run built them) and return the bookkeeping state; a damaged file is one line, naming it
+    and ``recovery``."""
+    import torch
+
+    path = Path(path)
+    try:
+        if declared_bytes(path) > MAX_BYTES:
+            raise ValueError(f"it declares more than {MAX_BYTES} bytes")
+        with np.load(path, allow_pickle=False) as archive:
+            arrays = {name: archive[name] for name in archive.files}
+        header = json.loads(str(arrays.pop("header")))
+        if (header.get("format"), header.get("version")) != (FORMAT, VERSION):
+            raise ValueError(f"it is not a {FORMAT} file of version {VERSION}")
+        policy = {k.removeprefix("policy/"): torch.from_numpy(v) for k, v in arrays.items()
+                  if k.startswith("policy/")}
+        model.policy.load_state_dict(policy)
+        moments: dict[int, dict] = {}
+        for name, value in arrays.items():
+            if name.startswith("optimizer/"):
+                _, index, key = name.split("/")
+                moments.setdefault(int(index), {})[key] = torch.from_numpy(value)
+        model.policy.optimizer.load_state_dict({"state": moments,
+                                                "param_groups": header["optimizer_groups"]})
+        base_env(env).set_state({k.removeprefix("env/"): v for k, v in arrays.items()
+                                 if k.startswith("env/")})
+        position, has_gauss, cached = header["numpy_random"]
+        np.random.set_state(  # noqa: NPY002 (SB3 shuffles with the legacy global stream)
+            ("MT19937", arrays["random/numpy"], position, has_gauss, cached))
+        version, gauss = header["python_random"]
+        random.setstate((version, tuple(int(v) for v in arrays["random/python"]), gauss))
+        torch.set_rng_state(torch.from_numpy(arrays["random/torch"]))
+        model._last_obs = arrays["last_obs"]
+        model._last_episode_starts = arrays["last_episode_starts"]
+        model.num_timesteps, model._n_updates = header["timesteps"], header["updates"]
+        return header["state"]
+    except (OSError, ValueError, KeyError, TypeError, RuntimeError, EOFError,
+            zipfile.BadZipFile) as error:
+        raise ParameterError(f"{path} is damaged ({error}); {recovery}") from None
