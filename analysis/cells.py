@@ -111,12 +111,14 @@ def percent_table(grid: np.ndarray, corner: str, rows: list[str], columns: list[
 
 
 def study_in_folder(study: Callable[..., dict], plot: Callable[[dict, Path], None],
-                    out: str | Path, name: str, **options) -> dict:
+                    out: str | Path, name: str, restart: bool = False, **options) -> dict:
     """Run ``study(**options)`` into the folder ``out`` (made if need be): its record saved to
-    (and resumed from) ``out/NAME.json``, drawn by ``plot`` to ``out/NAME.png``. Returns the
-    record."""
+    (and resumed from, unless ``restart``) ``out/NAME.json``, drawn by ``plot`` to
+    ``out/NAME.png``. Returns the record."""
     out = output_folder("out", out)
     out.mkdir(parents=True, exist_ok=True)
+    if restart:
+        (out / f"{name}.json").unlink(missing_ok=True)
     record = study(**options, path=out / f"{name}.json")
     plot(record, out / f"{name}.png")
     return record

@@ -66,9 +66,10 @@ class Finding:
     e.g. the classes when no instance converged) and the details that explain it; ``unit``
     says what the value is (``rate``: a success rate or a share; ``points``: a difference of
     success rates; ``L``: a distance); ``agrees(published, measured)`` is the verdict;
-    ``reason`` says, for a difference, what explains it and where the evidence is; ``field``
-    is the wake it needs (None: an analytic field); ``trains``: it trains policies, which
-    ``quick`` never does.
+    ``reason`` says, for a difference, what explains it and where the evidence is, or
+    ``explain(measured)`` does from the measurements (protocol -> record, None where not
+    measured) where they are the evidence; ``field`` is the wake it needs (None: an analytic
+    field); ``trains``: it trains policies, which ``quick`` never does.
     """
 
     key: str
@@ -81,6 +82,7 @@ class Finding:
     field: str | None = None
     unit: str = "rate"
     trains: bool = False
+    explain: Callable[[dict[str, dict | None]], str] | None = None
 
 
 def _rate_close(published: float | None, measured: float | None) -> bool:
@@ -266,10 +268,7 @@ def _table2() -> list[Finding]:
                       "PPO, training wake)",
             published=converged / n, measure=_value(trained, "final", "converged"),
             agrees=lambda p, m: m is not None and abs(p - m) <= TRAINED_TOLERANCE,
-            reason="open: the budget decides at what is affordable here (docs/results.md "
-                   "section 11.6: 2-3 instances of 1,000 episodes, 1/30 of the study's; over "
-                   "the last 1000 episodes none passes 80 %, over the last 200 most reach "
-                   "about 90 %)", field=TRAINING_WAKE, trains=True))
+            reason="", explain=_budget_reason, field=TRAINING_WAKE, trains=True))
         if excitatory is not None:
             findings.append(Finding(
                 key=f"table2-{cue}-excitatory", group="table2",
@@ -278,10 +277,26 @@ def _table2() -> list[Finding]:
                 published=excitatory / converged,
                 measure=_value(trained, "final", "excitatory"),
                 agrees=lambda p, m: m is not None and abs(p - m) <= TRAINED_TOLERANCE,
-                reason="open: no instance converged at the budget run (docs/results.md "
-                       "section 11.6); the final policies' tail responses are in the record",
-                field=TRAINING_WAKE, trains=True))
+                reason="", explain=_budget_reason, field=TRAINING_WAKE, trains=True))
     return findings
+
+
+def _budget_reason(measured: dict[str, dict | None]) -> str:
+    """Why a table II row below the study's budget is no verdict, from its trainings: their
+    budgets and each instance's final success."""
+    runs = []
+    for protocol, record in measured.items():
+        if record is not None:
+            final = record["final"]
+            runs.append(f"{protocol}: {record['instances']} x {record['episodes']:,} episodes, "
+                        f"{100 * final['converged']:.0f} % converge, success over each one's "
+                        "last 1,000 episodes " + ", ".join(
+                            f"{100 * s:.0f}" for s in final["recent_success"]) + " %")
+    instances, episodes = TRAINING
+    return (f"open: trained below the study's {instances} x {episodes:,} episodes ("
+            + "; ".join(runs) + "); at 1,000 episodes the last 1,000 hold the learning too. "
+            "Settled by the study's budget: about 85 h of 2 cores here per cue and protocol "
+            "(docs/results.md section 11.6)")
 
 
 def _value(measure: Callable[[Run], dict], *keys: str) -> Callable[[Run], dict]:

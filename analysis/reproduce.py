@@ -41,12 +41,33 @@ def _cell(out: Path, mode: str, finding: Finding, run: Run) -> Path:
     return out / "cells" / mode / f"{finding.key}-{run.protocol}{budget}.json"
 
 
+def _reported(out: Path, mode: str, finding: Finding, run: Run) -> dict | None:
+    """The measurement of ``finding`` the report shows: ``run``'s, or for a training not run
+    at ``run``'s budget, the one cached at the largest budget (most episodes, then
+    instances), so that a cue trained further is shown at its best-informed."""
+    import json
+
+    path = _cell(out, mode, finding, run)
+    if not path.exists() and finding.trains:
+        def budget(cached: Path) -> tuple[int, int]:
+            instances, episodes = cached.stem.rsplit("-", 1)[1].split("x")
+            return int(episodes), int(instances)
+
+        cached = sorted(path.parent.glob(f"{finding.key}-{run.protocol}-*x*.json"), key=budget)
+        path = cached[-1] if cached else path
+    return json.loads(path.read_text()) if path.exists() else None
+
+
 def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | None = None,
               trials: int | None = None, training: tuple[int, int] = TRAINING,
               protocols: tuple[str, ...] | None = None, workers: int | None = None,
-              generate: bool | None = None, progress: bool = True) -> dict:
-    """Measure the findings (``only``: those of these :data:`GROUPS`) under both protocols into
-    ``out``, resuming from its cache, and write the report there; returns ``report.json``.
+              generate: bool | None = None, restart: bool = False,
+              progress: bool = True) -> dict:
+    """Measure the findings (``only``: those of these :data:`GROUPS`, or whose keys begin with
+    these names: ``table2-speed``) under both protocols into ``out``, resuming from its cache
+    (``restart``: the cache of this mode, the sweeps and the trainings are deleted first; the
+    carried odor fields, which depend on the wake alone, are kept), and write the report
+    there; returns ``report.json``.
     ``trials``: per measurement (default: :data:`QUICK_TRIALS` with ``quick``, else all);
     ``training``: table II's instances per cue and episodes each; ``protocols``: measure
     under these only (default: all of :data:`dynamics.protocol.PROTOCOLS`; the report shows
@@ -56,9 +77,12 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
     earlier one of the same mode, or not run."""
     from trailtrack.dynamics.protocol import PROTOCOLS
 
-    for group in only or ():
-        if group not in GROUPS:
-            raise ParameterError(f"unknown group {group!r}; choose from: {', '.join(GROUPS)}")
+    every = findings()
+    for name in only or ():
+        if name not in GROUPS and not any(f.key.startswith(name) for f in every):
+            raise ParameterError(f"{name!r} is neither a group nor the start of a finding's "
+                                 f"key; choose from: {', '.join(GROUPS)}, or a key such as "
+                                 f"table2-speed (report.json lists them)")
     for protocol in protocols or ():
         if protocol not in PROTOCOLS:
             raise ParameterError(f"unknown protocol {protocol!r}; choose from: "
@@ -68,12 +92,17 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
         raise ParameterError(f"training needs at least 1 instance of 1 episode (got "
                              f"{instances} x {episodes})")
     out = Path(out)
-    every = findings()
-    chosen = [f for f in every if only is None or f.group in only]
+    chosen = [f for f in every if only is None or f.group in only
+              or any(f.key.startswith(name) for name in only)]
     trials = trials or (QUICK_TRIALS if quick else None)
     mode = ("quick" if quick else "full") + ("" if trials in (None, QUICK_TRIALS) else
                                              f"-{trials}")
     generate = not quick if generate is None else generate
+    if restart:
+        import shutil
+
+        for folder in (out / "cells" / mode, out / "sweeps", out / "train"):
+            shutil.rmtree(folder, ignore_errors=True)
     runs = {p: Run(p, trials, out, instances, episodes, workers) for p in PROTOCOLS}
     jobs = [(f, runs[p]) for f in chosen for p in protocols or PROTOCOLS
             if f.measure is not None]
@@ -96,29 +125,29 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
 
 
 def _report(out: Path, every: list[Finding], mode: str, runs: dict[str, Run]) -> dict:
-    import json
-
     shared = next(iter(runs.values()))  # trials and training budget, the same in every run
-    reduced = (shared.instances, shared.episodes) != TRAINING
     rows = []
     for f in every:
-        measured = {}
-        for protocol, run in runs.items():
-            path = _cell(out, mode, f, run)
-            measured[protocol] = json.loads(path.read_text()) if path.exists() else None
+        measured = {protocol: _reported(out, mode, f, run) for protocol, run in runs.items()}
         values = [m["value"] for m in measured.values() if m is not None]
         if f.measure is None:
             verdict = "open"
         elif not values:
             verdict = "not run"
-        elif f.trains and reduced:
+        elif f.trains and any(m["instances"] < TRAINING[0] or m["episodes"] < TRAINING[1]
+                              for m in measured.values() if m is not None):
             verdict = "reduced budget"  # a share of a few short runs is no verdict on table II
         else:
             verdict = "agrees" if all(f.agrees(f.published, v) for v in values) else "differs"
+        if verdict == "agrees":
+            reason = ""
+        elif verdict == "not run":
+            reason = _not_run(f)
+        else:
+            reason = f.explain(measured) if f.explain is not None else f.reason
         rows.append({"key": f.key, "group": f.group, "statement": f.statement, "unit": f.unit,
                      "published": f.published, "measured": measured, "verdict": verdict,
-                     "reason": "" if verdict == "agrees" else
-                     (f.reason if verdict != "not run" else _not_run(f))})
+                     "reason": reason})
     wall = sum(m.get("wall_time_s", 0.0) for row in rows for m in row["measured"].values()
                if m is not None)
     return {"mode": mode, "trials": shared.trials or "full", "tolerance": TOLERANCE,
@@ -145,7 +174,7 @@ def markdown_report(report: dict) -> str:
             return f"{100 * value:.1f} %"
         return f"{100 * value:+.1f} points" if unit == "points" else f"{value:.2f} L"
 
-    budget = report["training"]
+    instances, episodes = TRAINING
     lines = [
         "# The study's findings, reproduced",
         "",
@@ -153,10 +182,10 @@ def markdown_report(report: dict) -> str:
         f"agrees within {100 * report['tolerance']:.0f} points. `text` and `study` are the two "
         "protocols (docs/science.md sections 5 and 5.7). Regenerate with `trailtrack "
         f"reproduce{' --quick' if report['mode'].startswith('quick') else ''}` (its "
-        f"measurements took {report['wall_time_s']:.0f} s). Table II trains "
-        f"{budget['instances']} instances of {budget['episodes']:,} episodes per cue"
-        + (" (the study's budget)." if (budget["instances"], budget["episodes"]) == TRAINING
-           else ", below the study's budget: its rows say \"reduced budget\", not a verdict."),
+        f"measurements took {report['wall_time_s']:.0f} s). Table II's rows give their "
+        "training budget in the reason; trained below the study's "
+        f"({instances} instances of {episodes:,} episodes per cue) they say \"reduced "
+        "budget\", not a verdict.",
         "",
         "| finding | published | text | study | verdict | reason for a difference |",
         "|---|---|---|---|---|---|",

@@ -264,12 +264,13 @@ def stability_study(out: str | Path, *, offsets: tuple[float, ...] = (-0.25, 0.0
                     omega: float = 1.0, speed: float = 0.25, strategy: str = "excitatory",
                     map_offsets=(-0.75, 0.75), map_omegas=(0.5, 1.0, 2.0, 3.0, 5.0, 10.0),
                     reading: str = "transverse", starts: int = 1000, trials: int = 2000,
-                    seed: int = 0, progress: bool = True) -> dict:
+                    seed: int = 0, restart: bool = False, progress: bool = True) -> dict:
     """``trailtrack stability``: into the folder ``out``, the phase portraits of the rule
     ``strategy`` at ``offsets`` (``portraits.png``, :func:`plot_portraits`), the basin map over
     ``map_offsets`` by ``map_omegas`` (:func:`basin_map`, resumed from ``stability.json``) with
     the portraits' figures and the attractor counts of their trajectories, and its picture
-    (``basins.png``). Offsets in wavelengths of the unit wave. Returns the record."""
+    (``basins.png``). Offsets in wavelengths of the unit wave; ``restart`` discards an earlier
+    ``stability.json``. Returns the record."""
     choice("strategy", strategy, ("excitatory", "inhibitory"))
     sign = 1 if strategy == "excitatory" else -1
     out = Path(out)
@@ -277,6 +278,8 @@ def stability_study(out: str | Path, *, offsets: tuple[float, ...] = (-0.25, 0.0
     portraits = plot_portraits(out / "portraits.png", offsets, omega=omega, speed=speed,
                                sign=sign, seed=seed)
     path = out / "stability.json"
+    if restart:
+        path.unlink(missing_ok=True)
     record = basin_map(np.array(map_offsets), np.array(map_omegas), reading=reading, sign=sign,
                        speed=speed, starts=starts, trials=trials, seed=seed, path=path,
                        progress=progress)

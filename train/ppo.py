@@ -506,11 +506,14 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
 
 
 def train_instances(config: TrainConfig, instances: int, out: str | Path,
-                    workers: int | None = None, progress: bool = True) -> list[dict]:
+                    workers: int | None = None, progress: bool = True,
+                    restart: bool = False) -> list[dict]:
     """Train ``instances`` independent instances (seeds ``config.seed + i``) into
     ``out/instance-NN`` in parallel worker processes (default: one per core); finished
-    instances are kept, interrupted ones resume."""
+    instances are kept, interrupted ones resume (``restart``: an earlier run's ``run.json``
+    and instance folders are deleted first, and every instance starts over)."""
     import os
+    import shutil
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from dataclasses import replace
     from multiprocessing import get_context
@@ -523,6 +526,10 @@ def train_instances(config: TrainConfig, instances: int, out: str | Path,
     jobs = {i: replace(config, seed=config.seed + i) for i in range(instances)}
     folders = {i: out / f"instance-{i:02d}" for i in jobs}
     run_path = out / "run.json"
+    if restart:
+        run_path.unlink(missing_ok=True)
+        for folder in out.glob("instance-[0-9][0-9]*"):
+            shutil.rmtree(folder)
     if run_path.exists() and TrainConfig.from_json(
             read_record(run_path, "delete it")["config"]) != config:
         raise ParameterError(f"{out} holds a run with other parameters; choose another --out "
@@ -550,13 +557,14 @@ def train_run(out: str | Path, *, instances: int = 20, workers: int | None = Non
               quantity: str | None = None, reading: str | None = None,
               n_envs: int | None = None, ppo_preset: str = "trailtrack", ppo: dict | None = None,
               protocol: str = "text", time_limit: float | None = None,
-              **config) -> list[dict]:
+              restart: bool = False, **config) -> list[dict]:
     """``trailtrack train``: :func:`train_instances` of the :class:`TrainConfig` of these
     options (the rest of its fields in ``config``; ``ppo`` the :class:`PPOSettings` that differ
     from the preset ``ppo_preset`` of :data:`PPO_PRESETS`; the sensed quantity and reading
     default as in the task suite, ``n_envs`` as the preset, else :data:`N_ENVS`; the decision
     step and, unless given, the episode ``time_limit`` (periods T) the ``protocol``'s). An
-    unknown field is refused before any worker starts."""
+    unknown field is refused before any worker starts; ``restart`` as
+    :func:`train_instances`."""
     from dataclasses import replace
 
     from trailtrack.dynamics.protocol import named_protocol
@@ -578,4 +586,4 @@ def train_run(out: str | Path, *, instances: int = 20, workers: int | None = Non
                            ppo=replace(preset, **ppo or {}), protocol=protocol,
                            time_limit=rules.episode_periods(field_) if time_limit is None
                            else time_limit, **timing, **config)
-    return train_instances(settings, instances, out, workers, progress)
+    return train_instances(settings, instances, out, workers, progress, restart)

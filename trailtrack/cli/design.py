@@ -23,6 +23,7 @@ from trailtrack.cli.options import (
     plot_option,
     progress_option,
     quantity_option,
+    restart_option,
     rules,
     seed_option,
     strategy_option,
@@ -36,7 +37,8 @@ _OPTIONS_OF = {
     "unicycle": ("length", "speed", "turn_radius", "delay", "sensor_offset", "target",
                  "sweep_path", "show_organisms", "json_path", "plot_path"),
     "fish": ("field", "quantity", "gains", "amplitudes", "frequencies", "offsets", "trials",
-             "time_limit", "model", "sensor_site", "joints", "seed", "workers", "out"),
+             "time_limit", "model", "sensor_site", "joints", "seed", "workers", "out",
+             "restart"),
 }
 """The options of each agent's design; the other agent's are refused."""
 
@@ -98,6 +100,7 @@ _options = compose(
     workers_option(),
     out_option("Fish: folder for fish-design.json (resumed from) and fish-design.png.",
                required=False),
+    restart_option("fish-design.json"),
     progress_option(),
 )
 
@@ -109,7 +112,7 @@ _options = compose(
 def design(agent, length, speed, turn_radius, delay, sensor_offset, strategy, target,
            sweep_path, show_organisms, json_path, plot_path, field, quantity, gains,
            amplitudes, frequencies, offsets, trials, time_limit, model, sensor_site, joints,
-           seed, workers, out, progress) -> None:
+           seed, workers, out, restart, progress) -> None:
     """Unicycle: predict a swimmer's success from its length, speed, turning radius and delay
     (or sensor position), and recommend the sensor offsets that reach the target success.
     Fish: success and swimming speed over the articulated swimmer's turning gain, gait and
@@ -117,7 +120,7 @@ def design(agent, length, speed, turn_radius, delay, sensor_offset, strategy, ta
     if agent == "fish":
         _design_fish(field, quantity, strategy, gains, amplitudes, frequencies, offsets,
                      trials, time_limit, model, sensor_site, joints, seed, workers, out,
-                     progress)
+                     restart, progress)
         return
     from trailtrack.analysis.design import Body, organisms_markdown
     from trailtrack.analysis.design import design as study
@@ -139,7 +142,8 @@ def design(agent, length, speed, turn_radius, delay, sensor_offset, strategy, ta
 
 
 def _design_fish(field, quantity, strategy, gains, amplitudes, frequencies, offsets, trials,
-                 time_limit, model, sensor_site, joints, seed, workers, out, progress) -> None:
+                 time_limit, model, sensor_site, joints, seed, workers, out, restart,
+                 progress) -> None:
     """``trailtrack design --agent fish``: the controller design study, its table, heatmaps
     and recommendation."""
     from trailtrack.analysis import fish_design as study
@@ -148,7 +152,8 @@ def _design_fish(field, quantity, strategy, gains, amplitudes, frequencies, offs
 
     quantity = quantity or default_quantity(field)
     start = time.perf_counter()
-    record = study_in_folder(study.fish_design, study.plot, out, "fish-design", flow=field,
+    record = study_in_folder(study.fish_design, study.plot, out, "fish-design",
+                             restart=restart, flow=field,
                              gains=gains, amplitudes=amplitudes, frequencies=frequencies,
                              offsets=offsets, strategy=strategy, quantity=quantity,
                              trials=trials, time_limit=time_limit, model=model,

@@ -277,6 +277,13 @@ def workers_option() -> Decorator:
                         help="Worker processes. [default: one per core]")
 
 
+def restart_option(what: str = "the record") -> Decorator:
+    return click.option("--restart", is_flag=True,
+                        help=f"Discard {what} an earlier run left in its output and start over. "
+                             "Without it a run resumes one made with the same parameters, and "
+                             "refuses one made with others.")
+
+
 def progress_option() -> Decorator:
     return click.option("--progress/--no-progress", default=True, help="Show a progress bar.")
 

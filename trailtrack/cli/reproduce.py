@@ -6,7 +6,13 @@ from __future__ import annotations
 import click
 
 from trailtrack.analysis.findings import TRAINING
-from trailtrack.cli.options import compose, out_option, progress_option, workers_option
+from trailtrack.cli.options import (
+    compose,
+    out_option,
+    progress_option,
+    restart_option,
+    workers_option,
+)
 
 _options = compose(
     out_option("Folder of the report (report.md, report.json, table3.png) and its cache."),
@@ -14,8 +20,9 @@ _options = compose(
                  help="Shipped fields only (and wakes already generated), 5,000 trials per "
                       "measurement."),
     click.option("--only", default=None,
-                 help="Comma-separated groups of findings: table3, table2, robust, temporal, "
-                      "vorticity, text. [default: all]"),
+                 help="Comma-separated groups of findings (table3, table2, robust, temporal, "
+                      "vorticity, text), or the starts of findings' keys (table2-speed, "
+                      "table3-cylinder). [default: all]"),
     click.option("--trials", type=click.IntRange(1), default=None,
                  help="Trials per measurement. [default: 5,000 with --quick, else all]"),
     click.option("--protocols", default=None,
@@ -30,6 +37,7 @@ _options = compose(
                  help="Generate the catalogued wakes not yet available (about an hour of CFD "
                       "each). [default: generate, except with --quick]"),
     workers_option(),
+    restart_option("the measurements, sweeps and trainings"),
     progress_option(),
 )
 
@@ -40,14 +48,14 @@ def _listed(text: str | None) -> tuple[str, ...] | None:
 
 @_options
 def reproduce(out, quick, only, trials, protocols, train_instances, train_episodes, generate,
-              workers, progress) -> None:
+              workers, restart, progress) -> None:
     """Measure every finding of the study under the text and the study protocol, beside its
     published value, with a verdict and the reason for each difference; resumable."""
     from trailtrack.analysis.reproduce import reproduce as run
 
     report = run(out, quick=quick, only=_listed(only), trials=trials,
                  training=(train_instances, train_episodes), protocols=_listed(protocols),
-                 workers=workers, generate=generate, progress=progress)
+                 workers=workers, generate=generate, restart=restart, progress=progress)
     verdicts = [r["verdict"] for r in report["rows"]]
     kinds = ("agrees", "differs", "reduced budget", "open", "not run")
     click.echo(f"wrote {out}/report.md: " + ", ".join(

@@ -17,6 +17,7 @@ from trailtrack.cli.options import (
     progress_option,
     quantity_option,
     reading_option,
+    restart_option,
     seed_option,
     sensor_offset,
     trials_option,
@@ -38,13 +39,14 @@ _options = compose(
     trials_option(default="5000", help="Protocol trials per cell ('full': all 76,500)."),
     seed_option(help="Seed of the trial subset."),
     out_option("Folder for robustness.json (resumed from) and robustness.png."),
+    restart_option(),
     progress_option(),
 )
 
 
 @_options
 def robustness(field, quantity, reading, offset, offset_units, omega, policies, trust_pickle,
-               dts, thresholds, trials, seed, out, progress) -> None:
+               dts, thresholds, trials, seed, out, restart, progress) -> None:
     """Success of both Braitenberg rules and of trained policies against the decision step and
     the detection threshold, on the same trials; resumes."""
     from trailtrack.analysis import robustness as study
@@ -52,7 +54,8 @@ def robustness(field, quantity, reading, offset, offset_units, omega, policies, 
     from trailtrack.swimmer.agent import default_quantity, default_reading
 
     offset, offset_units = sensor_offset(offset, offset_units)
-    record = study_in_folder(study.robustness, study.plot, out, "robustness", flow=field,
+    record = study_in_folder(study.robustness, study.plot, out, "robustness",
+                             restart=restart, flow=field,
                              quantity=quantity or default_quantity(field),
                              reading=reading or default_reading(field, "excitatory"),
                              offset=offset,

@@ -14,6 +14,7 @@ from trailtrack.cli.options import (
     out_option,
     progress_option,
     reading_option,
+    restart_option,
     seed_option,
     speed_option,
     strategy_option,
@@ -38,13 +39,14 @@ _options = compose(
     click.option("--trials", type=click.IntRange(10), default=2000,
                  help="Protocol trials of the evaluator per map cell."),
     seed_option(help="Seed of the starts and trials."),
+    restart_option(),
     progress_option(),
 )
 
 
 @_options
 def stability(out: Path, omega, speed, strategy, offsets, map_offsets, map_omegas, reading,
-              starts, trials, seed, progress) -> None:
+              starts, trials, seed, restart, progress) -> None:
     """Phase portraits of the reduced dynamics in the traveling wave (docs/science.md section
     6), and which equilibrium attracts over (l, Omega), checked against the evaluator;
     resumes."""
@@ -52,7 +54,8 @@ def stability(out: Path, omega, speed, strategy, offsets, map_offsets, map_omega
 
     record = stability_study(out, offsets=offsets, omega=omega, speed=speed, strategy=strategy,
                              map_offsets=map_offsets, map_omegas=map_omegas, reading=reading,
-                             starts=starts, trials=trials, seed=seed, progress=progress)
+                             starts=starts, trials=trials, seed=seed, restart=restart,
+                             progress=progress)
     click.echo(f"wrote {out / 'portraits.png'}")
     click.echo(f"wrote {out / 'basins.png'} and {out / 'stability.json'}")
     click.echo(f"the reduced system and the evaluator agree on which way {agreement(record)} "

@@ -15,6 +15,7 @@ from trailtrack.cli.options import (
     progress_option,
     quantity_option,
     reading_option,
+    restart_option,
     seed_option,
     sensor_offset,
     speed_option,
@@ -39,6 +40,7 @@ _options = compose(
                  help="Trials whose paths are sampled for the gradient's direction."),
     seed_option(help="Seed of the trial subsets."),
     out_option("Folder for stats.json (resumed from) and stats.png."),
+    restart_option(),
     progress_option(),
 )
 
@@ -48,7 +50,7 @@ _HISTOGRAMS = (("terminal_y", "terminal y/L"), ("arrival_time_periods", "arrival
 
 @_options
 def stats(field, quantity, reading, strategy, offset, offset_units, omega, speed, tau, trials,
-          path_trials, seed, out, progress) -> None:
+          path_trials, seed, out, restart, progress) -> None:
     """Histograms of terminal y/L, arrival time, flow agreement and thrust of the successful
     trials, and the gradient's direction on a grid of the field against along the paths."""
     from trailtrack.analysis import stats as study
@@ -56,7 +58,8 @@ def stats(field, quantity, reading, strategy, offset, offset_units, omega, speed
     from trailtrack.swimmer.agent import default_quantity, default_reading
 
     offset, offset_units = sensor_offset(offset, offset_units)
-    record = study_in_folder(study.trajectory_statistics, study.plot, out, "stats", flow=field,
+    record = study_in_folder(study.trajectory_statistics, study.plot, out, "stats",
+                             restart=restart, flow=field,
                              quantity=quantity or default_quantity(field),
                              reading=reading or default_reading(field, strategy),
                              strategy=strategy, offset=offset, offset_units=offset_units,

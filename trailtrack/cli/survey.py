@@ -12,6 +12,7 @@ from trailtrack.cli.options import (
     omega_option,
     progress_option,
     protocol_option,
+    restart_option,
     seed_option,
     speed_option,
     threshold_option,
@@ -30,17 +31,20 @@ _options = compose(
                  help="Read --threshold as a fraction of each quantity's largest gradient."),
     seed_option(help="Seed of the trial subset."),
     json_option("Record (and resume from) the cells here."),
+    restart_option("the --json record"),
     progress_option(),
 )
 
 
 @_options
 def survey(field, protocol, trials, omega, speed, threshold, relative_threshold, seed,
-           json_path, progress) -> None:
+           json_path, restart, progress) -> None:
     """Both Braitenberg rules with every sensed quantity, transverse and longitudinal readings,
     the sensor a quarter wavelength behind and ahead: a table of success rates."""
     from trailtrack.analysis.survey import markdown_table, survey_named
 
+    if restart and json_path is not None:
+        json_path.unlink(missing_ok=True)
     record = survey_named(field, protocol=protocol, trials=trials, omega=omega, speed=speed,
                           threshold=threshold, relative_threshold=relative_threshold, seed=seed,
                           path=json_path, progress=progress)

@@ -19,6 +19,7 @@ from trailtrack.cli.options import (
     protocol_option,
     quantity_option,
     reading_option,
+    restart_option,
     seed_option,
     speed_option,
     strategy_option,
@@ -45,13 +46,14 @@ _options = compose(
     seed_option(help="Seed of the trial subset and the noise."),
     workers_option(),
     out_option("Folder for sweep.json (resumed from) and sweep.png."),
+    restart_option(),
     progress_option(),
 )
 
 
 @_options
 def sweep(field, quantity, reading, strategy, offsets, offset_units, radii, trials, speed,
-          protocol, seed, workers, out, progress) -> None:
+          protocol, seed, workers, out, restart, progress) -> None:
     """Success rate over sensor offset by turning radius (docs/science.md section 5.5), a
     heatmap per rule with the RL training point marked; cells run in parallel and an
     interrupted sweep resumes."""
@@ -61,7 +63,8 @@ def sweep(field, quantity, reading, strategy, offsets, offset_units, radii, tria
 
     strategies = study.STRATEGIES if strategy == "both" else (strategy,)
     start = time.perf_counter()
-    record = study_in_folder(study.sweep, study.plot, out, "sweep", flow=field,
+    record = study_in_folder(study.sweep, study.plot, out, "sweep",
+                             restart=restart, flow=field,
                              quantity=quantity or default_quantity(field),
                              reading=reading or default_reading(field, strategies[0]),
                              strategies=strategies,

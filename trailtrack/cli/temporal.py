@@ -14,6 +14,7 @@ from trailtrack.cli.options import (
     progress_option,
     quantity_option,
     reading_option,
+    restart_option,
     seed_option,
     speed_option,
     trials_option,
@@ -40,19 +41,21 @@ _options = compose(
     seed_option(help="Seed of the trial subset and the plume."),
     workers_option(),
     out_option("Folder for temporal.json (resumed from) and temporal.png."),
+    restart_option(),
     progress_option(),
 )
 
 
 @_options
 def temporal(field, quantity, reading, strategies, taus, omegas, trials, speed, seed, workers,
-             out, progress) -> None:
+             out, restart, progress) -> None:
     """Success of the temporal-difference rules (raw value now against tau ago) and of the
     Braitenberg rules with a sense-to-response delay tau, over tau by Omega; resumes."""
     from trailtrack.analysis import temporal as study
     from trailtrack.analysis.cells import study_in_folder
 
-    record = study_in_folder(study.temporal_study, study.plot, out, "temporal", flow=field,
+    record = study_in_folder(study.temporal_study, study.plot, out, "temporal",
+                             restart=restart, flow=field,
                              quantity=quantity, reading=reading,
                              strategies=strategies or None, taus=taus, omegas=omegas,
                              trials=trials, speed=speed, seed=seed, workers=workers,

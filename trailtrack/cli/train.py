@@ -19,6 +19,7 @@ from trailtrack.cli.options import (
     protocol_option,
     quantity_option,
     reading_option,
+    restart_option,
     seed_option,
     time_limit_option,
     workers_option,
@@ -63,22 +64,25 @@ _train_options = compose(
     seed_option(help="Seed of instance 0 (instance i: seed + i)."),
     workers_option(),
     out_option("Folder of the run: one instance-NN folder per instance."),
+    restart_option("the run.json and instance folders"),
     progress_option(),
 )
 
 
 @_train_options
 def train(agent, field, quantity, reading, instances, episodes, n_envs, protocol, time_limit,
-          observation, ppo_preset, ppo_settings, seed, workers, out, progress) -> None:
+          observation, ppo_preset, ppo_settings, seed, workers, out, restart, progress) -> None:
     """Train PPO policies (actor and critic 64 x 32) on the unicycle or the fish task; a killed run
-    resumes from its checkpoints, finished instances are kept."""
+    resumes from its checkpoints (the unicycle's to the same episodes and policies as an
+    uninterrupted run), finished instances are kept."""
     from trailtrack.train.ppo import train_run
 
     states = train_run(out, instances=instances, workers=workers, progress=progress,
                        agent=agent, flow=field, quantity=quantity, reading=reading,
                        n_envs=n_envs, ppo_preset=ppo_preset, ppo=ppo_settings,
                        protocol=protocol, episodes=episodes,
-                       time_limit=time_limit, seed=seed, observation=observation)
+                       time_limit=time_limit, seed=seed, observation=observation,
+                       restart=restart)
     success = [s["recent_success"] for s in states]
     click.echo(f"trained {len(states)} instances into {out}: success over each one's last "
                f"(up to) 1000 episodes {min(success):.0%} to {max(success):.0%}")

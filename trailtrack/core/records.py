@@ -74,11 +74,23 @@ def read_record(path: str | Path, recovery: str = "delete it to start that work 
 
 def resumed_record(path: str | Path | None, parameters: dict) -> dict:
     """The record of a cell-by-cell job: ``{"parameters": ..., "cells": [...]}``, read back
-    from ``path`` when it holds one made with the same ``parameters`` (so its finished cells
-    are not run again), else a new one."""
+    from ``path`` when it holds one (so its finished cells are not run again), else a new one.
+    A record made with other ``parameters``, or a file that is no such record, is a one-line
+    error before any work: its cells are kept, never overwritten."""
+    from trailtrack.core.validation import ParameterError
+
     parameters = json.loads(json.dumps(parameters))
-    if path is not None and Path(path).exists():
-        previous = read_record(path, "delete it to run its cells again")
-        if isinstance(previous, dict) and previous.get("parameters") == parameters:
-            return previous
-    return {"parameters": parameters, "cells": []}
+    if path is None or not Path(path).exists():
+        return {"parameters": parameters, "cells": []}
+    previous = read_record(path, "delete it to run its cells again")
+    if not (isinstance(previous, dict) and isinstance(previous.get("parameters"), dict)
+            and isinstance(previous.get("cells"), list)):
+        raise ParameterError(f"{path} is not a study record; choose another output, or "
+                             "--restart to replace it")
+    if previous["parameters"] != parameters:
+        changed = sorted(k for k in previous["parameters"].keys() | parameters.keys()
+                         if previous["parameters"].get(k) != parameters.get(k))
+        raise ParameterError(f"{path} holds a record made with other parameters (they differ "
+                             f"in {', '.join(changed)}); choose another output, or --restart "
+                             "to discard it")
+    return previous
