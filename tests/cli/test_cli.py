@@ -270,3 +270,34 @@ def test_the_study_protocol_runs_the_study_codes_step_and_limit_in_the_shipped_w
     assert p["time_limit_periods"] * period == pytest.approx(203.5)
     assert p["field"]["bounds"] == pytest.approx([-19.75, 3.25, -6.0, 6.0])
     assert record["agent_steps"] <= 200 * 4070
+
+
+def test_a_rerun_with_other_parameters_is_refused_before_work_and_restart_starts_over(
+        runner, tmp_path):
+    sweep = ["sweep", "--field", "traveling-wave", "--strategy", "excitatory", "--offsets",
+             "-0.25,0.25", "--radii", "0.1", "--workers", "1", "--no-progress", "--out",
+             str(tmp_path)]
+    first = runner.invoke(main, [*sweep, "--trials", "40"])
+    assert first.exit_code == 0, first.output
+    record = (tmp_path / "sweep.json").read_text()
+    other = runner.invoke(main, [*sweep, "--trials", "50"])
+    assert other.exit_code != 0 and "other parameters (they differ in trials)" in other.output
+    assert "Traceback" not in other.output and other.output.count("Error:") == 1
+    assert (tmp_path / "sweep.json").read_text() == record  # its cells kept
+    restarted = runner.invoke(main, [*sweep, "--trials", "50", "--restart"])
+    assert restarted.exit_code == 0, restarted.output
+    assert json.loads((tmp_path / "sweep.json").read_text())["parameters"]["trials"] == 50
+
+
+def test_train_restart_discards_the_earlier_run_and_trains_every_instance_again(
+        runner, tmp_path):
+    train = ["train", "--field", "traveling-wave", "--instances", "1", "--episodes", "20",
+             "--agents", "16", "--time-limit", "20", "--workers", "1", "--no-progress",
+             "--out", str(tmp_path)]
+    assert runner.invoke(main, train).exit_code == 0
+    other = runner.invoke(main, [*train[:6], "30", *train[7:]])
+    assert other.exit_code != 0 and "holds a run with other parameters" in other.output
+    restarted = runner.invoke(main, [*train[:6], "30", *train[7:], "--restart"])
+    assert restarted.exit_code == 0, restarted.output
+    state = json.loads((tmp_path / "instance-00" / "state.json").read_text())
+    assert state["episodes"] == 30 and state["done"]

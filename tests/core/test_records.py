@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from trailtrack.core.records import atomic_path, read_record, write_json
+from trailtrack.core.records import atomic_path, read_record, resumed_record, write_json
 from trailtrack.core.validation import ParameterError
 
 WRITE_AND_HANG = """
@@ -50,3 +50,19 @@ def test_a_damaged_record_names_itself_and_the_recovery(tmp_path):
     path.write_text('{"cells": [1,')
     with pytest.raises(ParameterError, match=r"sweep\.json is damaged .*; delete it"):
         read_record(path)
+
+
+def test_a_study_record_of_other_parameters_is_refused_naming_what_differs_and_kept(tmp_path):
+    path = tmp_path / "sweep.json"
+    record = resumed_record(path, {"trials": 100, "seed": 0})
+    assert record == {"parameters": {"trials": 100, "seed": 0}, "cells": []}
+    record["cells"].append({"success_rate": 0.5})
+    write_json(path, record)
+    assert resumed_record(path, {"trials": 100, "seed": 0}) == record  # resumed
+    with pytest.raises(ParameterError, match=r"other parameters \(they differ in seed, trials"
+                                             r"\); choose another output, or --restart"):
+        resumed_record(path, {"trials": 200, "seed": 1})
+    write_json(tmp_path / "other.json", [1, 2])
+    with pytest.raises(ParameterError, match="is not a study record"):
+        resumed_record(tmp_path / "other.json", {"trials": 100})
+    assert read_record(path) == record  # nothing overwritten
