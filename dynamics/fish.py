@@ -77,6 +77,15 @@ class HeadingAverage:
         self._headings[:, -1] = headings
         self._count = min(self._count + 1, self.window)
 
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The window of headings and how many of it are filled, as arrays."""
+        return {"headings": self._headings.copy(), "count": np.array(self._count)}
+
+    def restore(self, snapshot: dict[str, np.ndarray]) -> None:
+        """Go on from :meth:`snapshot`'s state."""
+        self._headings[:] = snapshot["headings"]
+        self._count = int(snapshot["count"])
+
     def mean(self) -> np.ndarray:
         """The mean headings (one per body)."""
         recent = self._headings[:, self.window - self._count:]

@@ -17,6 +17,7 @@ import collections
 
 import numpy as np
 from dm_control import mujoco
+from dm_control.mujoco.wrapper.mjbindings import mjlib
 from dm_control.rl import control
 from dm_env import specs
 
@@ -47,6 +48,23 @@ class Physics(mujoco.Physics):
 
     def step(self, nstep: int = 1) -> None:
         step_fish(self.model.ptr, self.data.ptr, self._forcing, self.phase, nstep)
+
+    _STATE = mjlib.mjtState.mjSTATE_INTEGRATION
+    """MuJoCo's state that the next step depends on: time, positions, velocities, actuator
+    activations, controls, applied forces and the solver's warm start."""
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """MuJoCo's integration state and the episode's wake phase, as arrays."""
+        state = np.empty(mjlib.mj_stateSize(self.model.ptr, self._STATE))
+        mjlib.mj_getState(self.model.ptr, self.data.ptr, state, self._STATE)
+        return {"mujoco": state, "phase": np.array(self.phase)}
+
+    def restore(self, snapshot: dict[str, np.ndarray]) -> None:
+        """Go on from :meth:`snapshot`'s state, with what a step leaves computed (its positions'
+        and velocities' consequences: :func:`dynamics.fish.step_fish` ends on ``mj_step1``)."""
+        mjlib.mj_setState(self.model.ptr, self.data.ptr, snapshot["mujoco"], self._STATE)
+        mjlib.mj_step1(self.model.ptr, self.data.ptr)
+        self.phase = float(snapshot["phase"])
 
     def centre(self) -> tuple[float, float]:
         """The body centre: the mid link's origin."""
@@ -95,6 +113,16 @@ class FishFollowTrail(TrailFollowing):
 
     def centre(self, physics: Physics) -> tuple[float, float]:
         return physics.centre()
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        return {**super().snapshot(), "before": np.array(self._before),
+                **{f"heading_{k}": v for k, v in self._headings.snapshot().items()}}
+
+    def restore(self, snapshot: dict[str, np.ndarray]) -> None:
+        super().restore(snapshot)
+        self._before = tuple(float(v) for v in snapshot["before"])
+        self._headings.restore({k.removeprefix("heading_"): v for k, v in snapshot.items()
+                                if k.startswith("heading_")})
 
     def averaged_heading(self) -> float:
         return float(self._headings.mean()[0])

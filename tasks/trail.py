@@ -19,6 +19,7 @@ from dm_control.suite import base
 from dm_env import specs
 
 from trailtrack.core.constants import DT, OMEGA, SPEED
+from trailtrack.core.streams import set_stream_states, stream_states
 from trailtrack.core.validation import ParameterError, positive, swimming_speed, turn_rate
 from trailtrack.dynamics.delay import DelayLine
 from trailtrack.dynamics.protocol import Trials, draw_starts
@@ -53,6 +54,16 @@ class SensorReadout:
 
     def reset(self, trial: int) -> None:
         self.trial, self.step = int(trial), 0
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The episode's noise key, step count and delay line, as arrays."""
+        return {"trial": np.array(self.trial), "step": np.array(self.step),
+                "delay": self._delay.history.copy()}
+
+    def restore(self, snapshot: dict[str, np.ndarray]) -> None:
+        """Go on from :meth:`snapshot`'s state."""
+        self.trial, self.step = int(snapshot["trial"]), int(snapshot["step"])
+        self._delay.history[:] = snapshot["delay"]
 
     def read(self, positions: np.ndarray, headings: np.ndarray, t: float) -> np.ndarray:
         """Readings of the sensors at ``positions`` (n, 2) with body axes ``headings`` (n, 2:
@@ -158,6 +169,29 @@ class TrailFollowing(base.Task):
         self._distance = float(distance_to_source(self.field, *self.centre(physics)))
         self._last_reward = 0.0
         super().initialize_episode(physics)
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The episode's bookkeeping, the readout's and the stream of starts, as arrays: with
+        the physics' state, what the task needs to go on as if never stopped (a checkpoint
+        holds data, never pickles)."""
+        return {"episode": np.array(self._episode),
+                "seed": np.array(-1 if self._seed is None else self._seed),
+                "status": np.array(self.status), "fraction": np.array(self.fraction),
+                "phase": np.array(self.phase), "distance": np.array(self._distance),
+                "last_reward": np.array(self._last_reward),
+                **{f"readout_{k}": v for k, v in self.readout.snapshot().items()},
+                **stream_states([self.random])}
+
+    def restore(self, snapshot: dict[str, np.ndarray]) -> None:
+        """Go on from :meth:`snapshot`'s state."""
+        self._episode, seed = int(snapshot["episode"]), int(snapshot["seed"])
+        self._seed = None if seed < 0 else seed
+        self.status, self.fraction = int(snapshot["status"]), float(snapshot["fraction"])
+        self.phase, self._distance = float(snapshot["phase"]), float(snapshot["distance"])
+        self._last_reward = float(snapshot["last_reward"])
+        self.readout.restore({k.removeprefix("readout_"): v for k, v in snapshot.items()
+                              if k.startswith("readout_")})
+        set_stream_states([self.random], snapshot)
 
     def flow_time(self, physics) -> float:
         """Time in the field: the episode's wake phase plus the simulated time."""

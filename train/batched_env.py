@@ -21,6 +21,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
 from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
+from trailtrack.core.streams import set_stream_states, stream_states
 from trailtrack.core.validation import ParameterError
 from trailtrack.dynamics.delay import DelayLine
 from trailtrack.dynamics.evaluation import rollout_kernels
@@ -160,29 +161,21 @@ class BatchedTrailEnv(VecEnv):
     def get_state(self) -> dict[str, np.ndarray]:
         """Everything the next steps depend on, as arrays (copies): every agent's pose, clock,
         counters, delay line and stream of starts (:mod:`train.resume`)."""
-        streams = [r.get_state() for r in self._random]
         return {**{name: getattr(self, name).copy() for name in self._STATE},
-                "delay": self._delay.history.copy(),
-                "random_keys": np.stack([s[1] for s in streams]),
-                "random_positions": np.array([s[2] for s in streams], np.int64),
-                "random_gauss": np.array([[s[3], s[4]] for s in streams], np.float64)}
+                "delay": self._delay.history.copy(), **stream_states(self._random)}
 
     def set_state(self, state: dict[str, np.ndarray]) -> None:
         """Continue from ``state`` (:meth:`get_state` of an environment built alike)."""
         shapes = {**{name: getattr(self, name).shape for name in self._STATE},
-                  "delay": self._delay.history.shape, "random_keys": (self.num_envs, 624)}
+                  "delay": self._delay.history.shape}
         for name, shape in shapes.items():
             if state[name].shape != shape:
                 raise ValueError(f"its environment state {name} has shape "
                                  f"{state[name].shape}, not {shape}")
+        set_stream_states(self._random, state)
         for name in self._STATE:
             getattr(self, name)[:] = state[name]
         self._delay.history[:] = state["delay"]
-        for stream, keys, position, (has_gauss, cached) in zip(
-                self._random, state["random_keys"], state["random_positions"],
-                state["random_gauss"], strict=True):
-            stream.set_state(("MT19937", keys.astype(np.uint32), int(position), int(has_gauss),
-                              float(cached)))
         self._reset_seeds()  # the streams are restored: a later reset() must not reseed them
 
     # --- the VecEnv plumbing -------------------------------------------------------------------

@@ -14,16 +14,15 @@ One instance writes into its own folder: ``config.json`` (every parameter),
 episode: episode, return, length, success), a checkpoint with ``state.json`` at the first
 rollout boundary after every ``checkpoint_episodes`` episodes, at the end the final policy, and
 TensorBoard logs in ``tensorboard/`` when tensorboard is installed; every file is written
-atomically, and a killed instance resumes from its last checkpoint: the unicycle's exactly, to
-the episodes and policy of an uninterrupted run, from ``resume.npz`` (:mod:`train.resume`);
-the fish's learner alone, its agents starting new episodes. Each policy is two files:
-``NAME.npz``, its weights as data (:mod:`train.weights`), which is what trailtrack reads, and
-``NAME.zip``, the SB3 learner with its optimiser's state, for SB3 users (``PPO.load``) and for
-resuming the fish (its weights only, never its pickles): ``checkpoint``, ``model`` (final)
-and ``best``, the checkpoint with the highest success over its last 1000 episodes
-(``state.json``: ``best_success``, ``best_episode``): PPO's progress is not monotone, and in
-the foil wake a policy can learn a rule within a few thousand episodes and lose it over the
-next twenty thousand.
+atomically, and a killed instance resumes from its last checkpoint (``resume.npz``,
+:mod:`train.resume`) to the episodes and policy of an uninterrupted run. Each policy is two
+files: ``NAME.npz``, its weights as data (:mod:`train.weights`), which is what trailtrack
+reads, and ``NAME.zip``, the SB3 learner with its optimiser's state, for SB3 users
+(``PPO.load``) and for resuming runs from before resume files (its weights only, never its
+pickles): ``checkpoint``, ``model`` (final) and ``best``, the checkpoint with the highest
+success over its last 1000 episodes (``state.json``: ``best_success``, ``best_episode``):
+PPO's progress is not monotone, and in the foil wake a policy can learn a rule within a few
+thousand episodes and lose it over the next twenty thousand.
 """
 
 from __future__ import annotations
@@ -285,10 +284,10 @@ def _fish_envs(config: TrainConfig, field_, sensors):
     """``n_envs`` fish tasks in one field, each in the Gymnasium adapter with episode stats;
     their observations are the readings, then the joint angles and velocities."""
     from stable_baselines3.common.monitor import Monitor
-    from stable_baselines3.common.vec_env import DummyVecEnv
 
     from trailtrack.tasks import fish
     from trailtrack.tasks.gym import DmControlEnv
+    from trailtrack.train.fish_envs import FishEnvs
 
     def make():  # seeded through the VecEnv's seed(), as the batched environment is
         # the joint targets as the task bounds them, the readings as they are (make_env
@@ -297,7 +296,7 @@ def _fish_envs(config: TrainConfig, field_, sensors):
                                                           time_limit=config.time_limit),
                                     normalize_actions=False, observation="raw"))
 
-    return DummyVecEnv([make] * config.n_envs)
+    return FishEnvs([make] * config.n_envs)
 
 
 def observation_record(env) -> dict:
@@ -427,12 +426,11 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
         write_json(observation_path, observation_record(env))
     checkpoint, resume_path = folder / "checkpoint.zip", folder / "resume.npz"
     model = new_model(config, env, tensorboard_folder(folder))
-    exact = resume.resumes_exactly(env)
-    resumed = (exact and resume_path.exists()) or (checkpoint.exists() and state["episodes"] > 0)
-    if exact and resume_path.exists():  # the learner, its streams and its agents, mid-run
+    resumed = resume_path.exists() or (checkpoint.exists() and state["episodes"] > 0)
+    if resume_path.exists():  # the learner, its streams and its agents, mid-run
         state = resume.load(resume_path, model, env, DAMAGED)
-    elif resumed:  # the fish's, or a run's from before resume files: the learner alone, from
-        # the checkpoint's tensors (the pickled entries of a zip can run code)
+    elif resumed:  # a run's from before resume files: the learner alone, from the
+        # checkpoint's tensors (the pickled entries of a zip can run code)
         try:
             model.set_parameters(str(checkpoint), exact_match=True, device="cpu")
         except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError, EOFError,
@@ -461,7 +459,7 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
             policy.save(folder / f"{name}.npz")
         state.update(episodes=len(rows), timesteps=int(model.num_timesteps), done=done,
                      recent_success=recent)
-        if exact and not done:
+        if not done:
             resume.save(resume_path, model, env, state)  # the checkpoint's commit point
         write_json(state_path, state)
 

@@ -5,12 +5,13 @@ After PPO's update and before its next rollout, what a learner does next depends
 network and optimiser (their tensors), the random streams that sample its actions (torch's) and
 shuffle its minibatches (numpy's global one; Python's too, for safety), the observations and
 episode starts it acts on next, its step count, and its environment's own state (every agent's
-pose, clock, delay line and stream of starts: ``get_state`` / ``set_state`` of the batched
-environment). :func:`save` writes them with the instance's bookkeeping (``state.json``'s
-entries) as one ``.npz`` of arrays and a JSON header, atomically: the file is the commit point
-of a checkpoint, so a kill before it leaves the last one whole. :func:`load` reads it without
-pickles. The optimiser's state round-trips through ``state_dict``, so its moments and step
-counts are the saved ones exactly.
+pose, clock, delay line and stream of starts: ``get_state`` / ``set_state`` of
+:class:`train.batched_env.BatchedTrailEnv` and :class:`train.fish_envs.FishEnvs`). :func:`save`
+writes them with the instance's bookkeeping (``state.json``'s entries) as one ``.npz`` of
+arrays and a JSON header, atomically: the file is the commit point of a checkpoint, so a kill
+before it leaves the last one whole. :func:`load` reads it without pickles. The optimiser's
+state round-trips through ``state_dict``, so its moments and step counts are the saved ones
+exactly.
 """
 
 from __future__ import annotations
@@ -38,11 +39,6 @@ def base_env(env):
     while hasattr(env, "venv"):
         env = env.venv
     return env
-
-
-def resumes_exactly(env) -> bool:
-    """Whether ``env`` can hand over its state (:func:`save` needs it to resume exactly)."""
-    return hasattr(base_env(env), "get_state")
 
 
 def save(path: str | Path, model, env, state: dict) -> None:

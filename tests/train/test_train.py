@@ -15,7 +15,7 @@ import pytest
 from trailtrack.core.validation import ParameterError
 from trailtrack.train import weights
 from trailtrack.train.policy import policy_label
-from trailtrack.train.ppo import TrainConfig, train_instance
+from trailtrack.train.ppo import PPOSettings, TrainConfig, train_instance
 
 TINY = TrainConfig(episodes=60, checkpoint_episodes=20, n_envs=16, time_limit=20.0)
 
@@ -41,11 +41,17 @@ def _study_tiny() -> TrainConfig:
         fixed_std=AnnealedStd(window=20, threshold=-100.0)))
 
 
+FISH = TrainConfig(agent="fish", episodes=8, checkpoint_episodes=2, n_envs=2, time_limit=3.0,
+                   ppo=PPOSettings(n_steps=32))
+"""A fish run of a few rollouts: MuJoCo's state, the task's and the adapter's go in its
+checkpoints."""
+
+
 @pytest.mark.parametrize(("preset", "kill_at"), [("default", 0.0), ("default", 0.6),
-                                                 ("study", 0.3)])
+                                                 ("study", 0.3), ("fish", 0.2)])
 def test_an_instance_killed_at_any_moment_resumes_to_the_uninterrupted_run_bit_for_bit(
         tmp_path, preset, kill_at):
-    config = TINY if preset == "default" else _study_tiny()
+    config = {"default": TINY, "fish": FISH}.get(preset) or _study_tiny()
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     uninterrupted = train_instance(config, whole)
     context = multiprocessing.get_context("spawn")
@@ -61,17 +67,17 @@ def test_an_instance_killed_at_any_moment_resumes_to_the_uninterrupted_run_bit_f
     worker.join()
     state = json.loads((killed / "state.json").read_text())
     final = train_instance(config, killed)
-    assert final == uninterrupted and final["done"] and final["episodes"] == 60
+    assert final == uninterrupted and final["done"] and final["episodes"] == config.episodes
     for name in ("progress.csv", "state.json", "config.json", "observation.json"):
         assert (killed / name).read_bytes() == (whole / name).read_bytes(), name
     for name in ("model.npz", "best.npz"):
         a, b = _arrays(killed / name), _arrays(whole / name)
         assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a), name
-    assert state["episodes"] >= 20  # it was killed after a checkpoint, mid-run
+    assert config.checkpoint_episodes <= state["episodes"] < config.episodes  # mid-run
     for leftover in ("checkpoint.zip", "checkpoint.npz", "resume.npz"):
         assert not (killed / leftover).exists()
     episodes = [int(r["episode"]) for r in _rows(killed)]
-    assert episodes == list(range(60))  # nothing lost, nothing twice
+    assert episodes == list(range(config.episodes))  # nothing lost, nothing twice
     # best: the checkpoint with the highest success over its last (up to) 1000 episodes
     success = np.array([int(r["success"]) for r in _rows(killed)])
     k = final["best_episode"]
