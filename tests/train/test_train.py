@@ -437,6 +437,7 @@ def test_the_study_preset_holds_the_deviation_out_of_the_optimisation_and_anneal
     ("progress.csv", "episode,return,length,success\n0,1.5,100,1\n1,abc,100,0\n",
      "progress.csv is damaged"),
     ("checkpoint.zip", "PK\x03\x04 truncated", "checkpoint.zip is damaged"),
+    ("resume.npz", "PK\x03\x04 truncated", "resume.npz is damaged"),
 ])
 def test_a_damaged_record_of_an_instance_is_a_one_line_error_naming_it(tmp_path, name,
                                                                       content, where):
