@@ -143,12 +143,28 @@ IGNORED = [
     (["evaluate", "--tau", "0.5"], "--tau: not an option of --strategy excitatory"),
     (["evaluate", "--strategy", "temporal-difference", "--gain", "2"],
      "--gain: not an option of --strategy temporal-difference"),
+    (["evaluate", "--trust-pickle"], "--trust-pickle: only with --policy; give --policy or "
+                                     "leave it out"),
+    (["evaluate", "--plot-trials", "10"], "--plot-trials: only with --plot; give --plot or "
+                                          "leave it out"),
+    (["render", "--policy", "{folder}", "--strategy", "inhibitory", "--out", "{folder}/x.png"],
+     "--strategy: no effect with --policy, which senses and acts as it was trained; leave it "
+     "out"),
+    (["render", "--trust-pickle", "--out", "{folder}/x.png"], "--trust-pickle: only with "
+                                                             "--policy; give --policy or leave "
+                                                             "it out"),
+    (["robustness", "--trust-pickle", "--out", "{folder}"], "--trust-pickle: only with "
+                                                           "--policy; give --policy or leave "
+                                                           "it out"),
+    (["stats", "--tau", "0.5", "--out", "{folder}"], "--tau: not an option of --strategy "
+                                                     "excitatory"),
 ]
 
 
 @pytest.mark.parametrize(("arguments", "message"), IGNORED)
-def test_an_option_the_run_would_ignore_is_refused(runner, arguments, message):
+def test_an_option_the_run_would_ignore_is_refused(runner, tmp_path, arguments, message):
     """Given, an option is used or refused: never silently dropped."""
+    arguments = [a.format(folder=tmp_path) for a in arguments]
     result = runner.invoke(main, [*arguments, "--no-progress"])
     assert result.exit_code == 2 and result.output.strip().endswith(message), result.output
 

@@ -14,6 +14,7 @@ from trailtrack.cli.options import (
     field_option,
     ignored_with,
     json_option,
+    only_with,
     plot_option,
     policy_option,
     progress_option,
@@ -67,7 +68,8 @@ _options = compose(
                                          "plot_path", "plot_trials"), "fish": ()}),
        belongs_to("strategy", {"temporal-difference": ("tau",),
                                "temporal-difference-inverse": ("tau",),
-                               "proportional": ("gain",)}))
+                               "proportional": ("gain",)}),
+       only_with("policy", ("trust_pickle",)), only_with("plot_path", ("plot_trials",)))
 def evaluate(field, policy, trust_pickle, quantity, reading, offset, offset_units, threshold,
              noise, delay, agent, strategy, omega, speed, tau, gain, protocol, dt, time_limit,
              trials, seed, amplitude, wavelength, frequency, json_path, plot_path, plot_trials,

@@ -453,6 +453,21 @@ def ignored_with(option: str, names: Sequence[str], why: str) -> Rule:
     return rule
 
 
+def only_with(option: str, names: Sequence[str]) -> Rule:
+    """The options ``names`` act on ``option`` alone: given without it, they are refused."""
+
+    def rule(ctx: click.Context) -> None:
+        if ctx.params[option] not in (None, (), False):
+            return
+        given = _given(ctx, names)
+        if given:
+            flag = next(p.opts[0] for p in ctx.command.params if p.name == option)
+            raise ParameterError(f"{', '.join(given)}: only with {flag}; give {flag} or leave "
+                                 f"{'it' if len(given) == 1 else 'them'} out")
+
+    return rule
+
+
 def needs(option: str, value: str, name: str, why: str = "") -> Rule:
     """With ``option`` at ``value``, the option ``name`` must have a value."""
 
@@ -467,8 +482,8 @@ def needs(option: str, value: str, name: str, why: str = "") -> Rule:
 
 def rules(*checks: Rule) -> Decorator:
     """Check ``checks`` (:func:`exclusive`, :func:`together`, :func:`belongs_to`,
-    :func:`ignored_with`, :func:`needs`) before the command runs; place it right above the
-    function."""
+    :func:`ignored_with`, :func:`only_with`, :func:`needs`) before the command runs; place it
+    right above the function."""
 
     def decorate(function: Callable) -> Callable:
         @functools.wraps(function)

@@ -9,13 +9,16 @@ from trailtrack.cli.options import (
     agent_option,
     compose,
     field_option,
+    ignored_with,
     offset_option,
     offset_units_option,
+    only_with,
     out_option,
     policy_option,
     progress_option,
     quantity_option,
     reading_option,
+    rules,
     seed_option,
     sensor_offset,
     strategy_option,
@@ -56,6 +59,9 @@ _STATUS = {-1: "still swimming", 0: "reached the source", 1: "left the domain"}
 
 
 @_options
+@rules(ignored_with("policy", ("strategy", "quantity", "reading", "offset", "offset_units"),
+                    "which senses and acts as it was trained"),
+       only_with("policy", ("trust_pickle",)))
 def render(agent, field, strategy, policy, trust_pickle, quantity, reading, offset,
            offset_units, show, camera, seconds, seed, out, progress) -> None:
     """Render a rollout of a Braitenberg swimmer (or a trained policy) in a suite task

@@ -12,12 +12,14 @@ from trailtrack.cli.options import (
     offset_option,
     offset_units_option,
     omega_option,
+    only_with,
     out_option,
     policy_option,
     progress_option,
     quantity_option,
     reading_option,
     restart_option,
+    rules,
     seed_option,
     sensor_offset,
     trials_option,
@@ -45,6 +47,7 @@ _options = compose(
 
 
 @_options
+@rules(only_with("policies", ("trust_pickle",)))
 def robustness(field, quantity, reading, offset, offset_units, omega, policies, trust_pickle,
                dts, thresholds, trials, seed, out, restart, progress) -> None:
     """Success of both Braitenberg rules and of trained policies against the decision step and

@@ -6,6 +6,7 @@ from __future__ import annotations
 import click
 
 from trailtrack.cli.options import (
+    belongs_to,
     compose,
     field_option,
     offset_option,
@@ -16,6 +17,7 @@ from trailtrack.cli.options import (
     quantity_option,
     reading_option,
     restart_option,
+    rules,
     seed_option,
     sensor_offset,
     speed_option,
@@ -49,6 +51,8 @@ _HISTOGRAMS = (("terminal_y", "terminal y/L"), ("arrival_time_periods", "arrival
 
 
 @_options
+@rules(belongs_to("strategy", {"temporal-difference": ("tau",),
+                               "temporal-difference-inverse": ("tau",)}))
 def stats(field, quantity, reading, strategy, offset, offset_units, omega, speed, tau, trials,
           path_trials, seed, out, restart, progress) -> None:
     """Histograms of terminal y/L, arrival time, flow agreement and thrust of the successful
