@@ -46,8 +46,7 @@ from typing import Any, NoReturn
 import numba as nb
 import numpy as np
 
-from trailtrack.core.archives import open_arrays
-from trailtrack.core.records import atomic_path
+from trailtrack.core.archives import open_arrays, write_arrays
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.base import Bounds, Field, FieldKernel
 
@@ -272,9 +271,9 @@ class GriddedWake(Field):
             arrays[f"{name}_scale"] = np.float64(scale)
             arrays[f"{name}_offset"] = np.float64(low + 32768 * scale)
         metadata = {**self.metadata, "storage": precision}
-        with atomic_path(path, suffix=".npz") as tmp:
-            np.savez_compressed(tmp, format=FORMAT, version=VERSION, x=self.x, y=self.y,
-                                t=self.t, metadata=json.dumps(metadata), **arrays)
+        write_arrays(path, {"format": FORMAT, "version": VERSION, "x": self.x, "y": self.y,
+                            "t": self.t, "metadata": json.dumps(metadata), **arrays},
+                     compress=True)
 
     def cropped(self, box: tuple[float, float, float, float], stride: int = 1) -> GriddedWake:
         """The wake on the grid points inside ``box`` (xmin, xmax, ymin, ymax), every

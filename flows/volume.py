@@ -49,8 +49,7 @@ from typing import Any, NamedTuple
 import numba as nb
 import numpy as np
 
-from trailtrack.core.archives import open_arrays
-from trailtrack.core.records import atomic_path
+from trailtrack.core.archives import open_arrays, write_arrays
 from trailtrack.core.validation import ParameterError, finite, finite_array, positive
 from trailtrack.flows.base import EMPTY_DATA, PARALLEL_POINTS, QUANTITIES, SignalField
 from trailtrack.flows.gridded import (
@@ -387,10 +386,9 @@ class GriddedVolume(VolumeField):
     def save(self, path: str | Path) -> None:
         """Write the volume in format version 1, atomically; fields keep their dtype, so
         :meth:`load` gives back exactly this field."""
-        with atomic_path(path, suffix=".npz") as tmp:
-            np.savez_compressed(tmp, format=FORMAT, version=VERSION, x=self.x, y=self.y,
-                                z=self.z, t=self.t, metadata=json.dumps(self.metadata),
-                                **self.fields)
+        write_arrays(path, {"format": FORMAT, "version": VERSION, "x": self.x, "y": self.y,
+                            "z": self.z, "t": self.t, "metadata": json.dumps(self.metadata),
+                            **self.fields}, compress=True)
 
     @property
     def wavelength(self) -> float:

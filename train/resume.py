@@ -23,8 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trailtrack.core.archives import declared_bytes
-from trailtrack.core.records import atomic_path
+from trailtrack.core.archives import declared_bytes, write_arrays
 from trailtrack.core.validation import ParameterError
 
 FORMAT, VERSION = "trailtrack-resume", 1
@@ -64,8 +63,7 @@ def save(path: str | Path, model, env, state: dict) -> None:
               "optimizer_groups": optimiser["param_groups"],
               "numpy_random": [int(position), int(has_gauss), float(cached)],
               "python_random": [python[0], python[2]]}
-    with atomic_path(path, suffix=".npz") as tmp:
-        np.savez(tmp, header=np.array(json.dumps(header)), **arrays)
+    write_arrays(path, {"header": np.array(json.dumps(header)), **arrays})
 
 
 def load(path: str | Path, model, env, recovery: str) -> dict:

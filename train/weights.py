@@ -29,8 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trailtrack.core.archives import declared_bytes
-from trailtrack.core.records import atomic_path
+from trailtrack.core.archives import declared_bytes, write_arrays
 from trailtrack.core.validation import ParameterError
 
 FORMAT = "trailtrack-policy"
@@ -82,8 +81,7 @@ class PolicyWeights:
     def save(self, path: str | Path) -> None:
         """Write the policy to ``path`` (``.npz``), atomically."""
         arrays = {name: np.asarray(t, dtype=np.float32) for name, t in self.tensors.items()}
-        with atomic_path(path, suffix=".npz") as tmp:
-            np.savez(tmp, metadata=np.array(json.dumps(self.metadata())), **arrays)
+        write_arrays(path, {"metadata": np.array(json.dumps(self.metadata())), **arrays})
 
 
 def _actor_layers(tensors: dict[str, np.ndarray]) -> list[str]:

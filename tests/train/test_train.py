@@ -25,11 +25,6 @@ def _rows(folder):
         return list(csv.DictReader(handle))
 
 
-def _arrays(path):
-    with np.load(path, allow_pickle=False) as archive:
-        return {name: archive[name] for name in archive.files}
-
-
 def _study_tiny() -> TrainConfig:
     """TINY under the study's protocol and PPO: its annealed deviation and blank-reading rule."""
     from dataclasses import replace
@@ -68,11 +63,9 @@ def test_an_instance_killed_at_any_moment_resumes_to_the_uninterrupted_run_bit_f
     state = json.loads((killed / "state.json").read_text())
     final = train_instance(config, killed)
     assert final == uninterrupted and final["done"] and final["episodes"] == config.episodes
-    for name in ("progress.csv", "state.json", "config.json", "observation.json"):
+    for name in ("progress.csv", "state.json", "config.json", "observation.json", "model.npz",
+                 "best.npz"):
         assert (killed / name).read_bytes() == (whole / name).read_bytes(), name
-    for name in ("model.npz", "best.npz"):
-        a, b = _arrays(killed / name), _arrays(whole / name)
-        assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a), name
     assert config.checkpoint_episodes <= state["episodes"] < config.episodes  # mid-run
     for leftover in ("checkpoint.zip", "checkpoint.npz", "resume.npz"):
         assert not (killed / leftover).exists()

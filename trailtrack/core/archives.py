@@ -1,10 +1,13 @@
-"""``.npz`` files from elsewhere, sized before they are read.
+"""``.npz`` files: written the same byte for byte for the same arrays, and, from elsewhere,
+sized before they are read.
 
 ``np.load(..., allow_pickle=False)`` keeps an archive from running code, but not from
 exhausting memory: a member may inflate to gigabytes (a zip bomb), or declare in its header an
 array far larger than the file (numpy allocates it before reading). :func:`declared_bytes`
 reads only the zip's directory and each member's ``.npy`` header, so a reader can refuse such a
-file before it inflates anything.
+file before it inflates anything. :func:`write_arrays` writes what ``np.savez`` does, but with
+a fixed date on every member (``np.savez`` stamps the time of writing), so that the same arrays
+give the same file: a resumed run's policies equal an uninterrupted run's, byte for byte.
 """
 
 from __future__ import annotations
@@ -14,8 +17,27 @@ from pathlib import Path
 
 import numpy as np
 
+from trailtrack.core.records import atomic_path
+
 _HEADER_READERS = {(1, 0): np.lib.format.read_array_header_1_0,
                    (2, 0): np.lib.format.read_array_header_2_0}
+
+
+_DATE = (1980, 1, 1, 0, 0, 0)
+"""The date of every member :func:`write_arrays` writes: the zip format's earliest."""
+
+
+def write_arrays(path: str | Path, arrays: dict, compress: bool = False) -> None:
+    """Write ``arrays`` (name -> array-like) to the ``.npz`` at ``path``, atomically, as
+    ``np.savez`` (``compress``: ``np.savez_compressed``) would, with a fixed date."""
+    method = zipfile.ZIP_DEFLATED if compress else zipfile.ZIP_STORED
+    with atomic_path(path, suffix=".npz") as tmp, \
+            zipfile.ZipFile(tmp, "w", compression=method, allowZip64=True) as archive:
+        for name, value in arrays.items():
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=_DATE)
+            info.compress_type = method
+            with archive.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
 
 
 def declared_bytes(path: str | Path) -> int:
