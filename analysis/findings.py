@@ -295,8 +295,8 @@ def _budget_reason(measured: dict[str, dict | None]) -> str:
     instances, episodes = TRAINING
     return (f"open: trained below the study's {instances} x {episodes:,} episodes ("
             + "; ".join(runs) + "); at 1,000 episodes the last 1,000 hold the learning too. "
-            "Settled by the study's budget: about 85 h of 2 cores here per cue and protocol "
-            "(docs/results.md section 11.6)")
+            "Settled by the study's budget: 30-50 h of 2 cores here per cue and protocol "
+            "(docs/guide/reproduce.md; docs/results.md section 11.6)")
 
 
 def _value(measure: Callable[[Run], dict], *keys: str) -> Callable[[Run], dict]:
