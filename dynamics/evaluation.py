@@ -15,19 +15,17 @@ summed at the start of each decision step, for fields that carry a velocity fiel
 from __future__ import annotations
 
 import functools
-import math
 import time
 from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass
 
-import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
 from trailtrack.core.constants import DT, START_Y, TIME_LIMIT
 from trailtrack.core.validation import ParameterError
 from trailtrack.core.validation import seed as check_seed
-from trailtrack.dynamics.delay import DelayLine, delayed
+from trailtrack.dynamics.delay import DelayLine
 from trailtrack.dynamics.protocol import Trials
 from trailtrack.dynamics.rules import (
     INVALID,
@@ -35,174 +33,39 @@ from trailtrack.dynamics.rules import (
     RUNNING,
     SUCCESS,
     TIMEOUT,
-    advance,
     check_timing,
-    clip_turn,
     crossing,
     field_geometry,
 )
 from trailtrack.flows.base import Field
 from trailtrack.swimmer.agent import Swimmer
-from trailtrack.swimmer.controllers import CompiledRule, control
+from trailtrack.swimmer.controllers import CompiledRule
 from trailtrack.swimmer.sensors import (
     SensorTable,
     check_delays,
     check_offsets,
-    impair,
-    reading_of,
-    sensor_position,
 )
-from trailtrack.swimmer.unicycle import arc_chord, wrap_angle
-
-# Kernels made around a field's compiled functions are compiled once per process: numba
-# cannot cache closures on disk (docs/notes/evaluator.md).
-
-@nb.njit(cache=True)
-def flow_terms(v, vorticity, sin_theta, turn_rate, speed):
-    """Integrands of the flow agreement (``a omega``) and thrust (``(dy/dt - v)^2``) parameters."""
-    slip = speed * sin_theta - v
-    return turn_rate * vorticity, slip * slip
+from trailtrack.swimmer.unicycle import wrap_angle
 
 
 @functools.cache
 def rollout_kernels(sample, velocity, parallel: bool = True):
-    """The compiled rollout and the stepwise batch functions for one field's kernel.
+    """The compiled rollout and the stepwise batch functions for one field's kernel:
+    ``(rollout, sense_batch, advance_batch)``.
 
-    Made around the field's functions (closures) so that numba inlines them into the loops; see
-    :func:`trailtrack.flows.base.point_samplers`. Returns ``(rollout, sense_batch,
-    advance_batch)``; with ``parallel`` false the batch functions run on one core (for batches
-    of a few hundred agents, as in training, starting the worker threads costs more than the
-    work).
+    They are :mod:`dynamics.rollout_kernels` bound to the field's functions, which numba then
+    inlines into the loops, compiled once per machine and field kind and cached on disk
+    (:func:`core.compiled.bound_module`). With ``parallel`` false the batch functions run on
+    one core (for batches of a few hundred agents, as in training, starting the worker threads
+    costs more than the work).
     """
-    sense = _sensing(sample)
-    return (_rollout_kernel(sense, velocity), *_batch_kernels(sense, velocity, parallel))
+    from trailtrack.core.compiled import bound_module
 
-
-def _sensing(sample):
-    """One sensor's reading of the field at a body's pose, compiled around ``sample``."""
-
-    @nb.njit(inline="always")
-    def sense(params, data, x, y, cos_theta, sin_theta, t, offset, quantity, reading):
-        px, py = sensor_position(x, y, cos_theta, sin_theta, offset)
-        g, gx, gy = sample(params, data, px, py, t, quantity)
-        return reading_of(g, gx, gy, cos_theta, sin_theta, reading)
-
-    return sense
-
-
-def _rollout_kernel(sense, velocity):
-    """The whole rollout of every trial in one compiled loop (parallel over trials)."""
-
-    @nb.njit(parallel=True, error_model="numpy")
-    def rollout(
-        has_velocity, params, data, x0, y0, heading0, t0, trial_id,
-        s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
-        code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
-    ):  # fmt: skip
-        n, channels = x0.size, s_offset.size
-        depth = s_delay.max() + 1
-        outcome = np.full(n, TIMEOUT, np.int8)
-        steps = np.zeros(n, np.int64)
-        elapsed, x_end, y_end = np.empty(n), np.empty(n), np.empty(n)
-        agreement, thrust = np.zeros(n), np.zeros(n)
-        for i in nb.prange(n):
-            history = np.zeros((depth, channels))
-            readings = np.empty(channels)
-            x, y, theta, t = x0[i], y0[i], wrap_angle(heading0[i]), t0[i]
-            y_prev, fraction = y, 1.0
-            status, k, slot = RUNNING, 0, 0
-            agree, push = 0.0, 0.0
-            a_chord, chord, cos_half, sin_half = np.nan, 0.0, 1.0, 0.0
-            cos_theta, sin_theta = math.cos(theta), math.sin(theta)
-            while k < max_steps:
-                valid = True
-                for c in range(channels):
-                    s = sense(params, data, x, y, cos_theta, sin_theta, t, s_offset[c],
-                              s_quantity[c], s_reading[c])
-                    valid = valid and math.isfinite(s)
-                    s = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
-                    readings[c] = delayed(history, slot, k, c, s, s_delay[c])
-                slot = slot + 1 if slot + 1 < depth else 0
-                if not valid:
-                    status = INVALID
-                    break
-                a = clip_turn(control(code, control_params, readings), omega)
-                if a != a_chord:  # the arc's shape depends on the turn rate only
-                    chord, cos_half, sin_half = arc_chord(a, speed, dt)
-                    a_chord = a
-                if has_velocity:
-                    _, v, vorticity = velocity(params, data, x, y, t)
-                    da, dp = flow_terms(v, vorticity, sin_theta, a, speed)
-                    agree += da * dt
-                    push += dp * dt
-                y_prev = y
-                x, y, theta, cos_theta, sin_theta, status, fraction = advance(
-                    x, y, theta, cos_theta, sin_theta, a, dt, chord, cos_half, sin_half, goal_x,
-                    xmin, xmax, ymin, ymax,
-                )
-                t += dt
-                k += 1
-                if status != RUNNING:
-                    break
-            steps[i] = k
-            if status == RUNNING:
-                status = TIMEOUT
-            outcome[i] = status
-            if status == SUCCESS:
-                elapsed[i] = (k - 1 + fraction) * dt
-                y_end[i] = crossing(y_prev, y, fraction)
-                x_end[i] = goal_x
-            else:
-                elapsed[i] = k * dt
-                y_end[i] = y
-                x_end[i] = x
-            agreement[i] = agree
-            thrust[i] = push
-        return outcome, steps, elapsed, x_end, y_end, agreement, thrust
-
-    return rollout
-
-
-def _batch_kernels(sense, velocity, parallel: bool):
-    """One decision step over a batch of agents: their readings, and their move."""
-
-    @nb.njit(parallel=parallel)
-    def sense_batch(params, data, x, y, cos_theta, sin_theta, t, trial_id, step,
-                    s_offset, s_quantity, s_reading, s_threshold, s_noise, seed):
-        n, channels = x.size, s_offset.size
-        raw = np.empty((n, channels))
-        impaired = np.empty((n, channels))
-        for i in nb.prange(n):
-            for c in range(channels):
-                s = sense(params, data, x[i], y[i], cos_theta[i], sin_theta[i], t[i],
-                          s_offset[c], s_quantity[c], s_reading[c])
-                raw[i, c] = s
-                impaired[i, c] = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i],
-                                        step[i], c)
-        return raw, impaired
-
-    @nb.njit(parallel=parallel)
-    def advance_batch(has_velocity, params, data, x, y, theta, cos_theta, sin_theta, t,
-                      turn_rate, speed, omega, dt, goal_x, xmin, xmax, ymin, ymax):
-        n = x.size
-        x_new, y_new, theta_new = np.empty(n), np.empty(n), np.empty(n)
-        cos_new, sin_new = np.empty(n), np.empty(n)
-        status = np.empty(n, np.int8)
-        fraction, agree, push = np.empty(n), np.zeros(n), np.zeros(n)
-        for i in nb.prange(n):
-            a = clip_turn(turn_rate[i], omega)
-            if has_velocity:
-                _, v, vorticity = velocity(params, data, x[i], y[i], t[i])
-                da, dp = flow_terms(v, vorticity, sin_theta[i], a, speed)
-                agree[i] = da * dt
-                push[i] = dp * dt
-            chord, cos_half, sin_half = arc_chord(a, speed, dt)
-            (x_new[i], y_new[i], theta_new[i], cos_new[i], sin_new[i], status[i],
-             fraction[i]) = advance(x[i], y[i], theta[i], cos_theta[i], sin_theta[i], a, dt,
-                                    chord, cos_half, sin_half, goal_x, xmin, xmax, ymin, ymax)
-        return x_new, y_new, theta_new, cos_new, sin_new, status, fraction, agree, push
-
-    return sense_batch, advance_batch
+    kernels = bound_module("trailtrack.dynamics.rollout_kernels", sample=sample,
+                           velocity=velocity)
+    if parallel:
+        return kernels.rollout, kernels.sense_batch, kernels.advance_batch
+    return kernels.rollout, kernels.sense_batch_serial, kernels.advance_batch_serial
 
 
 class Outcomes(ABC):

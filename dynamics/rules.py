@@ -125,3 +125,11 @@ def step_reward(field: Field, previous_distance, x, y, status) -> np.ndarray:
     progress = previous_distance - distance_to_source(field, x, y)
     bonus = BONUS * np.exp(-(np.asarray(y) - field.source[1]) ** 2)
     return progress + np.where(np.asarray(status) == SUCCESS, bonus, 0.0)
+
+
+@nb.njit(cache=True, inline="always")
+def flow_terms(v, vorticity, sin_theta, turn_rate, speed):
+    """Integrands of the flow agreement (``a omega``) and thrust (``(dy/dt - v)^2``) parameters
+    (docs/science.md section 5)."""
+    slip = speed * sin_theta - v
+    return turn_rate * vorticity, slip * slip

@@ -284,36 +284,16 @@ def point_samplers(sample, velocity, parallel: bool = True):
     """Batched samplers of one field's compiled functions: ``(sample_points, velocity_points)``,
     on all cores (``parallel``) or on one.
 
-    Compiled code calls a field through functions made here around its kernel (closures), not
-    through function arguments: numba then inlines the field into the loop, which saves the
-    reference counting of its arrays at every call (tens of ns a sample).
+    They are :mod:`flows.point_kernels` bound to the field's functions, which numba then inlines
+    into the loops (saving the reference counting of its arrays at every call, tens of ns a
+    sample), compiled once per machine and cached on disk (:func:`core.compiled.bound_module`).
     """
+    from trailtrack.core.compiled import bound_module
 
-    @nb.njit(parallel=parallel)
-    def sample_points(params, data, x, y, t, q):
-        n = x.size
-        value = np.empty(n)
-        gradient = np.empty((n, 2))
-        for i in nb.prange(n):
-            g, gx, gy = sample(params, data, x[i], y[i], t[i], q)
-            value[i] = g
-            gradient[i, 0] = gx
-            gradient[i, 1] = gy
-        return value, gradient
-
-    @nb.njit(parallel=parallel)
-    def velocity_points(params, data, x, y, t):
-        n = x.size
-        uv = np.empty((n, 2))
-        vorticity = np.empty(n)
-        for i in nb.prange(n):
-            u, v, w = velocity(params, data, x[i], y[i], t[i])
-            uv[i, 0] = u
-            uv[i, 1] = v
-            vorticity[i] = w
-        return uv, vorticity
-
-    return sample_points, velocity_points
+    kernels = bound_module("trailtrack.flows.point_kernels", sample=sample, velocity=velocity)
+    if parallel:
+        return kernels.sample_points, kernels.velocity_points
+    return kernels.sample_points_serial, kernels.velocity_points_serial
 
 
 def default_bounds(source: tuple[float, float]) -> Bounds:
