@@ -165,22 +165,12 @@ class VolumeField(SignalField[VolumeKernel, VolumeBounds]):
 @functools.cache
 def volume_sampler(sample, parallel: bool = True):
     """The batched sampler of one volume field's compiled ``sample``, on all cores or on one
-    (made around it so that numba inlines it; see :func:`flows.base.point_samplers`)."""
+    (:mod:`flows.volume_kernels` bound to it, cached on disk; see
+    :func:`flows.base.point_samplers`)."""
+    from trailtrack.core.compiled import bound_module
 
-    @nb.njit(parallel=parallel)
-    def sample_points(params, data, x, y, z, t, q):
-        n = x.size
-        value = np.empty(n)
-        gradient = np.empty((n, 3))
-        for i in nb.prange(n):
-            g, gx, gy, gz = sample(params, data, x[i], y[i], z[i], t[i], q)
-            value[i] = g
-            gradient[i, 0] = gx
-            gradient[i, 1] = gy
-            gradient[i, 2] = gz
-        return value, gradient
-
-    return sample_points
+    kernels = bound_module("trailtrack.flows.volume_kernels", sample=sample)
+    return kernels.sample_points if parallel else kernels.sample_points_serial
 
 
 def default_bounds_3d(source: tuple[float, float, float]) -> VolumeBounds:

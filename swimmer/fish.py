@@ -231,28 +231,13 @@ def _apply(xmat, xpos, cvel, subtree_com, index, coef, xipos, water, rho, mu, xf
 
 @functools.cache
 def _forcing_kernels(velocity):
-    """Compiled around one field's velocity function (closures, so numba inlines the field):
-    ``water``, the water at every link centre, and ``step``, its forces into ``xfrc``."""
+    """``(water, step)`` of :mod:`swimmer.forcing_kernels` bound to one field's velocity
+    function (cached on disk; see :func:`flows.base.point_samplers`): the water at every link
+    centre, and its forces into ``xfrc``."""
+    from trailtrack.core.compiled import bound_module
 
-    @nb.njit
-    def water(params, data, stream, times, xpos, index, out):
-        for n in range(index.shape[0]):
-            g = index[n, 0]
-            u, v, _ = velocity(params, data, xpos[g, 0], xpos[g, 1], times[n])
-            out[n, 0], out[n, 1] = u + stream, v
-
-    @nb.njit
-    def step(params, data, stream, times, xmat, xpos, cvel, subtree_com, index, coef, xipos,
-             rho, mu, xfrc):
-        xfrc[:] = 0.0
-        for n in range(index.shape[0]):
-            g = index[n, 0]
-            u, v, _ = velocity(params, data, xpos[g, 0], xpos[g, 1], times[n])
-            t0, t1, t2, f0, f1, f2 = _geom_wrench(n, xmat, xpos, cvel, subtree_com, index,
-                                                  coef, u + stream, v, 0.0, rho, mu)
-            _add_to_body(n, xmat, xpos, xipos, index, t0, t1, t2, f0, f1, f2, xfrc)
-
-    return water, step
+    kernels = bound_module("trailtrack.swimmer.forcing_kernels", velocity=velocity)
+    return kernels.water, kernels.step
 
 
 class Gait:
