@@ -1,9 +1,5 @@
 """Signal fields sampled at many points at once: values and spatial gradients of flow speed,
-pressure, vorticity and odor.
-
-``LaminarPlume`` is imported when first named (its Bessel functions come from scipy, a quarter
-of a second that a command in another field need not pay).
-"""
+pressure, vorticity and odor."""
 
 from trailtrack.flows.base import (
     QUANTITIES,
@@ -15,6 +11,7 @@ from trailtrack.flows.base import (
     VelocitySample,
 )
 from trailtrack.flows.gridded import GriddedWake, WakeFileError
+from trailtrack.flows.laminar_plume import LaminarPlume
 from trailtrack.flows.traveling_wave import TravelingWave
 from trailtrack.flows.turbulent_plume import TurbulentPlume
 from trailtrack.flows.uniform import UniformFlow
@@ -39,11 +36,3 @@ __all__ = [
     "VolumeFileError",
     "WakeFileError",
 ]
-
-
-def __getattr__(name: str):
-    if name == "LaminarPlume":
-        from trailtrack.flows.laminar_plume import LaminarPlume
-
-        return LaminarPlume
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -2,31 +2,27 @@
 
 ``c(x, y) = R / (2 pi D) exp(-U dx / (2 D)) K0(U r / (2 D))`` with ``dx = x - x*`` and
 ``r = |x - x*|``, the flow running toward -x. Far downstream ``exp(-U dx / 2D)`` overflows while
-``K0`` underflows; writing ``K0(z) = k0e(z) exp(-z)`` (scipy's exponentially scaled Bessel
-functions) combines them into ``exp(-U (dx + r) / 2D)``, whose exponent is never positive.
+``K0`` underflows; writing ``K0(z) = k0e(z) exp(-z)`` (the exponentially scaled Bessel
+functions, :mod:`flows.bessel`) combines them into ``exp(-U (dx + r) / 2D)``, whose exponent
+is never positive.
 """
 
 from __future__ import annotations
 
-import ctypes
 import math
 
 import numba as nb
 import numpy as np
-from numba.extending import get_cython_function_address
 
 from trailtrack.core.validation import positive
 from trailtrack.flows.base import EMPTY_DATA, Bounds, ConvectiveField, FieldKernel, no_velocity
-
-_unary_double = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_double)
-_k0e = _unary_double(get_cython_function_address("scipy.special.cython_special", "k0e"))
-_k1e = _unary_double(get_cython_function_address("scipy.special.cython_special", "k1e"))
+from trailtrack.flows.bessel import scaled_k0_k1
 
 _MIN_RADIUS = 1e-12
 """Distance below which the source's logarithmic singularity is clamped."""
 
 
-@nb.njit(inline="always")
+@nb.njit(cache=True, inline="always")
 def _sample(params, data, x, y, t, q):
     rate, speed, diffusivity, sx, sy = params[0], params[1], params[2], params[3], params[4]
     k = speed / (2.0 * diffusivity)
@@ -34,8 +30,7 @@ def _sample(params, data, x, y, t, q):
     dy = y - sy
     r = max(math.sqrt(dx * dx + dy * dy), _MIN_RADIUS)
     scale = rate / (2.0 * math.pi * diffusivity) * math.exp(-k * (dx + r))
-    k0 = _k0e(k * r)
-    k1 = _k1e(k * r)
+    k0, k1 = scaled_k0_k1(k * r)
     # d/dx [exp(-k dx) K0(k r)] = -k exp(-k dx) (K0 + K1 dx / r); d/dy = -k exp(-k dx) K1 dy / r
     return scale * k0, -k * scale * (k0 + k1 * dx / r), -k * scale * k1 * dy / r
 

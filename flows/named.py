@@ -6,6 +6,7 @@ from __future__ import annotations
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.base import Field
 from trailtrack.flows.catalogue import CATALOGUE, is_wake_name, open_wake
+from trailtrack.flows.laminar_plume import LaminarPlume
 from trailtrack.flows.traveling_wave import TravelingWave
 from trailtrack.flows.turbulent_plume import TurbulentPlume, plumetracknets_plume
 from trailtrack.flows.uniform import UniformFlow
@@ -47,8 +48,6 @@ def build_field(name: str, amplitude: float = 1.0, wavelength: float = 1.0,
     if name == "traveling-wave":
         return TravelingWave(amplitude=amplitude, wavelength=wavelength, frequency=frequency)
     if name == "laminar-plume":
-        from trailtrack.flows.laminar_plume import LaminarPlume  # scipy, only when asked for
-
         return LaminarPlume()
     if name == "turbulent-plume":
         return TurbulentPlume(seed=seed, duration=duration)
