@@ -8,21 +8,6 @@ from __future__ import annotations
 
 import click
 
-from trailtrack.cli import (
-    design,
-    evaluate,
-    evaluate3d,
-    render,
-    reproduce,
-    robustness,
-    stability,
-    stats,
-    survey,
-    sweep,
-    temporal,
-    train,
-    wake,
-)
 from trailtrack.core.validation import ParameterError
 
 
@@ -37,12 +22,59 @@ class _Command(click.Command):
 
 
 class _Group(click.Group):
+    """Imports a command's module only when the command is asked for (``lazy``: name ->
+    ``module:function``), so that one command pays for no other's imports."""
+
     command_class = _Command
     group_class = type  # subgroups are _Group too, so their commands are _Command
 
+    def __init__(self, *args, lazy: dict[str, str] | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.lazy = dict(lazy or {})
 
-@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"],
-                                           "show_default": True})
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted({*super().list_commands(ctx), *self.lazy})
+
+    def get_command(self, ctx: click.Context, name: str) -> click.Command | None:
+        if name in self.lazy and name not in self.commands:
+            import importlib
+
+            path, function = self.lazy[name].split(":")
+            module = importlib.import_module(f"trailtrack.cli.{path}")
+            made = getattr(module, function)
+            if hasattr(module, "COMMANDS"):  # a group: the module's own commands under it
+                group = self.group(name)(made)
+                for sub, command in module.COMMANDS.items():
+                    group.command(sub)(command)
+            else:
+                self.command(name)(made)
+        return super().get_command(ctx, name)
+
+
+COMMANDS = {
+    "evaluate": "evaluate:evaluate",
+    "render": "render:render",
+    "train": "train:train",
+    "train-report": "train:train_report",
+    "train-convert": "train:train_convert",
+    "survey": "survey:survey",
+    "robustness": "robustness:robustness",
+    "sweep": "sweep:sweep",
+    "stats": "stats:stats",
+    "temporal": "temporal:temporal",
+    "design": "design:design",
+    "evaluate3d": "evaluate3d:evaluate3d",
+    "stability": "stability:stability",
+    "reproduce": "reproduce:reproduce",
+    "wake": "wake:wake",
+}
+"""The commands of ``trailtrack``, by name: the module of :mod:`trailtrack.cli` and the
+function that make each (a module with ``COMMANDS`` of its own makes a group of them;
+``--help`` lists them alphabetically)."""
+
+
+@click.group(cls=_Group, lazy=COMMANDS, context_settings={"help_option_names": ["-h", "--help"],
+                                                          "show_default": True})
 @click.version_option(package_name="trailtrack")
 def main() -> None:
     """trailtrack: blind swimmers that follow hydrodynamic trails to their source.
@@ -51,28 +83,3 @@ def main() -> None:
     times in the field's period T (the traveling wave's 1/f; for the plumes and the uniform flow,
     the convective time L/U).
     """
-
-
-COMMANDS = {
-    "evaluate": evaluate.evaluate,
-    "render": render.render,
-    "train": train.train,
-    "train-report": train.train_report,
-    "train-convert": train.train_convert,
-    "survey": survey.survey,
-    "robustness": robustness.robustness,
-    "sweep": sweep.sweep,
-    "stats": stats.stats,
-    "temporal": temporal.temporal,
-    "design": design.design,
-    "evaluate3d": evaluate3d.evaluate3d,
-    "stability": stability.stability,
-    "reproduce": reproduce.reproduce,
-}
-"""The commands of ``trailtrack``, by name (``--help`` lists them alphabetically)."""
-
-for _name, _function in COMMANDS.items():
-    main.command(_name)(_function)
-_wake = main.group("wake")(wake.wake)
-for _name, _function in wake.COMMANDS.items():
-    _wake.command(_name)(_function)
