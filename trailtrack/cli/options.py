@@ -437,18 +437,24 @@ def belongs_to(option: str, table: dict[str, Sequence[str]]) -> Rule:
     return rule
 
 
+def _refuse_given(ctx: click.Context, option: str, names: Sequence[str], reason: str) -> None:
+    """Refuse those of the options ``names`` given on the command line: ``reason`` says why,
+    with ``{flag}`` for ``option``'s flag and ``{pronoun}`` for "it" or "them"."""
+    given = _given(ctx, names)
+    if given:
+        flag = next(p.opts[0] for p in ctx.command.params if p.name == option)
+        pronoun = "it" if len(given) == 1 else "them"
+        raise ParameterError(f"{', '.join(given)}: " + reason.format(flag=flag, pronoun=pronoun))
+
+
 def ignored_with(option: str, names: Sequence[str], why: str) -> Rule:
     """With ``option`` given, the options ``names`` would have no effect (``why``): given,
     they are refused rather than silently dropped."""
 
     def rule(ctx: click.Context) -> None:
-        if ctx.params[option] in (None, (), False):
-            return
-        given = _given(ctx, names)
-        if given:
-            flag = next(p.opts[0] for p in ctx.command.params if p.name == option)
-            raise ParameterError(f"{', '.join(given)}: no effect with {flag}, {why}; "
-                                 f"leave {'it' if len(given) == 1 else 'them'} out")
+        if ctx.params[option] not in (None, (), False):
+            _refuse_given(ctx, option, names, f"no effect with {{flag}}, {why}; leave {{pronoun}} "
+                                              "out")
 
     return rule
 
@@ -457,13 +463,9 @@ def only_with(option: str, names: Sequence[str]) -> Rule:
     """The options ``names`` act on ``option`` alone: given without it, they are refused."""
 
     def rule(ctx: click.Context) -> None:
-        if ctx.params[option] not in (None, (), False):
-            return
-        given = _given(ctx, names)
-        if given:
-            flag = next(p.opts[0] for p in ctx.command.params if p.name == option)
-            raise ParameterError(f"{', '.join(given)}: only with {flag}; give {flag} or leave "
-                                 f"{'it' if len(given) == 1 else 'them'} out")
+        if ctx.params[option] in (None, (), False):
+            _refuse_given(ctx, option, names, "only with {flag}; give {flag} or leave {pronoun} "
+                                              "out")
 
     return rule
 
