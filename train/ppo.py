@@ -396,6 +396,26 @@ DAMAGED = "delete the instance folder to train it again from its start"
 """How to recover an instance whose records are damaged: they cannot be resumed from."""
 
 
+def _resume(model, env, folder: Path, state: dict) -> tuple[bool, dict]:
+    """Put ``model`` and ``env`` where the instance in ``folder`` stopped, if it did: from
+    ``resume.npz`` the learner, its streams and its agents, exactly; from a run's
+    ``checkpoint.zip`` of before resume files the learner alone (its tensors: the pickled
+    entries of a zip can run code), its agents starting new episodes. Returns whether it
+    resumed, and the instance's state."""
+    checkpoint, resume_path = folder / "checkpoint.zip", folder / "resume.npz"
+    if resume_path.exists():
+        return True, resume.load(resume_path, model, env, DAMAGED)
+    if not (checkpoint.exists() and state["episodes"] > 0):
+        return False, state
+    try:
+        model.set_parameters(str(checkpoint), exact_match=True, device="cpu")
+    except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError, EOFError,
+            AssertionError) as error:
+        raise ParameterError(f"{checkpoint} is damaged ({error}); {DAMAGED}") from None
+    model.num_timesteps = state["timesteps"]
+    return True, state
+
+
 def train_instance(config: TrainConfig, folder: str | Path, progress: bool = False) -> dict:
     """Train (or resume, or skip if finished) one instance into ``folder``; returns its
     state: episodes, timesteps, done, and the success rate of its last 1000 episodes."""
@@ -426,17 +446,7 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
         write_json(observation_path, observation_record(env))
     checkpoint, resume_path = folder / "checkpoint.zip", folder / "resume.npz"
     model = new_model(config, env, tensorboard_folder(folder))
-    resumed = resume_path.exists() or (checkpoint.exists() and state["episodes"] > 0)
-    if resume_path.exists():  # the learner, its streams and its agents, mid-run
-        state = resume.load(resume_path, model, env, DAMAGED)
-    elif resumed:  # a run's from before resume files: the learner alone, from the
-        # checkpoint's tensors (the pickled entries of a zip can run code)
-        try:
-            model.set_parameters(str(checkpoint), exact_match=True, device="cpu")
-        except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError, EOFError,
-                AssertionError) as error:
-            raise ParameterError(f"{checkpoint} is damaged ({error}); {DAMAGED}") from None
-        model.num_timesteps = state["timesteps"]  # its agents start new episodes
+    resumed, state = _resume(model, env, folder, state)
     rows = _read_rows(folder / "progress.csv", state["episodes"])
     annealed = config.ppo.fixed_std
     if annealed is not None:
