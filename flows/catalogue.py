@@ -22,8 +22,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import platformdirs
 
+from trailtrack.core.compiled import CACHE_ENV, cache_root
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.cfd.cylinder import simulate_cylinder
 from trailtrack.flows.cfd.foil import FoilMotion, simulate_foil
@@ -42,9 +42,6 @@ SHIPPED: dict[str, Path] = {
 """The wakes the package carries, by name, stored coarser than generated (see each file's
 ``pack_command``): they load without generating anything. A catalogued wake generated into the
 cache (at full resolution) takes precedence over its shipped copy."""
-
-CACHE_ENV = "TRAILTRACK_CACHE"
-"""Environment variable that moves the cache of generated wakes."""
 
 _OPTION_FIELDS = frozenset(f.name for f in dataclasses.fields(WakeOptions))
 
@@ -163,9 +160,9 @@ CATALOGUE: dict[str, WakeRecipe] = {recipe.name: recipe for recipe in _recipes()
 
 
 def cache_dir() -> Path:
-    """Folder of generated wakes: ``$TRAILTRACK_CACHE`` or the user cache folder."""
-    folder = os.environ.get(CACHE_ENV)
-    return Path(folder) if folder else platformdirs.user_cache_path("trailtrack") / "wakes"
+    """Folder of generated wakes: ``$TRAILTRACK_CACHE`` itself, or ``wakes`` in the user
+    cache folder (:func:`core.compiled.cache_root`)."""
+    return cache_root() if os.environ.get(CACHE_ENV) else cache_root() / "wakes"
 
 
 def cached_path(name: str, **overrides) -> Path:
