@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from trailtrack.core.archives import declared_bytes, write_arrays
+from trailtrack.core.archives import open_arrays, write_arrays
 from trailtrack.core.validation import ParameterError
 
 FORMAT, VERSION = "trailtrack-resume", 1
@@ -74,9 +74,7 @@ def load(path: str | Path, model, env, recovery: str) -> dict:
 
     path = Path(path)
     try:
-        if declared_bytes(path) > MAX_BYTES:
-            raise ValueError(f"it declares more than {MAX_BYTES} bytes")
-        with np.load(path, allow_pickle=False) as archive:
+        with open_arrays(path, MAX_BYTES, "resume", ValueError) as archive:
             arrays = {name: archive[name] for name in archive.files}
         header = json.loads(str(arrays.pop("header")))
         if (header.get("format"), header.get("version")) != (FORMAT, VERSION):
