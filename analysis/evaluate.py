@@ -17,6 +17,7 @@ from pathlib import Path
 from trailtrack.core.constants import DT, FISH_CONTROL_TIMESTEP, OMEGA, SPEED, TIME_LIMIT
 from trailtrack.core.validation import (
     ParameterError,
+    choice,
     non_negative,
     output_file,
     swimming_speed,
@@ -36,18 +37,25 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
                    seed: int = 0, amplitude: float = 1.0, wavelength: float = 1.0,
                    frequency: float = 1.0, plot: str | Path | None = None,
                    plot_trials: int = 40, threads: int | None = None,
-                   progress: bool = True, trust_pickle: bool = False) -> dict:
+                   progress: bool = True, trust_pickle: bool = False, device: str = "cpu",
+                   precision: str = "float64") -> dict:
     """The protocol's record (:meth:`dynamics.evaluation.Evaluation.record`) for the swimmer of
     these options in the field ``flow`` (``flows.named.build_field``'s name; the traveling
     wave's ``amplitude``, ``wavelength`` and ``frequency``; default: the policy's training field,
     else the shipped wake), on ``trials`` protocol trials drawn at random (None: all), with the
     options under ``parameters.command``. With ``plot``, a sample of ``plot_trials`` trajectories
     is drawn there (the unicycle only). ``trust_pickle``: as
-    :func:`train.policy.load_weights`."""
+    :func:`train.policy.load_weights`. ``device`` and ``precision``: as
+    :func:`dynamics.evaluation.evaluate` (``cuda``: the compiled rules of the unicycle)."""
     from trailtrack.dynamics.protocol import named_protocol
+    from trailtrack.dynamics.rollout_cuda import PRECISIONS, check_device
     from trailtrack.dynamics.rules import check_timing
 
     rules = named_protocol(protocol)
+    choice("precision", precision, PRECISIONS)
+    if check_device(device) == "cuda" and (policy is not None or agent == "fish"):
+        raise ParameterError("device cuda runs the unicycle's compiled rules; evaluate a "
+                             "trained policy or the fish on device cpu")
     if plot is not None:
         output_file("plot", plot, (".png",))
     # before any work (a policy or a turbulent plume is slow): the values given, in periods
@@ -96,7 +104,8 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
         swimmer = make_swimmer(strategy, sensor, omega=omega, speed=speed,
                                tau=tau * field.period, gain=gain)
     result = evaluate(field, swimmer, chosen, dt=dt, time_limit=time_limit, seed=seed,
-                      progress=progress, hold_when_blank=rules.hold_when_blank)
+                      progress=progress, hold_when_blank=rules.hold_when_blank, device=device,
+                      precision=precision)
     record = result.record()
     record["parameters"]["command"] = command
     if plot is not None:

@@ -47,8 +47,9 @@ cells of each protocol at 76,500 trials would cost 76 times as much."""
 class Run:
     """What one measurement runs under: the ``protocol``'s name, ``trials`` per evaluation
     (None: all), the ``folder`` it keeps its work in (trained policies, sweeps, fields), the
-    training budget (``instances`` per cue, ``episodes`` each), and the worker processes of
-    sweeps and trainings (None: one per core)."""
+    training budget (``instances`` per cue, ``episodes`` each), the worker processes of
+    sweeps and trainings (None: one per core), and the ``device`` the rules run on (``cuda``:
+    evaluations and sweeps on the GPU; training stays on the CPU)."""
 
     protocol: str
     trials: int | None
@@ -56,6 +57,7 @@ class Run:
     instances: int = TRAINING[0]
     episodes: int = TRAINING[1]
     workers: int | None = None
+    device: str = "cpu"
 
 
 @dataclass(frozen=True)
@@ -97,6 +99,7 @@ def _rule(flow: str, quantity: str, reading: str, strategy: str, **options) -> C
     def measure(run: Run) -> dict:
         record = evaluate_named(flow, quantity=quantity, reading=reading, strategy=strategy,
                                 protocol=run.protocol, trials=run.trials, progress=False,
+                                device=run.device,
                                 **options)
         s = record["summary"]
         return {"value": record["success_rate"], "outcomes": s["outcomes"],
@@ -321,8 +324,9 @@ def _robust() -> list[Finding]:
         stem = f"robust-{run.protocol}-{trials}"
         record = sweep(TRAINING_WAKE, strategies=STRATEGIES, offsets=offsets, offset_units="L",
                        radii=radii, trials=trials, protocol=run.protocol,
-                       path=run.folder / "sweeps" / f"{stem}.json", workers=run.workers,
-                       progress=False)
+                       path=run.folder / "sweeps" / f"{stem}.json",
+                       workers=run.workers if run.device == "cpu" else None, progress=False,
+                       device=run.device)
         plot(record, run.folder / f"{stem}.png")
         return record, trials
 

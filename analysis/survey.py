@@ -12,6 +12,7 @@ from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
 from trailtrack.core.records import resumed_record, write_json
 from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.protocol import Trials
+from trailtrack.dynamics.rollout_cuda import check_device
 from trailtrack.flows.base import QUANTITIES, Field
 from trailtrack.swimmer import Sensor, make_swimmer
 
@@ -33,6 +34,7 @@ def survey(
     seed: int = 0,
     path: str | Path | None = None,
     progress: bool = True,
+    device: str = "cpu",
 ) -> dict:
     """Success rates of both Braitenberg rules for every quantity of ``field``, every reading
     and every sensor offset (in wavelengths of the field), with decisions every ``dt`` and
@@ -41,12 +43,15 @@ def survey(
     ``threshold`` is the detection threshold s_min, or with ``relative_threshold`` its fraction
     of each quantity's largest gradient (:meth:`~flows.base.Field.gradient_scale`). With
     ``path``, the record is rewritten atomically after each cell, and cells already in a record
-    made with the same parameters are not run again.
+    made with the same parameters are not run again. ``device``: where the rules run
+    (:func:`dynamics.evaluation.evaluate`).
     """
     parameters = {"field": field.describe(), "n_trials": len(trials),
                   "trial_ids_sum": int(trials.trial_id.sum()), "omega": omega, "speed": speed,
                   "dt_periods": dt, "time_limit_periods": time_limit, "threshold": threshold,
                   "relative_threshold": relative_threshold, "seed": seed}
+    if check_device(device) != "cpu":  # records made before the devices stay resumable
+        parameters["device"] = device
     record = resumed_record(path, parameters)
     done = {(c["quantity"], c["reading"], c["offset_lambda"], c["strategy"])
             for c in record["cells"]}
@@ -59,7 +64,8 @@ def survey(
             continue
         sensor = Sensor(quantity, reading, offset * field.wavelength, s_min[quantity])
         result = evaluate(field, make_swimmer(strategy, sensor, omega=omega, speed=speed),
-                          trials, dt=dt, time_limit=time_limit, seed=seed, progress=False)
+                          trials, dt=dt, time_limit=time_limit, seed=seed, progress=False,
+                          device=device)
         record["cells"].append({
             "quantity": quantity, "reading": reading, "offset_lambda": offset,
             "strategy": strategy, "threshold": s_min[quantity],
@@ -74,7 +80,8 @@ def survey(
 def survey_named(flow: str, *, protocol: str = "text", trials: int | None = None,
                  omega: float = OMEGA, speed: float = SPEED, threshold: float = 0.0,
                  relative_threshold: bool = False, seed: int = 0,
-                 path: str | Path | None = None, progress: bool = True) -> dict:
+                 path: str | Path | None = None, progress: bool = True,
+                 device: str = "cpu") -> dict:
     """:func:`survey` of the field named ``flow`` (``flows.named.build_field``'s name; the
     turbulent plume seeded by ``seed``) under the named ``protocol``
     (:data:`dynamics.protocol.PROTOCOLS`: its domain, starts, step and limit) on ``trials`` of
@@ -89,7 +96,7 @@ def survey_named(flow: str, *, protocol: str = "text", trials: int | None = None
     return survey(field, chosen, omega=omega, speed=speed, dt=rules.dt_periods(field),
                   time_limit=rules.time_limit_periods(field), threshold=threshold,
                   relative_threshold=relative_threshold, seed=seed, path=path,
-                  progress=progress)
+                  progress=progress, device=check_device(device))
 
 
 def markdown_table(record: dict) -> str:

@@ -37,14 +37,21 @@ def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
           offset_units: str = "lambda", radii: np.ndarray | None = None,
           trials: int | None = None, speed: float = 0.25, protocol: str = "text",
           seed: int = 0, workers: int | None = None, path: str | Path | None = None,
-          progress: bool = True) -> dict:
+          progress: bool = True, device: str = "cpu") -> dict:
     """Success rate in every (strategy, offset, radius) cell for the field named ``flow``
     under the named ``protocol`` (:data:`dynamics.protocol.PROTOCOLS`); ``offsets`` in
     ``offset_units`` (``lambda`` or ``L``; cells record ``l / lambda``), ``trials`` draws that
-    many of the protocol's trials (seeded), None runs all 76,500."""
+    many of the protocol's trials (seeded), None runs all 76,500. With ``device`` ``cuda`` the
+    cells run one after another on the GPU, in this process."""
     from trailtrack.dynamics.protocol import named_protocol
+    from trailtrack.dynamics.rollout_cuda import check_device
 
     named_protocol(protocol)
+    if device == "cuda" and workers not in (None, 1):
+        raise ParameterError("device cuda runs the cells in one process, one after another "
+                             "on the GPU; leave out workers (or give 1)")
+    if check_device(device) == "cuda":
+        workers = 1
     for strategy in strategies:
         choice("strategy", strategy, STRATEGIES)
     offsets = default_offsets() if offsets is None else np.asarray(offsets, dtype=float)
@@ -63,11 +70,13 @@ def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
                   "seed": seed, "wavelength": field.wavelength}
     if protocol != "text":  # records from before the protocols were named stay resumable
         parameters["protocol"] = protocol
+    if device != "cpu":
+        parameters["device"] = device
     record = resumed_record(path, parameters)
     grid = [{"strategy": s, "offset_lambda": float(o), "radius": float(r)}
             for s in strategies for r in radii for o in offsets]
     job = {"flow": flow, "quantity": quantity, "reading": reading, "trials": trials,
-           "speed": speed, "seed": seed, "protocol": protocol}
+           "speed": speed, "seed": seed, "protocol": protocol, "device": device}
     return run_cells(record, grid, ("strategy", "radius", "offset_lambda"), _run_cells, job,
                      batch=len(offsets), workers=workers, path=path, desc="sweep",
                      progress=progress)
@@ -91,7 +100,7 @@ def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
         swimmer = make_swimmer(cell["strategy"], sensor, omega=omega, speed=job["speed"])
         result = evaluate(field, swimmer, trials, dt=rules.dt_periods(field),
                           time_limit=rules.time_limit_periods(field), seed=job["seed"],
-                          progress=False, flow_parameters=False)
+                          progress=False, flow_parameters=False, device=job["device"])
         out.append({**cell, "omega": omega, "success_rate": result.success_rate,
                     "agent_steps": result.agent_steps, "wall_time_s": result.wall_time_s})
     return out

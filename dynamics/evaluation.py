@@ -23,10 +23,11 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from trailtrack.core.constants import DT, START_Y, TIME_LIMIT
-from trailtrack.core.validation import ParameterError
+from trailtrack.core.validation import ParameterError, choice
 from trailtrack.core.validation import seed as check_seed
 from trailtrack.dynamics.delay import DelayLine
 from trailtrack.dynamics.protocol import Trials
+from trailtrack.dynamics.rollout_cuda import PRECISIONS, check_device, rollout_cuda
 from trailtrack.dynamics.rules import (
     INVALID,
     OUTCOMES,
@@ -48,6 +49,13 @@ from trailtrack.swimmer.sensors import (
 from trailtrack.swimmer.unicycle import wrap_angle
 
 
+def _bound(sample, velocity):
+    """:mod:`dynamics.rollout_kernels` bound to a field's functions."""
+    from trailtrack.core.compiled import bound_module
+
+    return bound_module("trailtrack.dynamics.rollout_kernels", sample=sample, velocity=velocity)
+
+
 @functools.cache
 def rollout_kernels(sample, velocity, parallel: bool = True):
     """The compiled rollout and the stepwise batch functions for one field's kernel:
@@ -59,10 +67,7 @@ def rollout_kernels(sample, velocity, parallel: bool = True):
     one core (for batches of a few hundred agents, as in training, starting the worker threads
     costs more than the work).
     """
-    from trailtrack.core.compiled import bound_module
-
-    kernels = bound_module("trailtrack.dynamics.rollout_kernels", sample=sample,
-                           velocity=velocity)
+    kernels = _bound(sample, velocity)
     if parallel:
         return kernels.rollout, kernels.sense_batch, kernels.advance_batch
     return kernels.rollout, kernels.sense_batch_serial, kernels.advance_batch_serial
@@ -197,6 +202,8 @@ def evaluate(
     record_paths: bool = False,
     flow_parameters: bool = True,
     hold_when_blank: bool = False,
+    device: str = "cpu",
+    precision: str = "float64",
 ) -> Evaluation:
     """Roll out ``swimmer`` from every trial in ``field``.
 
@@ -215,25 +222,21 @@ def evaluate(
         hold_when_blank: a swimmer whose every reading is exactly zero does not turn, whatever
             its controller asks (the study's code; :class:`dynamics.protocol.Protocol`). The
             compiled rules give no turn there anyway, so only the stepwise rollout applies it.
+        device: ``cpu``, or ``cuda`` to run the compiled rollout on an NVIDIA GPU
+            (:mod:`dynamics.rollout_cuda`; compiled rules only).
+        precision: how the field's arrays are held on the GPU, ``float64`` or ``float32``
+            (half the memory; the arithmetic stays float64). The CPU reads them as stored.
     """
     step, max_steps, table = _prepare(field, swimmer, trials, dt, time_limit)
     seed = check_seed(seed)
-    if compiled is None:
-        compiled = isinstance(swimmer.controller, CompiledRule) and not record_paths
-    if compiled and not isinstance(swimmer.controller, CompiledRule):
-        raise ParameterError(
-            f"controller {type(swimmer.controller).__name__} has no compiled form; "
-            "use compiled=False"
-        )
-    if compiled and record_paths:
-        raise ParameterError("paths are recorded by the stepwise rollout; use compiled=False")
+    compiled = _kernel_choice(swimmer, compiled, record_paths, device, precision)
 
     with_velocity = field.has_velocity and flow_parameters
 
     def run(batch: Trials, n_steps: int, show: bool, record: list | None = None):
         if compiled:
             return _run_compiled(field, swimmer, batch, table, step, n_steps, seed, show,
-                                 with_velocity)
+                                 with_velocity, device, precision)
         return _run_stepwise(field, swimmer, batch, table, step, n_steps, seed, show, record,
                              with_velocity, hold_when_blank)
 
@@ -264,6 +267,8 @@ def evaluate(
         "hold_when_blank": hold_when_blank,
         "compile_s": compile_s,
     }
+    if device != "cpu":
+        parameters.update(device=device, precision=precision)
     return Evaluation(
         trials=trials,
         outcome=outcome,
@@ -279,6 +284,28 @@ def evaluate(
         wall_time_s=wall,
         paths=paths,
     )
+
+
+def _kernel_choice(swimmer: Swimmer, compiled: bool | None, record_paths: bool, device: str,
+                   precision: str) -> bool:
+    """Whether the rule runs in the compiled kernel, refusing what cannot run as asked."""
+    choice("precision", precision, PRECISIONS)
+    rule = isinstance(swimmer.controller, CompiledRule)
+    if device == "cuda" and (compiled is False or not rule or record_paths):
+        raise ParameterError("device cuda runs compiled rules only, without recorded paths; "
+                             "evaluate trained policies, other Python controllers and paths "
+                             "on device cpu")
+    check_device(device)
+    if compiled is None:
+        compiled = rule and not record_paths
+    if compiled and not rule:
+        raise ParameterError(
+            f"controller {type(swimmer.controller).__name__} has no compiled form; "
+            "use compiled=False"
+        )
+    if compiled and record_paths:
+        raise ParameterError("paths are recorded by the stepwise rollout; use compiled=False")
+    return compiled
 
 
 def describe_swimmer(swimmer: Swimmer) -> dict:
@@ -319,10 +346,22 @@ def _check_invalid(field, swimmer, trials, outcome, x_end, y_end, elapsed) -> No
         )
 
 
-def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress, with_velocity):
+def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress, with_velocity,
+                  device="cpu", precision="float64"):
     k = field.kernel
-    rollout, _, _ = rollout_kernels(k.sample, k.velocity)
     controller = swimmer.controller
+    if device == "cuda":  # one launch: the slowest trial sets the time, so chunks would add up
+        with tqdm(total=len(trials), unit="trial", desc="evaluate (cuda)",
+                  disable=not progress) as bar:
+            columns = rollout_cuda(
+                _bound(k.sample, k.velocity).run_trial, field, with_velocity,
+                (trials.x, trials.y, trials.heading, trials.phase, trials.trial_id),
+                (table.offset, table.quantity, table.reading, table.threshold, table.noise,
+                 table.delay_steps), (controller.code, controller.params), swimmer.speed,
+                swimmer.omega, step, max_steps, field_geometry(field), seed, precision)
+            bar.update(len(trials))
+        return columns
+    rollout, _, _ = rollout_kernels(k.sample, k.velocity)
     n = len(trials)
     chunk = max(4096, -(-n // 50))
     parts = []

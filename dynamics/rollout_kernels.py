@@ -40,12 +40,84 @@ def sense(params, data, x, y, cos_theta, sin_theta, t, offset, quantity, reading
     return reading_of(g, gx, gy, cos_theta, sin_theta, reading)
 
 
+@nb.njit(cache=True, error_model="numpy")
+def run_trial(
+    i, has_velocity, params, data, x0, y0, heading0, t0, trial_id,
+    s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
+    code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
+    history, readings, outcome, steps, elapsed, x_end, y_end, agreement, thrust,
+):  # fmt: skip
+    """Trial ``i``'s whole trajectory, its results written at ``i`` of the output arrays.
+
+    ``history`` (depth, channels) and ``readings`` (channels,) are the trial's scratch (its
+    delay line and its readings): the caller provides them, so that the same code runs in a
+    CPU thread and in a GPU thread (:mod:`dynamics.rollout_cuda`).
+    """
+    channels = s_offset.size
+    depth = history.shape[0]
+    for row in range(depth):
+        for c in range(channels):
+            history[row, c] = 0.0
+    x, y, theta, t = x0[i], y0[i], wrap_angle(heading0[i]), t0[i]
+    y_prev, fraction = y, 1.0
+    status, k, slot = RUNNING, 0, 0
+    agree, push = 0.0, 0.0
+    a_chord, chord, cos_half, sin_half = np.nan, 0.0, 1.0, 0.0
+    cos_theta, sin_theta = math.cos(theta), math.sin(theta)
+    while k < max_steps:
+        valid = True
+        for c in range(channels):
+            s = sense(params, data, x, y, cos_theta, sin_theta, t, s_offset[c],
+                      s_quantity[c], s_reading[c])
+            valid = valid and math.isfinite(s)
+            s = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
+            readings[c] = delayed(history, slot, k, c, s, s_delay[c])
+        slot = slot + 1 if slot + 1 < depth else 0
+        if not valid:
+            status = INVALID
+            break
+        a = clip_turn(control(code, control_params, readings), omega)
+        if a != a_chord:  # the arc's shape depends on the turn rate only
+            chord, cos_half, sin_half = arc_chord(a, speed, dt)
+            a_chord = a
+        if has_velocity:
+            _, v, vorticity = velocity(params, data, x, y, t)
+            da, dp = flow_terms(v, vorticity, sin_theta, a, speed)
+            agree += da * dt
+            push += dp * dt
+        y_prev = y
+        x, y, theta, cos_theta, sin_theta, status, fraction = advance(
+            x, y, theta, cos_theta, sin_theta, a, dt, chord, cos_half, sin_half, goal_x,
+            xmin, xmax, ymin, ymax,
+        )
+        t += dt
+        k += 1
+        if status != RUNNING:
+            break
+    steps[i] = k
+    if status == RUNNING:
+        status = TIMEOUT
+    outcome[i] = status
+    if status == SUCCESS:
+        elapsed[i] = (k - 1 + fraction) * dt
+        y_end[i] = crossing(y_prev, y, fraction)
+        x_end[i] = goal_x
+    else:
+        elapsed[i] = k * dt
+        y_end[i] = y
+        x_end[i] = x
+    agreement[i] = agree
+    thrust[i] = push
+
+
 @nb.njit(cache=True, parallel=True, error_model="numpy")
 def rollout(
     has_velocity, params, data, x0, y0, heading0, t0, trial_id,
     s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
     code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
 ):  # fmt: skip
+    """Every trial's whole trajectory (parallel over trials): per trial its outcome, decision
+    steps, elapsed time, final (or crossing) point, and the flow terms' integrals."""
     n, channels = x0.size, s_offset.size
     depth = s_delay.max() + 1
     outcome = np.full(n, TIMEOUT, np.int8)
@@ -53,58 +125,13 @@ def rollout(
     elapsed, x_end, y_end = np.empty(n), np.empty(n), np.empty(n)
     agreement, thrust = np.zeros(n), np.zeros(n)
     for i in nb.prange(n):
-        history = np.zeros((depth, channels))
-        readings = np.empty(channels)
-        x, y, theta, t = x0[i], y0[i], wrap_angle(heading0[i]), t0[i]
-        y_prev, fraction = y, 1.0
-        status, k, slot = RUNNING, 0, 0
-        agree, push = 0.0, 0.0
-        a_chord, chord, cos_half, sin_half = np.nan, 0.0, 1.0, 0.0
-        cos_theta, sin_theta = math.cos(theta), math.sin(theta)
-        while k < max_steps:
-            valid = True
-            for c in range(channels):
-                s = sense(params, data, x, y, cos_theta, sin_theta, t, s_offset[c],
-                          s_quantity[c], s_reading[c])
-                valid = valid and math.isfinite(s)
-                s = impair(s, s_threshold[c], s_noise[c], seed, trial_id[i], k, c)
-                readings[c] = delayed(history, slot, k, c, s, s_delay[c])
-            slot = slot + 1 if slot + 1 < depth else 0
-            if not valid:
-                status = INVALID
-                break
-            a = clip_turn(control(code, control_params, readings), omega)
-            if a != a_chord:  # the arc's shape depends on the turn rate only
-                chord, cos_half, sin_half = arc_chord(a, speed, dt)
-                a_chord = a
-            if has_velocity:
-                _, v, vorticity = velocity(params, data, x, y, t)
-                da, dp = flow_terms(v, vorticity, sin_theta, a, speed)
-                agree += da * dt
-                push += dp * dt
-            y_prev = y
-            x, y, theta, cos_theta, sin_theta, status, fraction = advance(
-                x, y, theta, cos_theta, sin_theta, a, dt, chord, cos_half, sin_half, goal_x,
-                xmin, xmax, ymin, ymax,
-            )
-            t += dt
-            k += 1
-            if status != RUNNING:
-                break
-        steps[i] = k
-        if status == RUNNING:
-            status = TIMEOUT
-        outcome[i] = status
-        if status == SUCCESS:
-            elapsed[i] = (k - 1 + fraction) * dt
-            y_end[i] = crossing(y_prev, y, fraction)
-            x_end[i] = goal_x
-        else:
-            elapsed[i] = k * dt
-            y_end[i] = y
-            x_end[i] = x
-        agreement[i] = agree
-        thrust[i] = push
+        run_trial(
+            i, has_velocity, params, data, x0, y0, heading0, t0, trial_id,
+            s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
+            code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax,
+            seed, np.empty((depth, channels)), np.empty(channels),
+            outcome, steps, elapsed, x_end, y_end, agreement, thrust,
+        )  # fmt: skip
     return outcome, steps, elapsed, x_end, y_end, agreement, thrust
 
 

@@ -25,8 +25,8 @@ def wrap_angle(theta):
         theta += 2.0 * math.pi
     if -math.pi <= theta < math.pi:
         return theta
-    theta = np.fmod(theta + math.pi, 2.0 * math.pi)
-    return (theta + math.pi if theta < 0.0 else theta - math.pi) if theta == theta else theta
+    theta = (theta + math.pi) % (2.0 * math.pi)  # in [0, 2 pi]; NaN stays NaN
+    return -math.pi if theta == 2.0 * math.pi else theta - math.pi
 
 
 @nb.njit(cache=True, error_model="numpy")

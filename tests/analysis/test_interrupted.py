@@ -146,10 +146,15 @@ def test_a_study_killed_after_any_record_write_resumes_to_the_uninterrupted_reco
         assert resumed[0] == writes - k  # what was written is not computed again
 
 
+RADII = "0.05,0.1,0.15,0.25,0.4,0.5"
+"""One batch of cells per radius: enough batches, each slow enough (3,000 trials a cell),
+that the kill after the first lands mid-sweep."""
+
+
 def _sweep_command(out: Path) -> list[str]:
     return [sys.executable, "-m", "trailtrack.cli", "sweep", "--field", "traveling-wave",
-            "--strategy", "excitatory", "--offsets", "-0.5,0,0.5", "--radii", "0.05,0.15,0.4",
-            "--trials", "100", "--workers", "2", "--no-progress", "--out", str(out)]
+            "--strategy", "excitatory", "--offsets", "-0.5,0,0.5", "--radii", RADII,
+            "--trials", "3000", "--workers", "2", "--no-progress", "--out", str(out)]
 
 
 def test_a_sweep_killed_with_sigkill_workers_and_all_resumes_to_the_uninterrupted_record(
@@ -157,8 +162,9 @@ def test_a_sweep_killed_with_sigkill_workers_and_all_resumes_to_the_uninterrupte
     from trailtrack.analysis.sweep import sweep
 
     whole = sweep("traveling-wave", strategies=("excitatory",),
-                  offsets=np.array([-0.5, 0.0, 0.5]), radii=np.array([0.05, 0.15, 0.4]),
-                  trials=100, workers=1, progress=False)  # in this process, one worker
+                  offsets=np.array([-0.5, 0.0, 0.5]),
+                  radii=np.array([float(r) for r in RADII.split(",")]),
+                  trials=3000, workers=1, progress=False)  # in this process, one worker
     record = tmp_path / "sweep.json"
     env = {**os.environ, "MUJOCO_GL": "egl"}
     killed = subprocess.Popen(_sweep_command(tmp_path), env=env, start_new_session=True,

@@ -10,6 +10,7 @@ from trailtrack.cli.options import (
     agent_option,
     belongs_to,
     compose,
+    device_option,
     dt_option,
     field_option,
     ignored_with,
@@ -17,6 +18,7 @@ from trailtrack.cli.options import (
     only_with,
     plot_option,
     policy_option,
+    precision_option,
     progress_option,
     protocol_option,
     rules,
@@ -55,6 +57,8 @@ _options = compose(
                  help="Number of trajectories --plot draws."),
     click.option("--threads", type=click.IntRange(1), default=None,
                  help="Worker threads of the compiled kernel. [default: all cores]"),
+    device_option(),
+    precision_option(),
     progress_option(),
 )
 
@@ -69,11 +73,12 @@ _options = compose(
        belongs_to("strategy", {"temporal-difference": ("tau",),
                                "temporal-difference-inverse": ("tau",),
                                "proportional": ("gain",)}),
-       only_with("policy", ("trust_pickle",)), only_with("plot_path", ("plot_trials",)))
+       only_with("policy", ("trust_pickle",)), only_with("plot_path", ("plot_trials",)),
+       belongs_to("device", {"cuda": ("precision",)}))
 def evaluate(field, policy, trust_pickle, quantity, reading, offset, offset_units, threshold,
              noise, delay, agent, strategy, omega, speed, tau, gain, protocol, dt, time_limit,
              trials, seed, amplitude, wavelength, frequency, json_path, plot_path, plot_trials,
-             threads, progress) -> None:
+             threads, device, precision, progress) -> None:
     """Run the evaluation protocol (docs/science.md section 5) for one strategy in one field.
 
     Starts on a 45 x 17 grid from L to about 10 L downstream of the source, 0.2 L apart, with
@@ -92,7 +97,8 @@ def evaluate(field, policy, trust_pickle, quantity, reading, offset, offset_unit
         dt=dt, time_limit=time_limit, protocol=protocol, threshold=threshold, noise=noise,
         delay=delay, tau=tau, gain=gain, trials=trials, seed=seed, amplitude=amplitude,
         wavelength=wavelength, frequency=frequency, plot=plot_path, plot_trials=plot_trials,
-        threads=threads, progress=progress, trust_pickle=trust_pickle)
+        threads=threads, progress=progress, trust_pickle=trust_pickle, device=device,
+        precision=precision)
     print_summary(record)
     if json_path is not None:
         write_json(json_path, record)

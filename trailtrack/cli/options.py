@@ -25,6 +25,7 @@ from trailtrack.core.validation import (
     turn_rate,
 )
 from trailtrack.core.validation import seed as check_seed
+from trailtrack.dynamics.rollout_cuda import DEVICES, PRECISIONS
 from trailtrack.flows import QUANTITIES
 from trailtrack.flows.named import ANALYTIC_FIELDS, field_name
 from trailtrack.swimmer import READINGS, STRATEGIES
@@ -275,6 +276,19 @@ def seed_option(help: str = "Seed of every random choice: trial subset, sensor n
 def workers_option() -> Decorator:
     return click.option("--workers", type=click.IntRange(1), default=None,
                         help="Worker processes. [default: one per core]")
+
+
+def device_option() -> Decorator:
+    """``--device``: where the compiled rules run (:data:`dynamics.rollout_cuda.DEVICES`)."""
+    return click.option("--device", type=click.Choice(DEVICES), default="cpu",
+                        help="Run the compiled rules on the CPU's cores or on an NVIDIA GPU "
+                             "(cuda: needs numba-cuda, pip install 'trailtrack[cuda]').")
+
+
+def precision_option() -> Decorator:
+    return click.option("--precision", type=click.Choice(PRECISIONS), default="float64",
+                        help="How the field's arrays are held in GPU memory (the arithmetic "
+                             "is float64 either way). [default: float64]")
 
 
 def restart_option(what: str = "the record") -> Decorator:

@@ -8,6 +8,7 @@ import click
 from trailtrack.analysis.findings import TRAINING
 from trailtrack.cli.options import (
     compose,
+    device_option,
     out_option,
     progress_option,
     restart_option,
@@ -38,6 +39,7 @@ _options = compose(
                       "each). [default: generate, except with --quick]"),
     workers_option(),
     restart_option("the measurements, sweeps and trainings"),
+    device_option(),
     progress_option(),
 )
 
@@ -48,14 +50,15 @@ def _listed(text: str | None) -> tuple[str, ...] | None:
 
 @_options
 def reproduce(out, quick, only, trials, protocols, train_instances, train_episodes, generate,
-              workers, restart, progress) -> None:
+              workers, restart, device, progress) -> None:
     """Measure every finding of the study under the text and the study protocol, beside its
     published value, with a verdict and the reason for each difference; resumable."""
     from trailtrack.analysis.reproduce import reproduce as run
 
     report = run(out, quick=quick, only=_listed(only), trials=trials,
                  training=(train_instances, train_episodes), protocols=_listed(protocols),
-                 workers=workers, generate=generate, restart=restart, progress=progress)
+                 workers=workers, generate=generate, restart=restart, progress=progress,
+                 device=device)
     verdicts = [r["verdict"] for r in report["rows"]]
     kinds = ("agrees", "differs", "reduced budget", "open", "not run")
     click.echo(f"wrote {out}/report.md: " + ", ".join(

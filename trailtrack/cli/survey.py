@@ -7,6 +7,7 @@ import click
 
 from trailtrack.cli.options import (
     compose,
+    device_option,
     field_option,
     json_option,
     omega_option,
@@ -32,13 +33,14 @@ _options = compose(
     seed_option(help="Seed of the trial subset."),
     json_option("Record (and resume from) the cells here."),
     restart_option("the --json record"),
+    device_option(),
     progress_option(),
 )
 
 
 @_options
 def survey(field, protocol, trials, omega, speed, threshold, relative_threshold, seed,
-           json_path, restart, progress) -> None:
+           json_path, restart, device, progress) -> None:
     """Both Braitenberg rules with every sensed quantity, transverse and longitudinal readings,
     the sensor a quarter wavelength behind and ahead: a table of success rates."""
     from trailtrack.analysis.survey import markdown_table, survey_named
@@ -47,7 +49,7 @@ def survey(field, protocol, trials, omega, speed, threshold, relative_threshold,
         json_path.unlink(missing_ok=True)
     record = survey_named(field, protocol=protocol, trials=trials, omega=omega, speed=speed,
                           threshold=threshold, relative_threshold=relative_threshold, seed=seed,
-                          path=json_path, progress=progress)
+                          path=json_path, progress=progress, device=device)
     p = record["parameters"]
     scale = " of each largest gradient" if relative_threshold else ""
     click.echo(f"{p['field']['name']}, {p['n_trials']:,} trials ({protocol} protocol: dt = "

@@ -12,6 +12,7 @@ from trailtrack.cli.options import (
     _floats,
     _log_floats,
     compose,
+    device_option,
     field_option,
     offset_units_option,
     out_option,
@@ -47,13 +48,14 @@ _options = compose(
     workers_option(),
     out_option("Folder for sweep.json (resumed from) and sweep.png."),
     restart_option(),
+    device_option(),
     progress_option(),
 )
 
 
 @_options
 def sweep(field, quantity, reading, strategy, offsets, offset_units, radii, trials, speed,
-          protocol, seed, workers, out, restart, progress) -> None:
+          protocol, seed, workers, out, restart, device, progress) -> None:
     """Success rate over sensor offset by turning radius (docs/science.md section 5.5), a
     heatmap per rule with the RL training point marked; cells run in parallel and an
     interrupted sweep resumes."""
@@ -71,7 +73,7 @@ def sweep(field, quantity, reading, strategy, offsets, offset_units, radii, tria
                              offsets=np.array(offsets), offset_units=offset_units,
                              radii=np.array(radii), trials=trials, speed=speed,
                              protocol=protocol, seed=seed,
-                             workers=workers, progress=progress)
+                             workers=workers, progress=progress, device=device)
     wall = time.perf_counter() - start
     steps = sum(c["agent_steps"] for c in record["cells"])
     for name in strategies:
