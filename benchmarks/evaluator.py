@@ -4,26 +4,36 @@ Case ``wave``: the traveling wave, against a plain vectorized-numpy rollout of t
 Case ``wake``: a gridded wake file, against the same numpy rollout sampling the wake with
 ``scipy.interpolate.RegularGridInterpolator`` (trilinear in (t, y, x), the same interpolant; the
 transverse gradient by a central difference across the body). Both baselines are measured in
-the same run; the JSON printed holds agent-steps per second for each and their ratio.
+the same run, and on the CPU so is the one-trial-at-a-time kernel (what the lane kernel is
+measured against, and what a GPU thread runs). One JSON line per case: agent-steps per second
+of each, their ratios, and the machine with its load (``--other-jobs N`` runs N busy processes
+beside the measurement, to see how the threads fare on a loaded machine).
 
-    python benchmarks/evaluator.py [--case wave|wake|all] [--wake FILE] [--threads 2]
+    python benchmarks/evaluator.py [--case wave|wake|all] [--wake FILE] [--threads 1]
+                                   [--device cpu|cuda] [--other-jobs 1]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 
 import numba
 import numpy as np
+from machine import machine
 from scipy.interpolate import RegularGridInterpolator
 
-from trailtrack.dynamics.evaluation import evaluate
+from trailtrack.core.compiled import bound_module
+from trailtrack.dynamics.evaluation import _prepare, evaluate
 from trailtrack.dynamics.protocol import Trials, protocol_trials
+from trailtrack.dynamics.rules import field_geometry
 from trailtrack.flows import Field, GriddedWake, TravelingWave
-from trailtrack.swimmer import Sensor, make_swimmer
+from trailtrack.swimmer import Sensor, Swimmer, make_swimmer
 
 Reading = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 FlowAt = Callable[[np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
@@ -129,14 +139,34 @@ def numpy_rollout(field: Field, trials: Trials, read: Reading, flow: FlowAt | No
     return arrival, agent_steps
 
 
+def per_trial_rate(field: Field, swimmer: Swimmer, trials: Trials, repeat: int) -> float:
+    """Agent-steps per second of the one-trial-at-a-time kernel (fastest of ``repeat``)."""
+    step, max_steps, table = _prepare(field, swimmer, trials, 0.05, 200.0)
+    k, rule = field.kernel, swimmer.controller
+    kernels = bound_module("trailtrack.dynamics.rollout_kernels", sample=k.sample,
+                           velocity=k.velocity)
+    arguments = (field.has_velocity, k.params, k.data, trials.x, trials.y, trials.heading,
+                 trials.phase, trials.trial_id, table.offset, table.quantity, table.reading,
+                 table.threshold, table.noise, table.delay_steps, rule.code, rule.params,
+                 swimmer.speed, swimmer.omega, step, max_steps, *field_geometry(field), 0)
+    best = np.inf
+    for _ in range(repeat + 1):  # the first compiles or loads the kernel
+        start = time.perf_counter()
+        steps = kernels.rollout_per_trial(*arguments)[1]
+        best = min(best, time.perf_counter() - start)
+    return int(steps.sum()) / best
+
+
 def measure(case: str, field: Field, read: Reading, flow: FlowAt | None, quantity: str, args,
             baseline_repeat: int) -> dict:
-    """Both rollouts on the full protocol; the fastest of several runs of each."""
+    """The kernel, the per-trial kernel (CPU) and the baseline on the full protocol; the
+    fastest of several runs of each."""
     trials = protocol_trials(field)
     offset = args.offset * (field.wavelength if args.offset_units == "lambda" else 1.0)
     swimmer = make_swimmer(args.strategy, Sensor(quantity, "transverse", offset),
                            omega=args.omega, speed=args.speed)
-    runs = [evaluate(field, swimmer, trials, progress=False) for _ in range(args.repeat)]
+    runs = [evaluate(field, swimmer, trials, progress=False, device=args.device)
+            for _ in range(args.repeat)]
     result = min(runs, key=lambda r: r.wall_time_s)
     sign = 1.0 if args.strategy == "excitatory" else -1.0
     dt = 0.05 * field.period
@@ -149,12 +179,15 @@ def measure(case: str, field: Field, read: Reading, flow: FlowAt | None, quantit
     arrival, baseline_steps = baseline
     kernel_rate = result.agent_steps / result.wall_time_s
     baseline_rate = baseline_steps / baseline_s
-    return {
+    figures = {
         "case": case,
         "field": field.describe()["name"],
         "sensor": f"transverse {quantity} at l = {offset:+.4g} L",
         "strategy": args.strategy,
         "n_trials": len(trials),
+        "device": args.device,
+        "threads": args.threads,
+        "other_jobs": args.other_jobs,
         "kernel": {"wall_time_s": round(result.wall_time_s, 3),
                    "compile_s": round(runs[0].parameters["compile_s"], 3),
                    "agent_steps": result.agent_steps,
@@ -167,6 +200,28 @@ def measure(case: str, field: Field, read: Reading, flow: FlowAt | None, quantit
                      "success_rate": float(np.isfinite(arrival).mean())},
         "speedup": round(kernel_rate / baseline_rate, 2),
     }
+    if args.device == "cpu":
+        per_trial = per_trial_rate(field, swimmer, trials, args.repeat)
+        figures["per_trial_kernel"] = {"agent_steps_per_s": round(per_trial)}
+        figures["speedup_over_per_trial"] = round(kernel_rate / per_trial, 2)
+    else:
+        from numba import cuda
+
+        figures["gpu"] = cuda.get_current_device().name.decode()
+    return figures
+
+
+@contextmanager
+def other_jobs(count: int):
+    """``count`` busy processes (a tight Python loop each) for the duration."""
+    jobs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
+    try:
+        time.sleep(0.5 if jobs else 0.0)
+        yield
+    finally:
+        for job in jobs:
+            job.kill()
+            job.wait()
 
 
 def main() -> None:
@@ -180,27 +235,31 @@ def main() -> None:
     parser.add_argument("--omega", type=float, default=3.0, help="turn rate Omega (U/L)")
     parser.add_argument("--speed", type=float, default=0.25, help="swimming speed V (U)")
     parser.add_argument("--threads", type=int, default=numba.config.NUMBA_NUM_THREADS)
+    parser.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
+    parser.add_argument("--other-jobs", type=int, default=0,
+                        help="busy processes to run beside the measurement")
     parser.add_argument("--repeat", type=int, default=3, help="kernel runs; the fastest counts")
     parser.add_argument("--wake-baseline-repeat", type=int, default=1,
                         help="runs of the (slow) RegularGridInterpolator baseline")
     args = parser.parse_args()
     numba.set_num_threads(args.threads)
-    results = []
+    cases = []
     if args.case in ("wave", "all"):
         wave = TravelingWave()
         offset = args.offset * (wave.wavelength if args.offset_units == "lambda" else 1.0)
-        results.append(measure("wave", wave, wave_reading(wave, offset), None, "speed", args,
-                               args.repeat))
+        cases.append(("wave", wave, wave_reading(wave, offset), None, args.repeat))
     if args.case in ("wake", "all"):
         from trailtrack.flows.catalogue import DEFAULT_WAKE, open_wake
 
         wake = open_wake(args.wake or DEFAULT_WAKE)
         offset = args.offset * (wake.wavelength if args.offset_units == "lambda" else 1.0)
         read, flow = wake_reading(wake, offset)
-        results.append(measure("wake", wake, read, flow, "speed", args,
-                               args.wake_baseline_repeat))
-    print(json.dumps({"benchmark": "evaluator, full 76,500-trial protocol",
-                      "threads": args.threads, "results": results}, indent=2))
+        cases.append(("wake", wake, read, flow, args.wake_baseline_repeat))
+    for case, field, read, flow, repeat in cases:
+        with other_jobs(args.other_jobs):
+            figures = measure(case, field, read, flow, "speed", args, repeat)
+            print(json.dumps({"benchmark": "evaluator, full 76,500-trial protocol", **figures,
+                              "machine": machine()}), flush=True)
 
 
 if __name__ == "__main__":

@@ -38,7 +38,6 @@ def rollout(
     steps = np.zeros(n, np.int64)
     elapsed, x_end, y_end, z_end = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     for i in nb.prange(n):
-        reading = np.empty(1)
         x, y, z, t = x0[i], y0[i], z0[i], t0[i]
         psi = wrap_angle(psi0[i])  # as the 2D evaluator does the heading
         cos_theta, sin_theta = math.cos(theta0[i]), math.sin(theta0[i])
@@ -57,10 +56,8 @@ def rollout(
             if not (math.isfinite(across) and math.isfinite(binormal)):
                 status = INVALID
                 break
-            reading[0] = across
-            yaw = control(BRAITENBERG, control_params, reading)
-            reading[0] = binormal
-            pitch = -control(BRAITENBERG, control_params, reading)
+            yaw = control(BRAITENBERG, control_params, across, 0.0)
+            pitch = -control(BRAITENBERG, control_params, binormal, 0.0)
             x_prev, y_prev, z_prev = x, y, z
             if pitch == 0.0:  # a helix: the horizontal arc at the ground speed
                 ground = speed * cos_theta

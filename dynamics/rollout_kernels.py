@@ -18,17 +18,16 @@ from trailtrack.dynamics.delay import delayed
 from trailtrack.dynamics.rules import (
     INVALID,
     RUNNING,
-    SUCCESS,
     TIMEOUT,
     advance,
     clip_turn,
-    crossing,
     flow_terms,
+    trial_end,
 )
 from trailtrack.flows.uniform import _sample as sample
 from trailtrack.flows.uniform import _velocity as velocity
-from trailtrack.swimmer.controllers import control
-from trailtrack.swimmer.sensors import impair, reading_of, sensor_position
+from trailtrack.swimmer.controllers import control, turn_levels
+from trailtrack.swimmer.sensors import detected, impair, noisy, reading_of, sensor_position
 from trailtrack.swimmer.unicycle import arc_chord, wrap_angle
 
 
@@ -76,7 +75,8 @@ def run_trial(
         if not valid:
             status = INVALID
             break
-        a = clip_turn(control(code, control_params, readings), omega)
+        a = clip_turn(control(code, control_params, readings[0],
+                              readings[1] if channels > 1 else 0.0), omega)
         if a != a_chord:  # the arc's shape depends on the turn rate only
             chord, cos_half, sin_half = arc_chord(a, speed, dt)
             a_chord = a
@@ -95,29 +95,21 @@ def run_trial(
         if status != RUNNING:
             break
     steps[i] = k
-    if status == RUNNING:
-        status = TIMEOUT
-    outcome[i] = status
-    if status == SUCCESS:
-        elapsed[i] = (k - 1 + fraction) * dt
-        y_end[i] = crossing(y_prev, y, fraction)
-        x_end[i] = goal_x
-    else:
-        elapsed[i] = k * dt
-        y_end[i] = y
-        x_end[i] = x
+    outcome[i], elapsed[i], x_end[i], y_end[i] = trial_end(status, k, fraction, dt, x, y, y_prev,
+                                                           goal_x)
     agreement[i] = agree
     thrust[i] = push
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
-def rollout(
+def rollout_per_trial(
     has_velocity, params, data, x0, y0, heading0, t0, trial_id,
     s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
     code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
 ):  # fmt: skip
-    """Every trial's whole trajectory (parallel over trials): per trial its outcome, decision
-    steps, elapsed time, final (or crossing) point, and the flow terms' integrals."""
+    """Every trial's whole trajectory, one trial at a time on each core (:func:`run_trial`):
+    per trial its outcome, decision steps, elapsed time, final (or crossing) point, and the
+    flow terms' integrals. :func:`rollout` returns the same, several trials at once."""
     n, channels = x0.size, s_offset.size
     depth = s_delay.max() + 1
     outcome = np.full(n, TIMEOUT, np.int8)
@@ -134,6 +126,174 @@ def rollout(
         )  # fmt: skip
     return outcome, steps, elapsed, x_end, y_end, agreement, thrust
 
+
+
+LANES = 16
+"""Trials one core advances together in :func:`rollout`: four AVX2 vectors of float64."""
+CHUNK = 256
+"""Trials per task of :func:`rollout`'s threads: static shares, no barrier between steps."""
+_ROWS = 14
+(_X, _Y, _THETA, _COS, _SIN, _T, _Y_PREV, _FRACTION, _STATUS, _STEP, _AGREE, _PUSH, _TURN,
+ _VALID) = (row * LANES for row in range(_ROWS))
+"""The lanes' state: one row of LANES values each, all in one array, so that the compiler sees
+the rows at fixed distances apart and vectorises the loops over lanes without runtime checks."""
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def rollout(
+    has_velocity, params, data, x0, y0, heading0, t0, trial_id,
+    s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
+    code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
+):  # fmt: skip
+    """What :func:`rollout_per_trial` returns, trial for trial the same numbers, computed
+    :data:`LANES` trials at a time on each core: every step of every lane is the same
+    arithmetic, in loops over lanes that the compiler turns into vector instructions."""
+    n = x0.size
+    outcome = np.full(n, TIMEOUT, np.int8)
+    steps = np.zeros(n, np.int64)
+    elapsed, x_end, y_end = np.empty(n), np.empty(n), np.empty(n)
+    agreement, thrust = np.zeros(n), np.zeros(n)
+    for chunk in nb.prange((n + CHUNK - 1) // CHUNK):
+        _lanes(
+            chunk * CHUNK, min(n, (chunk + 1) * CHUNK), has_velocity, params, data, x0, y0,
+            heading0, t0, trial_id, s_offset, s_quantity, s_reading, s_threshold, s_noise,
+            s_delay, code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax,
+            ymin, ymax, seed, outcome, steps, elapsed, x_end, y_end, agreement, thrust,
+        )  # fmt: skip
+    return outcome, steps, elapsed, x_end, y_end, agreement, thrust
+
+
+@nb.njit(inline="always")
+def _start(lanes, j, i, x0, y0, heading0, t0):
+    """Lane ``j`` takes up trial ``i`` (as :func:`run_trial` starts it)."""
+    theta = wrap_angle(heading0[i])
+    lanes[_X + j], lanes[_Y + j], lanes[_THETA + j], lanes[_T + j] = x0[i], y0[i], theta, t0[i]
+    lanes[_COS + j], lanes[_SIN + j] = math.cos(theta), math.sin(theta)
+    lanes[_Y_PREV + j], lanes[_FRACTION + j], lanes[_STATUS + j] = y0[i], 1.0, RUNNING
+    lanes[_STEP + j], lanes[_AGREE + j], lanes[_PUSH + j] = 0.0, 0.0, 0.0
+
+
+@nb.njit(inline="always", error_model="numpy")
+def _move(lanes, j, chord, cos_half, sin_half, dt, max_steps, goal_x, xmin, xmax, ymin, ymax):
+    """Lane ``j``'s step along its arc, kept only if it is running and read finite values."""
+    x, y, theta, t = lanes[_X + j], lanes[_Y + j], lanes[_THETA + j], lanes[_T + j]
+    cos_theta, sin_theta, a = lanes[_COS + j], lanes[_SIN + j], lanes[_TURN + j]
+    x_new, y_new, theta_new, cos_new, sin_new, status, fraction = advance(
+        x, y, theta, cos_theta, sin_theta, a, dt, chord, cos_half, sin_half, goal_x, xmin, xmax,
+        ymin, ymax)
+    step = lanes[_STEP + j] + 1.0
+    if status == RUNNING and step >= max_steps:
+        status = TIMEOUT
+    running = lanes[_STATUS + j] == RUNNING
+    moves = running and lanes[_VALID + j] != 0.0
+    lanes[_Y_PREV + j] = y if moves else lanes[_Y_PREV + j]
+    lanes[_X + j] = x_new if moves else x
+    lanes[_Y + j] = y_new if moves else y
+    lanes[_THETA + j] = theta_new if moves else theta
+    lanes[_COS + j] = cos_new if moves else cos_theta
+    lanes[_SIN + j] = sin_new if moves else sin_theta
+    lanes[_T + j] = t + dt if moves else t
+    lanes[_STEP + j] = step if moves else lanes[_STEP + j]
+    lanes[_FRACTION + j] = fraction if moves else lanes[_FRACTION + j]
+    lanes[_STATUS + j] = status if moves else (INVALID if running else lanes[_STATUS + j])
+
+
+@nb.njit(error_model="numpy")
+def _lanes(
+    lo, hi, has_velocity, params, data, x0, y0, heading0, t0, trial_id,
+    s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
+    code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
+    outcome, steps, elapsed, x_end, y_end, agreement, thrust,
+):  # fmt: skip
+    """Trials ``lo`` to ``hi`` through LANES lanes; a lane whose trial ends takes up the next."""
+    channels, depth = s_offset.size, s_delay.max() + 1
+    lanes = np.zeros(_ROWS * LANES)
+    readings = np.zeros(max(channels, 2) * LANES)  # row c: channel c; a second row of zeros
+    history = np.zeros((LANES, depth, channels))
+    slot = np.zeros(LANES, np.int64)
+    trial = np.full(LANES, -1, np.int64)
+    for j in range(LANES):
+        lanes[_STATUS + j] = TIMEOUT  # empty: not running
+    # the three turn rates of a three-level rule and their arcs, as run_trial computes them
+    a_low = clip_turn(control(code, control_params, -1.0, 0.0), omega)
+    a_mid = clip_turn(control(code, control_params, 0.0, 0.0), omega)
+    a_high = clip_turn(control(code, control_params, 1.0, 0.0), omega)
+    chord_low, cos_low, sin_low = arc_chord(a_low, speed, dt)
+    chord_mid, cos_mid, sin_mid = arc_chord(a_mid, speed, dt)
+    chord_high, cos_high, sin_high = arc_chord(a_high, speed, dt)
+    levels = turn_levels(code)
+    following, ended = lo, LANES
+    while True:
+        if ended:
+            for j in range(LANES):  # retire ended trials, start the next ones
+                if lanes[_STATUS + j] == RUNNING:
+                    continue
+                i = trial[j]
+                if i >= 0:
+                    steps[i] = int(lanes[_STEP + j])
+                    outcome[i], elapsed[i], x_end[i], y_end[i] = trial_end(
+                        int(lanes[_STATUS + j]), steps[i], lanes[_FRACTION + j], dt,
+                        lanes[_X + j], lanes[_Y + j], lanes[_Y_PREV + j], goal_x)
+                    agreement[i], thrust[i] = lanes[_AGREE + j], lanes[_PUSH + j]
+                    trial[j] = -1
+                if following < hi:  # its delay line is read only lag steps after a write
+                    _start(lanes, j, following, x0, y0, heading0, t0)
+                    trial[j] = following
+                    following += 1
+            if trial.max() < 0:
+                break
+        for j in range(LANES):
+            lanes[_VALID + j] = 1.0
+        for c in range(channels):
+            row = c * LANES
+            offset, quantity, reading = s_offset[c], s_quantity[c], s_reading[c]
+            threshold, noise = s_threshold[c], s_noise[c]
+            first = threshold if noise == 0.0 else 0.0  # with noise, the threshold comes after
+            for j in range(LANES):
+                s = sense(params, data, lanes[_X + j], lanes[_Y + j], lanes[_COS + j],
+                          lanes[_SIN + j], lanes[_T + j], offset, quantity, reading)
+                lanes[_VALID + j] = lanes[_VALID + j] if math.isfinite(s) else 0.0
+                readings[row + j] = detected(s, first)
+            if noise > 0.0:
+                for j in range(LANES):
+                    readings[row + j] = detected(noisy(
+                        readings[row + j], noise, seed, trial_id[max(trial[j], 0)],
+                        int(lanes[_STEP + j]), c), threshold)
+        if depth > 1:
+            for j in range(LANES):
+                k = int(lanes[_STEP + j])
+                for c in range(channels):
+                    readings[c * LANES + j] = delayed(history[j], slot[j], k, c,
+                                                      readings[c * LANES + j], s_delay[c])
+                slot[j] = slot[j] + 1 if slot[j] + 1 < depth else 0
+        for j in range(LANES):
+            lanes[_TURN + j] = clip_turn(control(code, control_params, readings[j],
+                                                 readings[LANES + j]), omega)
+        if has_velocity:
+            for j in range(LANES):
+                _, v, vorticity = velocity(params, data, lanes[_X + j], lanes[_Y + j],
+                                           lanes[_T + j])
+                da, dp = flow_terms(v, vorticity, lanes[_SIN + j], lanes[_TURN + j], speed)
+                counts = lanes[_STATUS + j] == RUNNING and lanes[_VALID + j] != 0.0
+                lanes[_AGREE + j] += da * dt if counts else 0.0
+                lanes[_PUSH + j] += dp * dt if counts else 0.0
+        if levels:
+            for j in range(LANES):
+                a = lanes[_TURN + j]
+                high, low = a == a_high, a == a_low
+                _move(lanes, j,
+                      chord_high if high else (chord_low if low else chord_mid),
+                      cos_high if high else (cos_low if low else cos_mid),
+                      sin_high if high else (sin_low if low else sin_mid),
+                      dt, max_steps, goal_x, xmin, xmax, ymin, ymax)
+        else:
+            for j in range(LANES):
+                chord, cos_half, sin_half = arc_chord(lanes[_TURN + j], speed, dt)
+                _move(lanes, j, chord, cos_half, sin_half, dt, max_steps, goal_x, xmin, xmax,
+                      ymin, ymax)
+        ended = 0
+        for j in range(LANES):
+            ended += lanes[_STATUS + j] != RUNNING and trial[j] >= 0
 
 
 @nb.njit(inline="always")

@@ -52,13 +52,13 @@ def check_timing(dt: float, time_limit: float) -> None:
                              f"{MAX_TRIAL_STEPS:.0e}; lengthen the step or shorten the limit")
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def clip_turn(turn_rate, omega):
     """The turn rate limited to ``[-Omega, Omega]``."""
     return min(max(turn_rate, -omega), omega)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def goal_rule(x_previous, x, y, goal_x, xmin, xmax, ymin, ymax):
     """How a step from ``x_previous`` to ``(x, y)`` ended: ``(status, fraction)``.
 
@@ -83,14 +83,26 @@ def goal_rules(x_previous, x, y, goal_x, xmin, xmax, ymin, ymax):
     return status, fraction
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def crossing(previous, new, fraction):
     """The point ``fraction`` of the way along a step from ``previous`` to ``new`` (scalars or
     arrays): where a successful step crossed the goal line."""
     return previous + fraction * (new - previous)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def trial_end(status, steps, fraction, dt, x, y, y_previous, goal_x):
+    """How a trial that stopped after ``steps`` decisions with ``status`` (``RUNNING``: out of
+    time) is recorded: its outcome, the time it took (to the goal crossing on success) and
+    its final point (the crossing point on success)."""
+    if status == RUNNING:
+        status = TIMEOUT
+    if status == SUCCESS:
+        return status, (steps - 1 + fraction) * dt, goal_x, crossing(y_previous, y, fraction)
+    return status, steps * dt, x, y
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def advance(x, y, theta, cos_theta, sin_theta, turn_rate, dt, chord, cos_half, sin_half,
             goal_x, xmin, xmax, ymin, ymax):
     """One decision step of one unicycle along its arc (:func:`swimmer.unicycle.arc_chord`

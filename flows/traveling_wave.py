@@ -8,15 +8,17 @@ import math
 import numba as nb
 import numpy as np
 
+from trailtrack.core.trig import sincos
 from trailtrack.core.validation import ParameterError, positive
 from trailtrack.flows.base import EMPTY_DATA, QUANTITIES, Bounds, Field, FieldKernel, no_velocity
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _sample(params, data, x, y, t, q):
+    # sincos, not math's: loops over agents that sample the wave then vectorise
     amplitude, k, phase_speed = params[0], params[1], params[2]
-    phase = k * (x + phase_speed * t)
-    return amplitude * math.cos(phase), -amplitude * k * math.sin(phase), 0.0
+    sine, cosine = sincos(k * (x + phase_speed * t))
+    return amplitude * cosine, -amplitude * k * sine, 0.0
 
 
 MIN_WAVELENGTH = 1e-3

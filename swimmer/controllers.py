@@ -32,27 +32,37 @@ class Controller(Protocol):
     def __call__(self, readings: np.ndarray) -> np.ndarray: ...
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _sign(value):
-    return (value > 0.0) - (value < 0.0)
+    # selections, not bool arithmetic: a float result keeps loops over agents vectorised
+    return 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
 
 
-@nb.njit(cache=True, error_model="numpy")
-def control(code, params, readings):
-    """The compiled rules; ``params = (omega, sign or gain)``."""
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def control(code, params, first, second):
+    """The compiled rules of the (at most two) readings ``first`` and ``second``;
+    ``params = (omega, sign or gain)``."""
     omega, k = params[0], params[1]
     if code == BRAITENBERG:
-        return k * omega * _sign(readings[0])
+        return k * omega * _sign(first)
     if code == TEMPORAL_DIFFERENCE:
-        return k * omega * _sign(readings[0] - readings[1])
-    return min(max(k * readings[0], -omega), omega)
+        return k * omega * _sign(first - second)
+    return min(max(k * first, -omega), omega)
+
+
+@nb.njit(cache=True, inline="always")
+def turn_levels(code):
+    """Whether rule ``code`` turns at one of three rates only (``k Omega`` times -1, 0 or 1):
+    the Braitenberg and temporal-difference rules."""
+    return code == BRAITENBERG or code == TEMPORAL_DIFFERENCE
 
 
 @nb.njit(cache=True)
 def _control_many(code, params, readings):
     out = np.empty(readings.shape[0])
+    two = readings.shape[1] > 1
     for i in range(readings.shape[0]):
-        out[i] = control(code, params, readings[i])
+        out[i] = control(code, params, readings[i, 0], readings[i, 1] if two else 0.0)
     return out
 
 

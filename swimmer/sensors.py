@@ -123,13 +123,13 @@ def make_sensors(field: Field, quantity: str, reading: str = "transverse",
                  for o in offsets)
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def sensor_position(x, y, cos_theta, sin_theta, offset):
     """Where a sensor at body offset ``l`` sits on an agent at ``(x, y)`` heading ``theta``."""
     return x + offset * cos_theta, y + offset * sin_theta
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def reading_of(value, gx, gy, cos_theta, sin_theta, reading):
     """What a sensor reads from a sampled value and gradient: ``n . grad g``, ``t . grad g``
     or ``g``, with ``t = (cos theta, sin theta)`` the heading and ``n`` the left normal."""
@@ -172,13 +172,23 @@ def gaussian(seed, trial, step, channel):
 
 
 @nb.njit(cache=True, error_model="numpy")
-def impair(value, threshold, noise, seed, trial, step, channel):
-    """Add the channel's noise, then apply its detection threshold."""
+def noisy(value, noise, seed, trial, step, channel):
+    """The reading with the channel's noise added."""
     if noise > 0.0:
         value += noise * gaussian(seed, trial, step, channel)
-    if abs(value) < threshold:
-        return 0.0
     return value
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def detected(value, threshold):
+    """The reading after the channel's detection threshold (0 below it)."""
+    return 0.0 if abs(value) < threshold else value
+
+
+@nb.njit(cache=True, error_model="numpy")
+def impair(value, threshold, noise, seed, trial, step, channel):
+    """Add the channel's noise, then apply its detection threshold."""
+    return detected(noisy(value, noise, seed, trial, step, channel), threshold)
 
 
 @nb.njit(cache=True)

@@ -14,19 +14,20 @@ import numba as nb
 import numpy as np
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def wrap_angle(theta):
     """Angle wrapped to ``[-pi, pi)``: one subtraction for the small turns of one step (as
-    exact as the angle), a floating remainder for any other, so no angle loops for long (NaN
-    and infinities give NaN)."""
-    if theta >= math.pi:
-        theta -= 2.0 * math.pi
-    elif theta < -math.pi:
-        theta += 2.0 * math.pi
-    if -math.pi <= theta < math.pi:
-        return theta
-    theta = (theta + math.pi) % (2.0 * math.pi)  # in [0, 2 pi]; NaN stays NaN
-    return -math.pi if theta == 2.0 * math.pi else theta - math.pi
+    exact as the angle), whole turns counted by ``floor`` for any other, so no angle loops for
+    long (NaN and infinities give NaN). Selections, not branches or calls: loops over agents
+    that wrap their headings vectorise."""
+    near = theta - 2.0 * math.pi if theta >= math.pi else (
+        theta + 2.0 * math.pi if theta < -math.pi else theta)
+    far = theta - 2.0 * math.pi * np.floor((theta + math.pi) * (0.5 / math.pi))
+    far = far - 2.0 * math.pi if far >= math.pi else (far + 2.0 * math.pi if far < -math.pi
+                                                      else far)
+    # beyond |theta| ~ 1e15 a float's spacing exceeds a turn: no direction is left to keep
+    far = 0.0 if far < -math.pi or far >= math.pi else far
+    return near if -math.pi <= near < math.pi else far
 
 
 @nb.njit(cache=True, error_model="numpy")
@@ -41,7 +42,7 @@ def arc_chord(turn_rate, speed, dt):
     return chord, math.cos(half), sin_half
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def arc_move(x, y, theta, cos_theta, sin_theta, turn_rate, dt, chord, cos_half, sin_half):
     """Move along the chord in direction ``theta + a dt / 2`` and turn the heading by ``a dt``.
 

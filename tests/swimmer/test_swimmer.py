@@ -49,7 +49,8 @@ def test_arc_keeps_its_turning_circle_and_wraps_the_heading(theta, turn_rate, dt
 @settings(max_examples=300, deadline=None)
 @given(theta=st.floats(-1e308, 1e308))
 def test_any_heading_wraps_at_once_to_the_same_direction(theta):
-    """A turn rate of 1e12 once looped 1e12 times per step: the wrap is a remainder."""
+    """A turn rate of 1e12 once looped 1e12 times per step: the wrap takes whole turns off at
+    once."""
     wrapped = wrap_angle(theta)
     assert -math.pi <= wrapped < math.pi
     if abs(theta) < 1e6:  # beyond, the heading's own rounding exceeds any tolerance
