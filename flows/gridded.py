@@ -106,7 +106,7 @@ def locate_time(t, origin, inverse_spacing, nt):
     """The frames on either side of ``t`` and the fraction between them, periodic over ``nt``
     frames (the last frame is followed by the first)."""
     s = (t - origin) * inverse_spacing
-    s -= nt * math.floor(s / nt)
+    s -= nt * np.floor(s / nt)  # a float: no round trip through an integer
     k = int(s)
     wt = s - k
     if k >= nt:  # s rounded up to nt
