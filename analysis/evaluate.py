@@ -53,9 +53,10 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
 
     rules = named_protocol(protocol)
     choice("precision", precision, PRECISIONS)
-    if check_device(device) == "cuda" and (policy is not None or agent == "fish"):
+    if device == "cuda" and (policy is not None or agent == "fish"):
         raise ParameterError("device cuda runs the unicycle's compiled rules; evaluate a "
                              "trained policy or the fish on device cpu")
+    check_device(device)
     if plot is not None:
         output_file("plot", plot, (".png",))
     # before any work (a policy or a turbulent plume is slow): the values given, in periods

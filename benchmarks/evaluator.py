@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -213,8 +214,10 @@ def measure(case: str, field: Field, read: Reading, flow: FlowAt | None, quantit
 
 @contextmanager
 def other_jobs(count: int):
-    """``count`` busy processes (a tight Python loop each) for the duration."""
-    jobs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(count)]
+    """``count`` busy processes (a tight Python loop each) for the duration; each also ends
+    when this process does, however it ends."""
+    loop = f"import os\nwhile os.getppid() == {os.getpid()}: pass"
+    jobs = [subprocess.Popen([sys.executable, "-c", loop]) for _ in range(count)]
     try:
         time.sleep(0.5 if jobs else 0.0)
         yield

@@ -17,6 +17,7 @@ import time
 
 import numba
 import numpy as np
+from machine import machine
 
 from trailtrack.dynamics.evaluation3d import Trials3D, evaluate_3d, random_starts_3d
 from trailtrack.flows.volume import TravelingWave3D
@@ -109,7 +110,8 @@ def main() -> None:
                      "agent_steps_per_s": round(baseline_rate),
                      "success_rate": float(np.isfinite(arrival).mean())},
         "speedup": round(kernel_rate / baseline_rate, 2),
-    }, indent=2))
+        "machine": machine(),
+    }))
 
 
 if __name__ == "__main__":

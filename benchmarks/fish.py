@@ -16,6 +16,7 @@ import time
 
 import mujoco
 import numpy as np
+from machine import machine
 
 from trailtrack.flows.named import build_field
 from trailtrack.models import school_model
@@ -61,7 +62,8 @@ def main() -> None:
         figures[label] = {"unforced_us_per_fish_step": unforced,
                           "forced_us_per_fish_step": forced,
                           "forcing_cost_ratio": forced / unforced}
-    print(json.dumps({"flow": args.flow, "seconds": args.seconds, **figures}, indent=2))
+    print(json.dumps({"benchmark": "fish", "flow": args.flow, "seconds": args.seconds,
+                      **figures, "machine": machine()}))
 
 
 if __name__ == "__main__":

@@ -14,6 +14,8 @@ import argparse
 import json
 from pathlib import Path
 
+from machine import machine
+
 from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.protocol import protocol_trials
 from trailtrack.dynamics.school import evaluate_fish
@@ -46,7 +48,7 @@ def main() -> None:
             row[f"fish_{strategy}"] = fish.success_rate
             row[f"fish_{strategy}_arrival_T"] = fish.summary()["arrival_time_periods"]["mean"]
         rows.append(row)
-        print(json.dumps(row), flush=True)
+        print(json.dumps({**row, "machine": machine()}), flush=True)
     print("\n| l (L) | unicycle ex | unicycle in | fish ex | fish in |")
     print("|---|---|---|---|---|")
     for r in rows:

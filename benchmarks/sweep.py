@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from machine import machine
 
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
@@ -45,7 +46,8 @@ def main() -> None:
                       "trials_per_cell": args.trials, "wall_time_s": wall,
                       "agent_steps": steps, "agent_steps_per_s": steps / wall,
                       "kernel_s_summed_over_workers": kernel,
-                      "target_s": 1800, "record": str(out / "sweep.json")}, indent=2))
+                      "target_s": 1800, "record": str(out / "sweep.json"),
+                      "machine": machine()}))
 
 
 if __name__ == "__main__":

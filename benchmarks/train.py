@@ -19,12 +19,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+from machine import machine
 
 # this script's own name would shadow the ``train`` package: drop its folder from the path
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
@@ -153,19 +153,20 @@ def main() -> None:
 
     gym = gym_rate(suite_spelling(args.flow), 3000)
     batched = batched_rate(config, 2000)
-    print(json.dumps({"gym_steps_per_s": gym, "batched_steps_per_s": batched,
-                      "speedup": batched / gym}), flush=True)
+    print(json.dumps({"case": "env steps", "gym_steps_per_s": gym,
+                      "batched_steps_per_s": batched, "speedup": batched / gym,
+                      "machine": machine()}), flush=True)
     result = time_to_success(config, args.trials, args.every, 0.8, args.budget)
     stock = stock_time_to_success(suite_spelling(args.flow), args.trials, 10_000, 0.8,
                                   min(args.budget, 1_000_000), args.seed) if args.stock else None
-    print(json.dumps({"flow": args.flow, "agents": args.agents, "seed": args.seed,
-                      "cpus": os.cpu_count(), "load_average": os.getloadavg(),
-                      "gym_steps_per_s": gym,
+    print(json.dumps({"case": "time to 80 %", "flow": args.flow, "agents": args.agents,
+                      "seed": args.seed, "gym_steps_per_s": gym,
                       "batched_steps_per_s": batched, "speedup": batched / gym,
                       "time_to_80_percent": {k: v for k, v in result.items()
                                              if k != "history"},
                       "stock_sb3_time_to_80_percent": stock and {
-                          k: v for k, v in stock.items() if k != "history"}}, indent=2))
+                          k: v for k, v in stock.items() if k != "history"},
+                      "machine": machine()}))
 
 
 if __name__ == "__main__":

@@ -18,6 +18,8 @@ import json
 import tempfile
 from pathlib import Path
 
+from machine import machine
+
 from trailtrack.analysis.survey import survey
 from trailtrack.dynamics.protocol import protocol_trials
 from trailtrack.flows.catalogue import open_wake
@@ -60,7 +62,8 @@ def main() -> None:
                 key = f"{spacing:.2f} L {precision}, s_min {threshold:g} max"
                 results[key] = {f"{c['strategy'][:2]} {c['quantity']}": c["success_rate"]
                                 for c in record["cells"]}
-                print(key, {k: round(100 * v, 1) for k, v in results[key].items()}, flush=True)
+                print(json.dumps({"case": key, "success_rate": results[key],
+                                  "machine": machine()}), flush=True)
     columns = list(results)
     rows = list(next(iter(results.values())))
     print("\n| rule | " + " | ".join(columns) + " |")

@@ -18,17 +18,20 @@ from trailtrack.dynamics.delay import delayed
 from trailtrack.dynamics.rules import (
     INVALID,
     RUNNING,
+    SUCCESS,
     TIMEOUT,
     advance,
     clip_turn,
     flow_terms,
+    goal_fraction,
+    goal_status,
     trial_end,
 )
 from trailtrack.flows.uniform import _sample as sample
 from trailtrack.flows.uniform import _velocity as velocity
 from trailtrack.swimmer.controllers import control, turn_levels
 from trailtrack.swimmer.sensors import detected, impair, noisy, reading_of, sensor_position
-from trailtrack.swimmer.unicycle import arc_chord, wrap_angle
+from trailtrack.swimmer.unicycle import arc_chord, arc_move, wrap_angle
 
 
 @nb.njit(inline="always")
@@ -133,7 +136,7 @@ LANES = 16
 CHUNK = 256
 """Trials per task of :func:`rollout`'s threads: static shares, no barrier between steps."""
 _ROWS = 14
-(_X, _Y, _THETA, _COS, _SIN, _T, _Y_PREV, _FRACTION, _STATUS, _STEP, _AGREE, _PUSH, _TURN,
+(_X, _Y, _THETA, _COS, _SIN, _T, _X_PREV, _Y_PREV, _STATUS, _STEP, _AGREE, _PUSH, _TURN,
  _VALID) = (row * LANES for row in range(_ROWS))
 """The lanes' state: one row of LANES values each, all in one array, so that the compiler sees
 the rows at fixed distances apart and vectorises the loops over lanes without runtime checks."""
@@ -169,23 +172,25 @@ def _start(lanes, j, i, x0, y0, heading0, t0):
     theta = wrap_angle(heading0[i])
     lanes[_X + j], lanes[_Y + j], lanes[_THETA + j], lanes[_T + j] = x0[i], y0[i], theta, t0[i]
     lanes[_COS + j], lanes[_SIN + j] = math.cos(theta), math.sin(theta)
-    lanes[_Y_PREV + j], lanes[_FRACTION + j], lanes[_STATUS + j] = y0[i], 1.0, RUNNING
+    lanes[_X_PREV + j], lanes[_Y_PREV + j], lanes[_STATUS + j] = x0[i], y0[i], RUNNING
     lanes[_STEP + j], lanes[_AGREE + j], lanes[_PUSH + j] = 0.0, 0.0, 0.0
 
 
 @nb.njit(inline="always", error_model="numpy")
 def _move(lanes, j, chord, cos_half, sin_half, dt, max_steps, goal_x, xmin, xmax, ymin, ymax):
-    """Lane ``j``'s step along its arc, kept only if it is running and read finite values."""
+    """Lane ``j``'s step along its arc (:func:`dynamics.rules.advance`, the crossing point left
+    to the end of the trial), kept only if it is running and read finite values."""
     x, y, theta, t = lanes[_X + j], lanes[_Y + j], lanes[_THETA + j], lanes[_T + j]
     cos_theta, sin_theta, a = lanes[_COS + j], lanes[_SIN + j], lanes[_TURN + j]
-    x_new, y_new, theta_new, cos_new, sin_new, status, fraction = advance(
-        x, y, theta, cos_theta, sin_theta, a, dt, chord, cos_half, sin_half, goal_x, xmin, xmax,
-        ymin, ymax)
+    x_new, y_new, theta_new, cos_new, sin_new = arc_move(
+        x, y, theta, cos_theta, sin_theta, a, dt, chord, cos_half, sin_half)
+    status = goal_status(x_new, y_new, goal_x, xmin, xmax, ymin, ymax)
     step = lanes[_STEP + j] + 1.0
     if status == RUNNING and step >= max_steps:
         status = TIMEOUT
     running = lanes[_STATUS + j] == RUNNING
     moves = running and lanes[_VALID + j] != 0.0
+    lanes[_X_PREV + j] = x if moves else lanes[_X_PREV + j]
     lanes[_Y_PREV + j] = y if moves else lanes[_Y_PREV + j]
     lanes[_X + j] = x_new if moves else x
     lanes[_Y + j] = y_new if moves else y
@@ -194,7 +199,6 @@ def _move(lanes, j, chord, cos_half, sin_half, dt, max_steps, goal_x, xmin, xmax
     lanes[_SIN + j] = sin_new if moves else sin_theta
     lanes[_T + j] = t + dt if moves else t
     lanes[_STEP + j] = step if moves else lanes[_STEP + j]
-    lanes[_FRACTION + j] = fraction if moves else lanes[_FRACTION + j]
     lanes[_STATUS + j] = status if moves else (INVALID if running else lanes[_STATUS + j])
 
 
@@ -230,10 +234,12 @@ def _lanes(
                     continue
                 i = trial[j]
                 if i >= 0:
-                    steps[i] = int(lanes[_STEP + j])
+                    steps[i], status = int(lanes[_STEP + j]), int(lanes[_STATUS + j])
+                    x, y = lanes[_X + j], lanes[_Y + j]
+                    fraction = goal_fraction(lanes[_X_PREV + j], x, goal_x) \
+                        if status == SUCCESS else 1.0
                     outcome[i], elapsed[i], x_end[i], y_end[i] = trial_end(
-                        int(lanes[_STATUS + j]), steps[i], lanes[_FRACTION + j], dt,
-                        lanes[_X + j], lanes[_Y + j], lanes[_Y_PREV + j], goal_x)
+                        status, steps[i], fraction, dt, x, y, lanes[_Y_PREV + j], goal_x)
                     agreement[i], thrust[i] = lanes[_AGREE + j], lanes[_PUSH + j]
                     trial[j] = -1
                 if following < hi:  # its delay line is read only lag steps after a write

@@ -59,17 +59,26 @@ def clip_turn(turn_rate, omega):
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
-def goal_rule(x_previous, x, y, goal_x, xmin, xmax, ymin, ymax):
-    """How a step from ``x_previous`` to ``(x, y)`` ended: ``(status, fraction)``.
-
-    ``LEFT_DOMAIN`` outside the domain, else ``SUCCESS`` on or past the goal line ``x = goal_x``
-    (``fraction``: where along the step it was crossed), else ``RUNNING`` (fraction 1).
-    """
+def goal_status(x, y, goal_x, xmin, xmax, ymin, ymax):
+    """How a step that ended at ``(x, y)`` ended: ``LEFT_DOMAIN`` outside the domain, else
+    ``SUCCESS`` on or past the goal line ``x = goal_x``, else ``RUNNING``."""
     if not (xmin <= x <= xmax and ymin <= y <= ymax):
-        return LEFT_DOMAIN, 1.0
-    if x >= goal_x:
-        return SUCCESS, (goal_x - x_previous) / (x - x_previous) if x > x_previous else 1.0
-    return RUNNING, 1.0
+        return LEFT_DOMAIN
+    return SUCCESS if x >= goal_x else RUNNING
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def goal_fraction(x_previous, x, goal_x):
+    """Where along a successful step from ``x_previous`` to ``x`` it crossed the goal line."""
+    return (goal_x - x_previous) / (x - x_previous) if x > x_previous else 1.0
+
+
+@nb.njit(cache=True, error_model="numpy", inline="always")
+def goal_rule(x_previous, x, y, goal_x, xmin, xmax, ymin, ymax):
+    """How a step from ``x_previous`` to ``(x, y)`` ended: ``(status, fraction)``
+    (:func:`goal_status`; ``fraction``: :func:`goal_fraction` on success, else 1)."""
+    status = goal_status(x, y, goal_x, xmin, xmax, ymin, ymax)
+    return status, goal_fraction(x_previous, x, goal_x) if status == SUCCESS else 1.0
 
 
 @nb.njit(cache=True)

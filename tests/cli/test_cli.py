@@ -158,6 +158,13 @@ IGNORED = [
                                                            "it out"),
     (["stats", "--tau", "0.5", "--out", "{folder}"], "--tau: not an option of --strategy "
                                                      "excitatory"),
+    (["evaluate", "--precision", "float32"], "--precision: not an option of --device cpu"),
+    (["sweep", "--device", "cuda", "--workers", "2", "--out", "{folder}"],
+     "device cuda runs the cells in one process, one after another on the GPU; leave out "
+     "workers (or give 1)"),
+    (["evaluate", "--device", "cuda", "--agent", "fish"], "device cuda runs the unicycle's "
+                                                          "compiled rules; evaluate a trained "
+                                                          "policy or the fish on device cpu"),
 ]
 
 
@@ -167,6 +174,21 @@ def test_an_option_the_run_would_ignore_is_refused(runner, tmp_path, arguments, 
     arguments = [a.format(folder=tmp_path) for a in arguments]
     result = runner.invoke(main, [*arguments, "--no-progress"])
     assert result.exit_code == 2 and result.output.strip().endswith(message), result.output
+
+
+def test_device_cuda_without_a_gpu_says_so_before_any_work(runner, tmp_path):
+    from numba import cuda
+
+    if cuda.is_available():
+        pytest.skip("a GPU is present")
+    for command in (["evaluate"], ["survey"], ["sweep", "--out", str(tmp_path)],
+                    ["reproduce", "--out", str(tmp_path)]):
+        result = runner.invoke(main, [*command, "--device", "cuda", "--no-progress"])
+        assert result.exit_code == 2, result.output
+        assert result.output.strip().endswith("found no usable NVIDIA GPU (numba.cuda."
+                                              "is_available() is false); run where one is, "
+                                              "or use device cpu"), result.output
+    assert not any(tmp_path.iterdir())  # nothing was written
 
 
 @pytest.mark.parametrize(("arguments", "message"), BAD_NUMBERS)
