@@ -143,6 +143,8 @@ def print_summary(record: dict) -> None:
                      f"thrust {s['thrust_mean']:.3f}")
     rate = record["agent_steps_per_s"]
     rate_text = f"{rate / 1e6:.1f} M/s" if rate >= 1e5 else f"{rate / 1e3:.1f} k/s"
+    device = record["parameters"].get("device")
+    where = f", on {device} ({record['parameters']['precision']} field)" if device else ""
     lines.append(f"speed       {record['agent_steps']:,} agent-steps in "
-                 f"{record['wall_time_s']:.2f} s ({rate_text})")
+                 f"{record['wall_time_s']:.2f} s ({rate_text}{where})")
     click.echo("\n".join(lines))
