@@ -4,6 +4,7 @@ agent-steps per second; the target is under 30 minutes on 2 cores. ``--trials`` 
 subset per cell for a quicker look (the full figures scale with it).
 
     python benchmarks/sweep.py [--field default] [--trials full] [--workers 2] [--out DIR]
+                               [--device cuda]
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--cells", type=int, default=16, help="cells per axis")
     parser.add_argument("--out", default=None, help="keep sweep.json here (resumes)")
+    parser.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
     args = parser.parse_args()
     trials = None if args.trials == "full" else int(args.trials)
     out = Path(args.out or tempfile.mkdtemp(prefix="sweep-"))
@@ -38,11 +40,11 @@ def main() -> None:
     record = sweep(args.flow, strategies=("excitatory",),
                    offsets=np.linspace(-0.75, 0.75, args.cells),
                    radii=np.geomspace(0.025, 0.5, args.cells), trials=trials,
-                   workers=args.workers, path=out / "sweep.json")
+                   workers=args.workers, path=out / "sweep.json", device=args.device)
     wall = time.perf_counter() - start
     steps = sum(c["agent_steps"] for c in record["cells"])
     kernel = sum(c["wall_time_s"] for c in record["cells"])
-    print(json.dumps({"flow": args.flow, "cells": len(record["cells"]),
+    print(json.dumps({"flow": args.flow, "device": args.device, "cells": len(record["cells"]),
                       "trials_per_cell": args.trials, "wall_time_s": wall,
                       "agent_steps": steps, "agent_steps_per_s": steps / wall,
                       "kernel_s_summed_over_workers": kernel,
