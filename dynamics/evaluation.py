@@ -363,7 +363,7 @@ def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress
         return columns
     rollout, _, _ = rollout_kernels(k.sample, k.velocity)
     n = len(trials)
-    chunk = max(4096, -(-n // 50))
+    chunk = max(4096, -(-n // 10))  # ten updates of the progress bar
     parts = []
     with tqdm(total=n, unit="trial", desc="evaluate", disable=not progress) as bar:
         for lo in range(0, n, chunk):

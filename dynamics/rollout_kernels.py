@@ -14,6 +14,7 @@ import math
 import numba as nb
 import numpy as np
 
+from trailtrack.core.atomic import fetch_add
 from trailtrack.dynamics.delay import delayed
 from trailtrack.dynamics.rules import (
     INVALID,
@@ -134,7 +135,11 @@ def rollout_per_trial(
 LANES = 16
 """Trials one core advances together in :func:`rollout`: four AVX2 vectors of float64."""
 CHUNK = 256
-"""Trials per task of :func:`rollout`'s threads: static shares, no barrier between steps."""
+"""Trials per share of :func:`rollout`'s work: each thread takes the next share as it finishes
+one (an atomic count), so a slower or busier core takes fewer; no barrier between steps."""
+TAKERS = 256
+"""Iterations of :func:`rollout`'s parallel loop, at least the threads numba may run: each
+takes shares until none is left (the first on each thread does the work)."""
 _ROWS = 14
 (_X, _Y, _THETA, _COS, _SIN, _T, _X_PREV, _Y_PREV, _STATUS, _STEP, _AGREE, _PUSH, _TURN,
  _VALID) = (row * LANES for row in range(_ROWS))
@@ -156,13 +161,18 @@ def rollout(
     steps = np.zeros(n, np.int64)
     elapsed, x_end, y_end = np.empty(n), np.empty(n), np.empty(n)
     agreement, thrust = np.zeros(n), np.zeros(n)
-    for chunk in nb.prange((n + CHUNK - 1) // CHUNK):
-        _lanes(
-            chunk * CHUNK, min(n, (chunk + 1) * CHUNK), has_velocity, params, data, x0, y0,
-            heading0, t0, trial_id, s_offset, s_quantity, s_reading, s_threshold, s_noise,
-            s_delay, code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax,
-            ymin, ymax, seed, outcome, steps, elapsed, x_end, y_end, agreement, thrust,
-        )  # fmt: skip
+    shares, taken = (n + CHUNK - 1) // CHUNK, np.zeros(1, np.int64)
+    for _ in nb.prange(TAKERS):
+        share = fetch_add(taken, 1)
+        while share < shares:
+            _lanes(
+                share * CHUNK, min(n, (share + 1) * CHUNK), has_velocity, params, data, x0,
+                y0, heading0, t0, trial_id, s_offset, s_quantity, s_reading, s_threshold,
+                s_noise, s_delay, code, control_params, speed, omega, dt, max_steps, goal_x,
+                xmin, xmax, ymin, ymax, seed, outcome, steps, elapsed, x_end, y_end, agreement,
+                thrust,
+            )  # fmt: skip
+            share = fetch_add(taken, 1)
     return outcome, steps, elapsed, x_end, y_end, agreement, thrust
 
 
