@@ -1,11 +1,12 @@
-"""The evaluator's rollout on an NVIDIA GPU: one GPU thread per trial, running the compiled
-rollout's own per-trial code.
+"""The evaluator's rollout on an NVIDIA GPU: one GPU thread per trial, running the CPU's own
+per-trial code.
 
 The kernel calls :func:`dynamics.rollout_kernels.run_trial` of the field's bound kernel module,
-the function the CPU rollout runs in each of its threads; numba-cuda compiles it and everything
-it calls (sampling, sensing, the rule, the exact-arc step) for the GPU from the same Python
-source, so the two backends cannot drift apart. The field's arrays (a gridded wake's frames)
-are copied to device memory once per field and kept there.
+the function the CPU's per-trial kernel runs (and its lane kernel matches, trial for trial);
+numba-cuda compiles it and everything it calls (sampling, sensing, the rule, the exact-arc
+step) for the GPU from the same Python source, so the two backends cannot drift apart. The
+field's arrays (a gridded wake's frames) are copied to device memory once per field and kept
+there.
 
 Every array goes to the kernel inside a tuple: numba's CUDA simulator, which runs kernels as
 Python for the tests, hands top-level arrays to the kernel as its own wrappers, which compiled
@@ -28,6 +29,7 @@ DEVICES = ("cpu", "cuda")
 PRECISIONS = ("float64", "float32")
 """How a field's arrays are held in device memory (every computation is float64)."""
 THREADS_PER_BLOCK = 128
+"""GPU threads per block: one trial each."""
 
 _resident: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 """Each field's kernel arrays in device memory, per precision."""

@@ -4,9 +4,11 @@
 
 The field's functions are imported under the names ``sample`` and ``velocity`` (here the
 uniform flow's); each bound copy imports its field's instead, so numba inlines them into the
-loops and caches the copy on disk. :func:`rollout` runs every trial's whole trajectory (parallel
-over trials); :func:`sense_batch` and :func:`advance_batch` run one decision step of a batch of
-agents, for controllers that decide in Python (on all cores, or on one: ``_serial``).
+loops and caches the copy on disk. :func:`rollout` runs every trial's whole trajectory, 16 trials
+at a time per core in vector instructions (docs/notes/evaluator.md); :func:`rollout_per_trial`
+gives the same numbers one trial at a time (:func:`run_trial`, also what a GPU thread runs);
+:func:`sense_batch` and :func:`advance_batch` run one decision step of a batch of agents, for
+controllers that decide in Python (on all cores, or on one: ``_serial``).
 """
 
 import math
