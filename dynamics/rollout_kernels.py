@@ -17,6 +17,7 @@ import numba as nb
 import numpy as np
 
 from trailtrack.core.atomic import fetch_add
+from trailtrack.core.stack import reserve
 from trailtrack.dynamics.delay import delayed
 from trailtrack.dynamics.rules import (
     INVALID,
@@ -147,6 +148,7 @@ _ROWS = 14
  _VALID) = (row * LANES for row in range(_ROWS))
 """The lanes' state: one row of LANES values each, all in one array, so that the compiler sees
 the rows at fixed distances apart and vectorises the loops over lanes without runtime checks."""
+_STATE, _READINGS = _ROWS * LANES, 2 * LANES
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
@@ -221,10 +223,15 @@ def _lanes(
     code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
     outcome, steps, elapsed, x_end, y_end, agreement, thrust,
 ):  # fmt: skip
-    """Trials ``lo`` to ``hi`` through LANES lanes; a lane whose trial ends takes up the next."""
+    """Trials ``lo`` to ``hi`` through LANES lanes; a lane whose trial ends takes up the next.
+
+    The lanes' state and readings are on the stack (:mod:`core.stack`): so the compiler knows
+    them apart from the field's arrays, and vectorises a gridded field's sampling too."""
     channels, depth = s_offset.size, s_delay.max() + 1
-    lanes = np.zeros(_ROWS * LANES)
-    readings = np.zeros(max(channels, 2) * LANES)  # row c: channel c; a second row of zeros
+    lanes = nb.carray(reserve(_STATE, np.float64), (_STATE,))
+    readings = nb.carray(reserve(_READINGS, np.float64), (_READINGS,))
+    lanes[:] = 0.0
+    readings[:] = 0.0  # row c: channel c (compiled rules read two at most; the second 0 if unused)
     history = np.zeros((LANES, depth, channels))
     slot = np.zeros(LANES, np.int64)
     trial = np.full(LANES, -1, np.int64)
