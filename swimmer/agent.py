@@ -9,6 +9,9 @@ from trailtrack.core.validation import ParameterError, choice, positive, swimmin
 from trailtrack.swimmer.controllers import Braitenberg, Controller, Proportional, TemporalDifference
 from trailtrack.swimmer.sensors import Sensor
 
+AGENTS: tuple[str, ...] = ("unicycle", "fish")
+"""The bodies a swimmer can have: the kinematic unicycle, or the suite's three-link fish."""
+
 STRATEGIES: tuple[str, ...] = (
     "excitatory",
     "inhibitory",

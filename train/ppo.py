@@ -53,6 +53,7 @@ from trailtrack.core.validation import (
     turn_rate,
 )
 from trailtrack.core.validation import seed as check_seed
+from trailtrack.swimmer.agent import AGENTS
 
 
 @dataclass(frozen=True)
@@ -204,9 +205,6 @@ class TrainConfig:
         data["ppo"] = PPOSettings(**ppo)
         return cls(**data)
 
-
-AGENTS = ("unicycle", "fish")
-"""The bodies an instance trains: the batched unicycle, or the suite's three-link fish."""
 
 MODELS = ("final", "best")
 """The policies an instance keeps: its final one (``model``, or its last checkpoint while it

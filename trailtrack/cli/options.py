@@ -29,7 +29,7 @@ from trailtrack.dynamics.rollout_cuda import DEVICES, PRECISIONS
 from trailtrack.flows import QUANTITIES
 from trailtrack.flows.named import ANALYTIC_FIELDS, field_name
 from trailtrack.swimmer import READINGS, STRATEGIES
-from trailtrack.train.ppo import AGENTS
+from trailtrack.swimmer.agent import AGENTS
 
 Decorator = Callable[[Callable], Callable]
 OFFSET_UNITS = ("L", "lambda")
@@ -221,7 +221,7 @@ def swimmer_options() -> Decorator:
 
 def agent_option(help: str, default: str = "unicycle",
                  old_names: Sequence[str] = ()) -> Decorator:
-    """``--agent``: the body (:data:`train.ppo.AGENTS`)."""
+    """``--agent``: the body (:data:`swimmer.agent.AGENTS`)."""
     return click.option("--agent", *old_names, "agent", cls=AliasedOption,
                         type=click.Choice(AGENTS), default=default, help=help)
 
