@@ -90,13 +90,14 @@ def survey_named(flow: str, *, protocol: str = "text", trials: int | None = None
     from trailtrack.flows.named import build_field
 
     rules = named_protocol(protocol)
+    check_device(device)  # before the field is built (a turbulent plume takes a while)
     field = rules.field(build_field(flow, seed=seed, duration=rules.time_limit + 1.0))
     grid = rules.trials(field)
     chosen = grid if trials is None else grid.subset(trials, seed)
     return survey(field, chosen, omega=omega, speed=speed, dt=rules.dt_periods(field),
                   time_limit=rules.time_limit_periods(field), threshold=threshold,
                   relative_threshold=relative_threshold, seed=seed, path=path,
-                  progress=progress, device=check_device(device))
+                  progress=progress, device=device)
 
 
 def markdown_table(record: dict) -> str:

@@ -86,10 +86,10 @@ def rollout_cuda(run_trial: Callable, field: Field, has_velocity: bool, start: t
                  sensors: tuple, rule: tuple, speed: float, omega: float, dt: float,
                  max_steps: int, geometry: tuple, seed: int,
                  precision: str = "float64") -> tuple:
-    """What the CPU rollout returns, computed on the GPU: the same per-trial columns."""
+    """What the CPU rollout returns, computed on the GPU: the same per-trial columns
+    (``precision`` one of :data:`PRECISIONS`, as :func:`dynamics.evaluation.evaluate` checks)."""
     from trailtrack.dynamics.cuda_kernel import rollout_kernel
 
-    choice("precision", precision, PRECISIONS)
     cuda = _cuda()
     n, channels = start[0].size, sensors[0].size
     depth = int(sensors[5].max()) + 1

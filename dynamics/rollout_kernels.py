@@ -56,14 +56,12 @@ def run_trial(
     """Trial ``i``'s whole trajectory, its results written at ``i`` of the output arrays.
 
     ``history`` (depth, channels) and ``readings`` (channels,) are the trial's scratch (its
-    delay line and its readings): the caller provides them, so that the same code runs in a
-    CPU thread and in a GPU thread (:mod:`dynamics.rollout_cuda`).
+    delay line and its readings), uninitialised: the caller provides them, so that the same code
+    runs in a CPU thread and in a GPU thread (:mod:`dynamics.rollout_cuda`). The delay line
+    reads a row only ``lag`` steps after writing it (:func:`dynamics.delay.delayed`).
     """
     channels = s_offset.size
     depth = history.shape[0]
-    for row in range(depth):
-        for c in range(channels):
-            history[row, c] = 0.0
     x, y, theta, t = x0[i], y0[i], wrap_angle(heading0[i]), t0[i]
     y_prev, fraction = y, 1.0
     status, k, slot = RUNNING, 0, 0
@@ -132,7 +130,6 @@ def rollout_per_trial(
             outcome, steps, elapsed, x_end, y_end, agreement, thrust,
         )  # fmt: skip
     return outcome, steps, elapsed, x_end, y_end, agreement, thrust
-
 
 
 LANES = 16
