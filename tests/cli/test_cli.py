@@ -341,14 +341,12 @@ def test_train_restart_discards_the_earlier_run_and_trains_every_instance_again(
     assert state["episodes"] == 30 and state["done"]
 
 
-def test_evaluate_imports_no_physics_engine_learner_or_gpu_target():
+def test_evaluate_imports_no_physics_engine_learner_or_gpu_target(run_python):
     """The main job needs numba and the field: not dm_control, MuJoCo, torch, SB3 or CUDA."""
     script = ("import sys\nfrom trailtrack.cli import main\n"
               "main(['evaluate', '--field', 'traveling-wave', '--trials', '10', "
               "'--no-progress'], standalone_mode=False)\n"
               "heavy = ('dm_control', 'mujoco', 'torch', 'stable_baselines3', 'numba.cuda')\n"
               "print(sorted(m for m in heavy if m in sys.modules))")
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=300)
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout
+    out = run_python(script)
+    assert out.strip().splitlines()[-1] == "[]", out

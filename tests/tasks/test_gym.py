@@ -94,19 +94,14 @@ def test_the_wake_ids_take_any_wake_by_name():
         gymnasium.make("trailtrack/Unicycle-TravelingWave-v0", wake="default")
 
 
-def test_the_environments_register_when_gymnasium_loads_after_trailtrack():
+def test_the_environments_register_when_gymnasium_loads_after_trailtrack(run_python):
     """``import trailtrack`` does not load Gymnasium (the CLI's commands need not pay for it),
     yet every id is registered once Gymnasium is imported, in either order."""
-    import subprocess
-    import sys
-
     script = ("import sys, trailtrack\n"
               "loaded = 'gymnasium' in sys.modules\n"
               "from gymnasium import spaces\n"
               "import gymnasium\n"
               "missing = [i for i in trailtrack.GYMNASIUM_IDS if i not in gymnasium.registry]\n"
               "print(loaded, missing, type(gymnasium.__loader__).__name__)")
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=120)
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.split() == ["False", "[]", "SourceFileLoader"], done.stdout
+    out = run_python(script, timeout=120)
+    assert out.split() == ["False", "[]", "SourceFileLoader"], out

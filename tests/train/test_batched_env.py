@@ -72,21 +72,15 @@ def test_actions_are_scaled_and_episodes_are_monitored():
     assert successes and max(successes) > 40  # progress plus the bonus of 50 exp(-y^2)
 
 
-def test_the_unicycle_training_path_never_imports_dm_control():
+def test_the_unicycle_training_path_never_imports_dm_control(run_python):
     """train/ sits above the dynamics layer, not the dm_control tasks: building and stepping
     the unicycle's training environment loads neither dm_control nor MuJoCo."""
-    import subprocess
-    import sys
-
     script = ("import sys\n"
               "from trailtrack.train.ppo import TrainConfig, make_env\n"
               "env = make_env(TrainConfig(flow='traveling-wave', n_envs=4))\n"
               "env.reset(); env.step(env.action_space.sample()[None].repeat(4, 0))\n"
               "print(sorted(m for m in ('dm_control', 'mujoco') if m in sys.modules))")
-    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                            timeout=300)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == "[]"
+    assert run_python(script).strip() == "[]"
 
 
 def test_under_the_study_protocol_episodes_start_in_its_region_and_blank_agents_hold_course():
