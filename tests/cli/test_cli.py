@@ -121,6 +121,7 @@ def test_a_bad_output_path_is_refused_before_any_work(runner, tmp_path, argument
 BAD_NUMBERS = [
     (["evaluate", "--omega", "1e12"], "at most 1000 U/L"),  # once looped 1e12 times a step
     (["evaluate", "--omega", "nan"], "finite"),
+    (["evaluate", "--omega", "2.2250738585e-313"], "at least 1e-09 U/L"),  # once an inf radius
     (["robustness", "--out", "{folder}", "--omega", "0"], "must be > 0"),
     (["evaluate", "--speed", "-1"], "must be > 0"),
     (["evaluate", "--seed", str(2**64)], "from 0 to 2^63 - 1"),  # once a numba typing error

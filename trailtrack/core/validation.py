@@ -85,22 +85,29 @@ def seed(value: int) -> int:
 MAX_TURN_RATE = 1e3
 """The largest turn rate Omega taken, in U/L: a turning radius of a thousandth of the speed
 (the study's swimmers turn at 3 U/L)."""
+MIN_TURN_RATE = 1e-9
+"""The smallest turn rate Omega taken, in U/L: a turning radius of a billion times the speed;
+below, the radius ``V / Omega`` a record states can overflow to infinity."""
 MAX_SPEED = 1e2
 """The largest swimming speed V taken, in U (the study's swimmers swim at 0.25 U)."""
 
 
-def _positive_at_most(name: str, value: float, high: float, unit: str, study: str) -> float:
-    """A finite number in ``(0, high]``; above, the error says what the study used."""
+def _positive_at_most(name: str, value: float, high: float, unit: str, study: str,
+                      low: float = 0.0) -> float:
+    """A finite number in ``(0, high]`` and at least ``low``; outside, the error says what the
+    study used."""
     value = positive(name, value)
-    if value > high:
-        raise ParameterError(f"{name} must be at most {high:g} {unit} (got {value:g}); the "
+    if value > high or value < low:
+        bound = f"at most {high:g}" if value > high else f"at least {low:g}"
+        raise ParameterError(f"{name} must be {bound} {unit} (got {value:g}); the "
                              f"study's swimmers {study}")
     return value
 
 
 def turn_rate(value: float) -> float:
-    """A turn rate Omega in ``(0, MAX_TURN_RATE]`` U/L."""
-    return _positive_at_most("turn rate Omega", value, MAX_TURN_RATE, "U/L", "turn at 3 U/L")
+    """A turn rate Omega in ``[MIN_TURN_RATE, MAX_TURN_RATE]`` U/L."""
+    return _positive_at_most("turn rate Omega", value, MAX_TURN_RATE, "U/L", "turn at 3 U/L",
+                             MIN_TURN_RATE)
 
 
 def swimming_speed(value: float) -> float:
