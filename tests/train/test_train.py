@@ -60,7 +60,10 @@ def test_an_instance_killed_at_any_moment_resumes_to_the_uninterrupted_run_bit_f
     time.sleep(kill_at)
     worker.kill()
     worker.join()
-    state = json.loads((killed / "state.json").read_text())
+    # the checkpoint's commit point is resume.npz: state.json follows it, so a kill right
+    # after the commit can leave none; the bookkeeping the resume continues is the file's
+    with np.load(resume, allow_pickle=False) as archive:
+        state = json.loads(str(archive["header"]))["state"]
     final = train_instance(config, killed)
     assert final == uninterrupted and final["done"] and final["episodes"] == config.episodes
     for name in ("progress.csv", "state.json", "config.json", "observation.json", "model.npz",
