@@ -18,6 +18,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from trailtrack.core.selection import clamp
 from trailtrack.core.validation import ParameterError, positive
 from trailtrack.flows.base import Field
 from trailtrack.swimmer.unicycle import arc_move
@@ -55,7 +56,7 @@ def check_timing(dt: float, time_limit: float) -> None:
 @nb.njit(cache=True, inline="always")
 def clip_turn(turn_rate, omega):
     """The turn rate limited to ``[-Omega, Omega]``."""
-    return min(max(turn_rate, -omega), omega)
+    return clamp(turn_rate, -omega, omega)
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")

@@ -66,7 +66,7 @@ class WakeFileError(ParameterError):
     """A wake file is unreadable, incomplete or inconsistent."""
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _bilinear(grid, k, j, i, f, wx, wy):
     """Value and derivatives (per cell) of the bilinear interpolant of field ``f`` in frame
     ``k`` of ``grid``, stored ``(ny, nx, nt, fields)``."""
@@ -77,44 +77,45 @@ def _bilinear(grid, k, j, i, f, wx, wy):
     return low + wy * (high - low), (f01 - f00) + wy * ((f11 - f10) - (f01 - f00)), high - low
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def locate_axis(value, origin, inverse_spacing, n):
-    """Cell index, fraction and slope factor along one axis, clamped to the grid."""
+    """Cell index, fraction and slope factor along one axis, clamped to the grid (the edge
+    cells' outer halves and beyond read the edge values, with no slope; so does NaN)."""
     s = (value - origin) * inverse_spacing
-    if s <= 0.0:
-        return 0, 0.0, 0.0
-    if s >= n - 1:
-        return n - 2, 1.0, 0.0
-    i = int(s)
-    return i, s - i, inverse_spacing
+    inside = s > 0.0 and s < n - 1
+    s = s if s > 0.0 else 0.0  # selections rather than branches or min/max: see _sample
+    s = s if s < n - 1 else n - 1.0
+    i = np.int64(s)
+    i = i if i < n - 2 else n - 2
+    return i, s - i, inverse_spacing if inside else 0.0
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _cell(params, x, y, t):
     """Where ``(x, y, t)`` falls: cell indices, fractions and the derivative factors.
 
     ``params`` = (x0, 1/dx, nx, y0, 1/dy, ny, t0, 1/dt, nt); time is periodic over nt frames.
     """
-    i, wx, sx = locate_axis(x, params[0], params[1], int(params[2]))
-    j, wy, sy = locate_axis(y, params[3], params[4], int(params[5]))
-    k, k1, wt = locate_time(t, params[6], params[7], int(params[8]))
+    i, wx, sx = locate_axis(x, params[0], params[1], np.int64(params[2]))
+    j, wy, sy = locate_axis(y, params[3], params[4], np.int64(params[5]))
+    k, k1, wt = locate_time(t, params[6], params[7], np.int64(params[8]))
     return i, j, k, k1, wx, wy, wt, sx, sy
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def locate_time(t, origin, inverse_spacing, nt):
     """The frames on either side of ``t`` and the fraction between them, periodic over ``nt``
     frames (the last frame is followed by the first)."""
     s = (t - origin) * inverse_spacing
     s -= nt * np.floor(s / nt)  # a float: no round trip through an integer
-    k = int(s)
-    wt = s - k
-    if k >= nt:  # s rounded up to nt
-        k, wt = 0, 0.0
+    k = np.int64(s)
+    rounded_up = k >= nt  # s rounded up to nt: the first frame
+    wt = 0.0 if rounded_up else s - k
+    k = 0 if rounded_up else k
     return k, (k + 1 if k + 1 < nt else 0), wt
 
 
-@nb.njit(cache=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _interpolate(grid, cell, f):
     """Value and spatial gradient of field ``f`` in the ``cell`` found by :func:`_cell`."""
     i, j, k, k1, wx, wy, wt, sx, sy = cell
@@ -126,32 +127,33 @@ def _interpolate(grid, cell, f):
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _sample(params, data, x, y, t, q):
     # One array for all fields, indexed by a number: choosing among several arrays would cost
-    # reference counting at every sample. params[9 + n] is the slot of FIELDS[n].
+    # reference counting at every sample. params[9 + n] is the slot of FIELDS[n]. Every
+    # quantity's value is computed and the one asked for selected, with no branch and no call
+    # left once inlined: so the evaluator's loop over lanes vectorises, gathers and all
+    # (docs/notes/evaluator.md, "Lanes"); the velocity's second field is read for every
+    # quantity.
     grid = data[0]
     cell = _cell(params, x, y, t)
-    if q == 0:  # speed |u|
-        uu, ux, uy = _interpolate(grid, cell, int(params[9]))
-        vv, vx, vy = _interpolate(grid, cell, int(params[10]))
-        speed = math.sqrt(uu * uu + vv * vv)
-        if speed == 0.0:
-            return 0.0, 0.0, 0.0
-        return speed, (uu * ux + vv * vx) / speed, (uu * uy + vv * vy) / speed
-    if q == 4:  # vorticity magnitude |omega|
-        ww, wx, wy = _interpolate(grid, cell, int(params[12]))
-        sign = 1.0 if ww >= 0.0 else -1.0
-        return sign * ww, sign * wx, sign * wy
-    if q == 2:  # signed vorticity
-        return _interpolate(grid, cell, int(params[12]))
-    return _interpolate(grid, cell, int(params[11] if q == 1 else params[13]))
+    first = np.int64(params[9 if q == 0 else (12 if q == 2 or q == 4 else (11 if q == 1 else 13))])
+    a, ax, ay = _interpolate(grid, cell, first)
+    vv, vx, vy = _interpolate(grid, cell, np.int64(params[10]))
+    speed = math.sqrt(a * a + vv * vv)  # q == 0: |u|, its gradient 0 where the flow stops
+    moving = speed != 0.0
+    speed_x = (a * ax + vv * vx) / speed if moving else 0.0
+    speed_y = (a * ay + vv * vy) / speed if moving else 0.0
+    sign = 1.0 if a >= 0.0 or q != 4 else -1.0  # q == 4: |omega|
+    is_speed = q == 0
+    return (speed if is_speed else sign * a, speed_x if is_speed else sign * ax,
+            speed_y if is_speed else sign * ay)
 
 
 @nb.njit(cache=True, error_model="numpy", inline="always")
 def _velocity(params, data, x, y, t):
     grid = data[0]
     cell = _cell(params, x, y, t)
-    return (_interpolate(grid, cell, int(params[9]))[0],
-            _interpolate(grid, cell, int(params[10]))[0],
-            _interpolate(grid, cell, int(params[12]))[0])
+    return (_interpolate(grid, cell, np.int64(params[9]))[0],
+            _interpolate(grid, cell, np.int64(params[10]))[0],
+            _interpolate(grid, cell, np.int64(params[12]))[0])
 
 
 class GriddedWake(Field):

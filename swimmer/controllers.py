@@ -17,6 +17,7 @@ from typing import Protocol, runtime_checkable
 import numba as nb
 import numpy as np
 
+from trailtrack.core.selection import clamp
 from trailtrack.core.validation import ParameterError, choice, turn_rate
 
 BRAITENBERG, TEMPORAL_DIFFERENCE, PROPORTIONAL = 0, 1, 2
@@ -47,7 +48,7 @@ def control(code, params, first, second):
         return k * omega * _sign(first)
     if code == TEMPORAL_DIFFERENCE:
         return k * omega * _sign(first - second)
-    return min(max(k * first, -omega), omega)
+    return clamp(k * first, -omega, omega)
 
 
 @nb.njit(cache=True, inline="always")

@@ -133,11 +133,10 @@ def sensor_position(x, y, cos_theta, sin_theta, offset):
 def reading_of(value, gx, gy, cos_theta, sin_theta, reading):
     """What a sensor reads from a sampled value and gradient: ``n . grad g``, ``t . grad g``
     or ``g``, with ``t = (cos theta, sin theta)`` the heading and ``n`` the left normal."""
-    if reading == TRANSVERSE:
-        return -sin_theta * gx + cos_theta * gy
-    if reading == LONGITUDINAL:
-        return cos_theta * gx + sin_theta * gy
-    return value
+    transverse = -sin_theta * gx + cos_theta * gy
+    longitudinal = cos_theta * gx + sin_theta * gy  # both, then a selection: no branch
+    return transverse if reading == TRANSVERSE else (
+        longitudinal if reading == LONGITUDINAL else value)
 
 
 EPISODES_PER_SEED = 2**32
