@@ -115,6 +115,19 @@ def test_sensors_past_the_grid_read_the_edge(wave_wake):
     np.testing.assert_array_equal(beyond.gradient, 0.0)
 
 
+def test_still_water_reads_zero_speed_with_a_zero_gradient_not_nan():
+    """Where the flow stops the speed |u| has no gradient; the sampler selects 0 for it rather
+    than the 0 / 0 it computes beside (every quantity is computed, one selected)."""
+    x, y, t = np.linspace(-1.0, 1.0, 5), np.linspace(-1.0, 1.0, 5), np.arange(4) / 4
+    still = np.zeros((t.size, y.size, x.size), np.float32)
+    ramp = np.broadcast_to(x.astype(np.float32), still.shape).copy()  # |u| = |x|: 0 at x = 0
+    wake = GriddedWake.from_arrays(x, y, t, ramp, still, wavelength=1.0,
+                                   trailing_edge=(0.0, 0.0))
+    sample = wake.sample("speed", np.array([[0.0, 0.3], [0.25, 0.3], [-0.25, 0.3]]), 0.1)
+    np.testing.assert_array_equal(sample.value, [0.0, 0.25, 0.25])
+    np.testing.assert_array_equal(sample.gradient, [[0.0, 0.0], [1.0, 0.0], [-1.0, 0.0]])
+
+
 def test_the_evaluator_agrees_with_the_analytic_wave(wave_wake):
     """The same wave, analytic or gridded, gives nearly the same success rates."""
     trials = protocol_trials(TravelingWave()).subset(2000, 3)
