@@ -1,24 +1,26 @@
-"""Grids of protocol runs: cells in worker processes, a record saved after every batch.
+"""Grids of protocol runs: cells in worker processes or Ray tasks, a record saved after every
+batch.
 
 A study (a sweep, the temporal strategies, the fish controller) is a list of cells, each a few
 keys that say what to run. Finished cells live in a record (``trailtrack.core.records``), rewritten
 atomically as results come in, so an interrupted study resumes with only the missing cells.
-Workers are spawned processes with one numba thread each; a worker takes a batch of cells at a
-time, since its field's kernels compile once per process.
+Workers (:mod:`core.pool`: spawned processes, or Ray tasks on a cluster) run one numba thread
+each and take a batch of cells at a time, since a field's kernels load once per process. A
+record holds results only, no timings, so the same study gives the same bytes wherever it ran.
 """
 
 from __future__ import annotations
 
 import functools
 import os
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import as_completed
 from pathlib import Path
 
 import numpy as np
 from tqdm.auto import tqdm
 
+from trailtrack.core.pool import check_ray, worker_pool
 from trailtrack.core.records import write_json
 from trailtrack.core.validation import output_folder
 
@@ -28,36 +30,39 @@ Worker = Callable[[dict, list[Cell]], list[dict]]
 
 def run_cells(record: dict, grid: list[Cell], keys: tuple[str, ...], worker: Worker,
               job: dict, *, batch: int, workers: int | None, path: str | Path | None,
-              desc: str, progress: bool = True) -> dict:
+              desc: str, progress: bool = True, ray: str | None = None) -> dict:
     """Run ``worker(job, cells)`` over the cells of ``grid`` that ``record`` does not hold yet
     (a cell is known by its values of ``keys``), in batches of ``batch`` cells on ``workers``
-    processes (default: one per core), appending each result to ``record["cells"]`` and saving
+    processes (default: one per core) or, given a Ray address ``ray``, as Ray tasks
+    (:func:`core.pool.worker_pool`), appending each result to ``record["cells"]`` and saving
     the record to ``path`` after every batch; at the end the cells are sorted by ``keys`` and
-    saved. ``worker`` must be a module-level function."""
+    saved, so the record is the same whichever ran them. ``worker`` must be a module-level
+    function."""
 
     def key(cell: Cell) -> tuple:
         return tuple(cell[k] for k in keys)
 
+    check_ray(ray, workers)
     done = {key(cell) for cell in record["cells"]}
     todo = [cell for cell in grid if key(cell) not in done]
-    workers = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
+    processes = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
+    here = processes == 1 and ray is None
     batches = [todo[i:i + batch] for i in range(0, len(todo), batch)]
-    job = {**job, "threads": 1 if workers > 1 else None}
+    job = {**job, "threads": None if here else 1}
+
+    def collect(finished: Iterator[list[dict]]) -> None:
+        for results in finished:
+            record["cells"].extend(results)
+            save(record, path)
+            bar.update(len(results))
+
     with tqdm(total=len(todo), desc=desc, unit="cell", disable=not progress) as bar:
-        if workers == 1:
-            finished = (worker(job, cells) for cells in batches)
-        else:
-            pool = ProcessPoolExecutor(workers, mp_context=get_context("spawn"))
-            finished = (f.result() for f in as_completed(
-                [pool.submit(worker, job, cells) for cells in batches]))
-        try:
-            for results in finished:
-                record["cells"].extend(results)
-                save(record, path)
-                bar.update(len(results))
-        finally:
-            if workers > 1:
-                pool.shutdown(cancel_futures=True)
+        if here:
+            collect(worker(job, cells) for cells in batches)
+        elif batches:
+            with worker_pool(processes if ray is None else workers, ray) as pool:
+                collect(f.result() for f in as_completed(
+                    [pool.submit(worker, job, cells) for cells in batches]))
     record["cells"].sort(key=key)
     save(record, path)
     return record

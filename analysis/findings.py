@@ -48,8 +48,10 @@ class Run:
     """What one measurement runs under: the ``protocol``'s name, ``trials`` per evaluation
     (None: all), the ``folder`` it keeps its work in (trained policies, sweeps, fields), the
     training budget (``instances`` per cue, ``episodes`` each), the worker processes of
-    sweeps and trainings (None: one per core), and the ``device`` the rules run on (``cuda``:
-    evaluations and sweeps on the GPU; training stays on the CPU)."""
+    sweeps and trainings (None: one per core), the ``device`` the rules run on (``cuda``:
+    evaluations and sweeps on the GPU; training stays on the CPU), and the Ray address
+    ``ray`` that runs sweeps' cells and trainings' instances as Ray tasks (None: processes
+    here)."""
 
     protocol: str
     trials: int | None
@@ -58,6 +60,7 @@ class Run:
     episodes: int = TRAINING[1]
     workers: int | None = None
     device: str = "cpu"
+    ray: str | None = None
 
 
 @dataclass(frozen=True)
@@ -234,7 +237,8 @@ def _trained(cue: str, quantity: str, peclet: float | None) -> Callable[[Run], d
 
         flow = TRAINING_WAKE if peclet is None else odor_wake(run.folder, peclet)
         folder = run.folder / "train" / f"{run.protocol}-e{run.episodes}" / cue
-        train_run(folder, instances=run.instances, workers=run.workers, progress=False,
+        train_run(folder, instances=run.instances, workers=run.workers, ray=run.ray,
+                  progress=False,
                   flow=flow, quantity=quantity,
                   reading="transverse", ppo_preset="study", protocol=run.protocol,
                   episodes=run.episodes)
@@ -326,7 +330,7 @@ def _robust() -> list[Finding]:
                        radii=radii, trials=trials, protocol=run.protocol,
                        path=run.folder / "sweeps" / f"{stem}.json",
                        workers=run.workers if run.device == "cpu" else None, progress=False,
-                       device=run.device)
+                       device=run.device, ray=run.ray if run.device == "cpu" else None)
         plot(record, run.folder / f"{stem}.png")
         return record, trials
 

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from trailtrack.analysis.cells import cached_field, cell_grid, run_cells, save, use_threads
+from trailtrack.core.pool import check_ray
 from trailtrack.core.records import atomic_path, resumed_record
 from trailtrack.core.validation import ParameterError, choice, finite
 
@@ -48,16 +49,18 @@ def fish_design(flow: str = "traveling-wave", *, gains=(0.4, 0.8, 1.2), amplitud
                 time_limit: float = 100.0, model: str | Path | None = None,
                 sensor_site: str | None = None, joints: tuple[str, ...] | None = None,
                 seed: int = 0, workers: int | None = None, path: str | Path | None = None,
-                progress: bool = True) -> dict:
+                progress: bool = True, ray: str | None = None) -> dict:
     """Success and mean speed in every (gain, amplitude, frequency, offset) cell for the field
     ``flow``: offsets in L ahead of the body's centre, ``lag`` the gait's phase lag from one
     joint to the next, ``trials`` protocol trials per cell (seeded), ``time_limit`` in periods
     T. ``model``: a user's MJCF swimmer, with the ``sensor_site`` its rule reads and the
-    ``joints`` its gait drives (head to tail); by default the three-link fish."""
+    ``joints`` its gait drives (head to tail); by default the three-link fish. ``ray``: a Ray
+    address to run the cells as Ray tasks (:func:`analysis.cells.run_cells`)."""
     from trailtrack.dynamics.protocol import protocol_trials
     from trailtrack.swimmer import Sensor
 
     choice("strategy", strategy, STRATEGIES)
+    check_ray(ray, workers)
     axes = {"gain": gains, "amplitude": amplitudes, "frequency": frequencies,
             "offset_L": offsets}
     for name, values in axes.items():
@@ -94,7 +97,7 @@ def fish_design(flow: str = "traveling-wave", *, gains=(0.4, 0.8, 1.2), amplitud
            else -1, "quantity": quantity, "reading": reading, "lag": float(lag),
            "trials": int(trials), "time_limit": float(time_limit), "seed": seed}
     run_cells(record, grid, AXES, _run_cells, job, batch=len(axes["offset_L"]),
-              workers=workers, path=path, desc="fish design", progress=progress)
+              workers=workers, path=path, desc="fish design", progress=progress, ray=ray)
     record["recommended"] = recommend(record)
     save(record, path)
     return record
@@ -150,7 +153,7 @@ def figures(result) -> dict:
             "mean_speed": float(np.mean(distance / elapsed)),
             "mean_arrival_periods": float(arrival.mean()) if arrival.size else None,
             "outcomes": {name: int(n) for name, n in zip(OUTCOMES, counts, strict=True)},
-            "agent_steps": result.agent_steps, "wall_time_s": result.wall_time_s}
+            "agent_steps": result.agent_steps}
 
 
 def recommend(record: dict) -> dict:

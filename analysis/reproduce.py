@@ -22,6 +22,7 @@ from pathlib import Path
 from tqdm.auto import tqdm
 
 from trailtrack.analysis.findings import GROUPS, TOLERANCE, TRAINING, Finding, Run, findings
+from trailtrack.core.pool import check_ray
 from trailtrack.core.records import write_json
 from trailtrack.core.validation import ParameterError
 
@@ -62,7 +63,7 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
               trials: int | None = None, training: tuple[int, int] = TRAINING,
               protocols: tuple[str, ...] | None = None, workers: int | None = None,
               generate: bool | None = None, restart: bool = False,
-              progress: bool = True, device: str = "cpu") -> dict:
+              progress: bool = True, device: str = "cpu", ray: str | None = None) -> dict:
     """Measure the findings (``only``: those of these :data:`GROUPS`, or whose keys begin with
     these names: ``table2-speed``) under both protocols into ``out``, resuming from its cache
     (``restart``: the cache of this mode, the sweeps and the trainings are deleted first; the
@@ -74,12 +75,15 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
     the others' cached measurements, if any); ``workers``: processes of the sweeps and
     trainings (None: one per core); ``generate``: generate the wakes not yet available
     (default: unless ``quick``); ``device``: where the rules' evaluations and sweeps run
-    (``cuda``: on the GPU). The report holds every finding, measured by this run or an earlier
+    (``cuda``: on the GPU; sweeps' cells then run there, trainings on ``ray`` if given);
+    ``ray``: a Ray address to run the sweeps' cells and the trainings' instances as Ray tasks.
+    The report holds every finding, measured by this run or an earlier
     one of the same mode, or not run."""
     from trailtrack.dynamics.protocol import PROTOCOLS
     from trailtrack.dynamics.rollout_cuda import check_device
 
     check_device(device)
+    check_ray(ray, workers)
     every = findings()
     for name in only or ():
         if name not in GROUPS and not any(f.key.startswith(name) for f in every):
@@ -106,7 +110,8 @@ def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | N
 
         for folder in (out / "cells" / mode, out / "sweeps", out / "train"):
             shutil.rmtree(folder, ignore_errors=True)
-    runs = {p: Run(p, trials, out, instances, episodes, workers, device) for p in PROTOCOLS}
+    runs = {p: Run(p, trials, out, instances, episodes, workers, device, ray)
+            for p in PROTOCOLS}
     jobs = [(f, runs[p]) for f in chosen for p in protocols or PROTOCOLS
             if f.measure is not None]
     with tqdm(total=len(jobs), desc="reproduce", unit="run", disable=not progress) as bar:

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from trailtrack.analysis.cells import cached_field, cell_grid, percent_table, run_cells, use_threads
+from trailtrack.core.pool import check_ray
 from trailtrack.core.records import atomic_path, resumed_record
 from trailtrack.core.validation import ParameterError, choice
 
@@ -37,19 +38,21 @@ def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
           offset_units: str = "lambda", radii: np.ndarray | None = None,
           trials: int | None = None, speed: float = 0.25, protocol: str = "text",
           seed: int = 0, workers: int | None = None, path: str | Path | None = None,
-          progress: bool = True, device: str = "cpu") -> dict:
+          progress: bool = True, device: str = "cpu", ray: str | None = None) -> dict:
     """Success rate in every (strategy, offset, radius) cell for the field named ``flow``
     under the named ``protocol`` (:data:`dynamics.protocol.PROTOCOLS`); ``offsets`` in
     ``offset_units`` (``lambda`` or ``L``; cells record ``l / lambda``), ``trials`` draws that
     many of the protocol's trials (seeded), None runs all 76,500. With ``device`` ``cuda`` the
-    cells run one after another on the GPU, in this process."""
+    cells run one after another on the GPU, in this process; ``ray``: a Ray address to run the
+    cells as Ray tasks (:func:`analysis.cells.run_cells`)."""
     from trailtrack.dynamics.protocol import named_protocol
     from trailtrack.dynamics.rollout_cuda import check_device
 
     named_protocol(protocol)
-    if device == "cuda" and workers not in (None, 1):
+    if device == "cuda" and (workers not in (None, 1) or ray is not None):
         raise ParameterError("device cuda runs the cells in one process, one after another "
-                             "on the GPU; leave out workers (or give 1)")
+                             "on the GPU; leave out workers (or give 1) and ray")
+    check_ray(ray, workers)
     if check_device(device) == "cuda":
         workers = 1
     for strategy in strategies:
@@ -79,7 +82,7 @@ def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
            "speed": speed, "seed": seed, "protocol": protocol, "device": device}
     return run_cells(record, grid, ("strategy", "radius", "offset_lambda"), _run_cells, job,
                      batch=len(offsets), workers=workers, path=path, desc="sweep",
-                     progress=progress)
+                     progress=progress, ray=ray)
 
 
 def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
@@ -102,7 +105,7 @@ def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
                           time_limit=rules.time_limit_periods(field), seed=job["seed"],
                           progress=False, flow_parameters=False, device=job["device"])
         out.append({**cell, "omega": omega, "success_rate": result.success_rate,
-                    "agent_steps": result.agent_steps, "wall_time_s": result.wall_time_s})
+                    "agent_steps": result.agent_steps})
     return out
 
 

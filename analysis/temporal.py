@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from trailtrack.analysis.cells import cached_field, cell_grid, percent_table, run_cells, use_threads
+from trailtrack.core.pool import check_ray
 from trailtrack.core.records import atomic_path, resumed_record
 from trailtrack.core.validation import ParameterError, choice
 from trailtrack.swimmer.agent import TURBULENT_PLUMES, default_quantity
@@ -36,11 +37,13 @@ def temporal_study(flow: str, *, quantity: str | None = None, reading: str = "tr
                    omegas: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0, 5.0, 10.0),
                    trials: int | None = 2000, speed: float = 0.25, time_limit: float = 200.0,
                    seed: int = 0, workers: int | None = None, path: str | Path | None = None,
-                   progress: bool = True) -> dict:
+                   progress: bool = True, ray: str | None = None) -> dict:
     """Success in every (strategy, tau, Omega) cell of the field ``flow``. ``quantity``
     defaults to odor in the plumes and speed elsewhere; ``reading`` is the time-delay rules'
     (temporal difference reads the raw value); ``strategies`` default to both temporal
-    difference rules, and in a field with gradients the two delayed Braitenberg rules too."""
+    difference rules, and in a field with gradients the two delayed Braitenberg rules too;
+    ``ray``: a Ray address to run the cells as Ray tasks (:func:`analysis.cells.run_cells`)."""
+    check_ray(ray, workers)
     field = cached_field(flow, seed, time_limit + 1.0)
     quantity = quantity or default_quantity(flow)
     field.quantity_id(quantity)
@@ -69,7 +72,7 @@ def temporal_study(flow: str, *, quantity: str | None = None, reading: str = "tr
            "speed": speed, "time_limit": time_limit, "seed": seed}
     return run_cells(record, grid, ("strategy", "omega", "tau"), _run_cells, job,
                      batch=len(taus), workers=workers, path=path, desc="temporal",
-                     progress=progress)
+                     progress=progress, ray=ray)
 
 
 def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
@@ -95,7 +98,7 @@ def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
                           seed=job["seed"], progress=False,
                           flow_parameters=False)
         out.append({**cell, "success_rate": result.success_rate,
-                    "agent_steps": result.agent_steps, "wall_time_s": result.wall_time_s})
+                    "agent_steps": result.agent_steps})
     return out
 
 

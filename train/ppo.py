@@ -513,19 +513,23 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
 
 def train_instances(config: TrainConfig, instances: int, out: str | Path,
                     workers: int | None = None, progress: bool = True,
-                    restart: bool = False) -> list[dict]:
+                    restart: bool = False, ray: str | None = None) -> list[dict]:
     """Train ``instances`` independent instances (seeds ``config.seed + i``) into
-    ``out/instance-NN`` in parallel worker processes (default: one per core); finished
-    instances are kept, interrupted ones resume (``restart``: an earlier run's ``run.json``
-    and instance folders are deleted first, and every instance starts over)."""
+    ``out/instance-NN`` in parallel worker processes (default: one per core), or as Ray tasks
+    given a Ray address ``ray`` (:func:`core.pool.worker_pool`; ``out`` must then be a folder
+    every worker sees); finished instances are kept, interrupted ones resume (``restart``: an
+    earlier run's ``run.json`` and instance folders are deleted first, and every instance
+    starts over)."""
     import os
     import shutil
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
     from dataclasses import replace
-    from multiprocessing import get_context
 
     from tqdm.auto import tqdm
 
+    from trailtrack.core.pool import check_ray, worker_pool
+
+    check_ray(ray, workers)
     if instances < 1:
         raise ParameterError(f"instances must be at least 1 (got {instances})")
     out = Path(out)
@@ -543,8 +547,8 @@ def train_instances(config: TrainConfig, instances: int, out: str | Path,
     write_json(run_path, {"config": config.to_json(), "instances": instances,
                           "seeds": [c.seed for c in jobs.values()]})
     states: dict[int, dict] = {}
-    workers = min(workers or os.cpu_count() or 1, instances)
-    with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool, \
+    processes = min(workers or os.cpu_count() or 1, instances)
+    with worker_pool(processes if ray is None else workers, ray) as pool, \
             tqdm(total=instances, desc="train", unit="instance", disable=not progress) as bar:
         futures = {pool.submit(train_instance, jobs[i], folders[i]): i for i in jobs}
         for future in as_completed(futures):
@@ -563,13 +567,13 @@ def train_run(out: str | Path, *, instances: int = 20, workers: int | None = Non
               quantity: str | None = None, reading: str | None = None,
               n_envs: int | None = None, ppo_preset: str = "trailtrack", ppo: dict | None = None,
               protocol: str = "text", time_limit: float | None = None,
-              restart: bool = False, **config) -> list[dict]:
+              restart: bool = False, ray: str | None = None, **config) -> list[dict]:
     """``trailtrack train``: :func:`train_instances` of the :class:`TrainConfig` of these
     options (the rest of its fields in ``config``; ``ppo`` the :class:`PPOSettings` that differ
     from the preset ``ppo_preset`` of :data:`PPO_PRESETS`; the sensed quantity and reading
     default as in the task suite, ``n_envs`` as the preset, else :data:`N_ENVS`; the decision
     step and, unless given, the episode ``time_limit`` (periods T) the ``protocol``'s). An
-    unknown field is refused before any worker starts; ``restart`` as
+    unknown field is refused before any worker starts; ``restart`` and ``ray`` as
     :func:`train_instances`."""
     from dataclasses import replace
 
@@ -592,4 +596,4 @@ def train_run(out: str | Path, *, instances: int = 20, workers: int | None = Non
                            ppo=replace(preset, **ppo or {}), protocol=protocol,
                            time_limit=rules.episode_periods(field_) if time_limit is None
                            else time_limit, **timing, **config)
-    return train_instances(settings, instances, out, workers, progress, restart)
+    return train_instances(settings, instances, out, workers, progress, restart, ray)

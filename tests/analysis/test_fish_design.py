@@ -40,8 +40,8 @@ def test_in_the_wave_the_gait_swims_and_a_sensor_behind_the_centre_tracks(tmp_pa
         still = cells[(0.0, 0.0, 2.0, offset)]
         assert still["success_rate"] == 0.0 and still["mean_speed"] < 1e-9, still
     blind = [cells[(0.0, 0.5, 2.0, o)] for o in (-0.25, 0.25)]  # K = 0: the sensor is unread
-    assert {k: v for k, v in blind[0].items() if k not in ("offset_L", "wall_time_s")} == \
-        {k: v for k, v in blind[1].items() if k not in ("offset_L", "wall_time_s")}
+    assert {k: v for k, v in blind[0].items() if k != "offset_L"} == \
+        {k: v for k, v in blind[1].items() if k != "offset_L"}
     assert blind[0]["mean_speed"] > 0.15  # measured 0.24 L/U: the gait alone swims
     behind, ahead = cells[(0.8, 0.5, 2.0, -0.25)], cells[(0.8, 0.5, 2.0, 0.25)]
     assert behind["success_rate"] > 0.85, behind  # measured 0.91

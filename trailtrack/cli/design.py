@@ -23,6 +23,7 @@ from trailtrack.cli.options import (
     plot_option,
     progress_option,
     quantity_option,
+    ray_option,
     restart_option,
     rules,
     seed_option,
@@ -37,7 +38,7 @@ _OPTIONS_OF = {
     "unicycle": ("length", "speed", "turn_radius", "delay", "sensor_offset", "target",
                  "sweep_path", "show_organisms", "json_path", "plot_path"),
     "fish": ("field", "quantity", "gains", "amplitudes", "frequencies", "offsets", "trials",
-             "time_limit", "model", "sensor_site", "joints", "seed", "workers", "out",
+             "time_limit", "model", "sensor_site", "joints", "seed", "workers", "ray", "out",
              "restart"),
 }
 """The options of each agent's design; the other agent's are refused."""
@@ -98,6 +99,7 @@ _options = compose(
                       "comma-separated."),
     seed_option(help="Fish: seed of the trial subset."),
     workers_option(),
+    ray_option("fish's cells"),
     out_option("Fish: folder for fish-design.json (resumed from) and fish-design.png.",
                required=False),
     restart_option("fish-design.json"),
@@ -112,15 +114,15 @@ _options = compose(
 def design(agent, length, speed, turn_radius, delay, sensor_offset, strategy, target,
            sweep_path, show_organisms, json_path, plot_path, field, quantity, gains,
            amplitudes, frequencies, offsets, trials, time_limit, model, sensor_site, joints,
-           seed, workers, out, restart, progress) -> None:
+           seed, workers, ray, out, restart, progress) -> None:
     """Unicycle: predict a swimmer's success from its length, speed, turning radius and delay
     (or sensor position), and recommend the sensor offsets that reach the target success.
     Fish: success and swimming speed over the articulated swimmer's turning gain, gait and
     sensor offset, a table and heatmaps, and the settings that track best; resumes."""
     if agent == "fish":
         _design_fish(field, quantity, strategy, gains, amplitudes, frequencies, offsets,
-                     trials, time_limit, model, sensor_site, joints, seed, workers, out,
-                     restart, progress)
+                     trials, time_limit, model, sensor_site, joints, seed, workers, ray,
+                     out, restart, progress)
         return
     from trailtrack.analysis.design import Body, organisms_markdown
     from trailtrack.analysis.design import design as study
@@ -142,7 +144,7 @@ def design(agent, length, speed, turn_radius, delay, sensor_offset, strategy, ta
 
 
 def _design_fish(field, quantity, strategy, gains, amplitudes, frequencies, offsets, trials,
-                 time_limit, model, sensor_site, joints, seed, workers, out, restart,
+                 time_limit, model, sensor_site, joints, seed, workers, ray, out, restart,
                  progress) -> None:
     """``trailtrack design --agent fish``: the controller design study, its table, heatmaps
     and recommendation."""
@@ -158,7 +160,7 @@ def _design_fish(field, quantity, strategy, gains, amplitudes, frequencies, offs
                              offsets=offsets, strategy=strategy, quantity=quantity,
                              trials=trials, time_limit=time_limit, model=model,
                              sensor_site=sensor_site, joints=joints, seed=seed,
-                             workers=workers, progress=progress)
+                             workers=workers, ray=ray, progress=progress)
     wall = time.perf_counter() - start
     p, best = record["parameters"], record["recommended"]
     click.echo(f"\n{p['swimmer']['body']}, {strategy} rule on {p['reading']} {quantity} in "

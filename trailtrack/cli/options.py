@@ -17,6 +17,7 @@ import click
 import numpy as np
 
 from trailtrack.core.constants import DT, FISH_CONTROL_TIMESTEP, OMEGA, SPEED, TIME_LIMIT
+from trailtrack.core.pool import check_ray
 from trailtrack.core.validation import (
     ParameterError,
     output_file,
@@ -276,6 +277,20 @@ def seed_option(help: str = "Seed of every random choice: trial subset, sensor n
 def workers_option() -> Decorator:
     return click.option("--workers", type=click.IntRange(1), default=None,
                         help="Worker processes. [default: one per core]")
+
+
+def ray_option(what: str = "cells") -> Decorator:
+    """``--ray ADDRESS``: run the ``what`` as Ray tasks (:mod:`core.pool`)."""
+
+    def check(value: str) -> str:
+        check_ray(value)
+        return value
+
+    return click.option("--ray", metavar="ADDRESS", default=None, callback=checked(check),
+                        help=f"Run the {what} as Ray tasks: 'local' starts a Ray cluster on "
+                             "this machine (--workers: its CPUs), 'auto' joins the one "
+                             "RAY_ADDRESS names, else a cluster's host:port (needs Ray: pip "
+                             "install 'trailtrack[ray]'; docs/guides/ray.md).")
 
 
 def device_option() -> Decorator:

@@ -11,6 +11,7 @@ from trailtrack.cli.options import (
     device_option,
     out_option,
     progress_option,
+    ray_option,
     restart_option,
     workers_option,
 )
@@ -38,6 +39,7 @@ _options = compose(
                  help="Generate the catalogued wakes not yet available (about an hour of CFD "
                       "each). [default: generate, except with --quick]"),
     workers_option(),
+    ray_option("sweeps' cells and trainings' instances"),
     restart_option("the measurements, sweeps and trainings"),
     device_option(),
     progress_option(),
@@ -50,7 +52,7 @@ def _listed(text: str | None) -> tuple[str, ...] | None:
 
 @_options
 def reproduce(out, quick, only, trials, protocols, train_instances, train_episodes, generate,
-              workers, restart, device, progress) -> None:
+              workers, ray, restart, device, progress) -> None:
     """Measure every finding of the study under the text and the study protocol, beside its
     published value, with a verdict and the reason for each difference; resumable."""
     from trailtrack.analysis.reproduce import reproduce as run
@@ -58,7 +60,7 @@ def reproduce(out, quick, only, trials, protocols, train_instances, train_episod
     report = run(out, quick=quick, only=_listed(only), trials=trials,
                  training=(train_instances, train_episodes), protocols=_listed(protocols),
                  workers=workers, generate=generate, restart=restart, progress=progress,
-                 device=device)
+                 device=device, ray=ray)
     verdicts = [r["verdict"] for r in report["rows"]]
     kinds = ("agrees", "differs", "reduced budget", "open", "not run")
     click.echo(f"wrote {out}/report.md: " + ", ".join(

@@ -19,6 +19,7 @@ from trailtrack.cli.options import (
     progress_option,
     protocol_option,
     quantity_option,
+    ray_option,
     reading_option,
     restart_option,
     seed_option,
@@ -46,6 +47,7 @@ _options = compose(
     protocol_option(),
     seed_option(help="Seed of the trial subset and the noise."),
     workers_option(),
+    ray_option(),
     out_option("Folder for sweep.json (resumed from) and sweep.png."),
     restart_option(),
     device_option(),
@@ -55,7 +57,7 @@ _options = compose(
 
 @_options
 def sweep(field, quantity, reading, strategy, offsets, offset_units, radii, trials, speed,
-          protocol, seed, workers, out, restart, device, progress) -> None:
+          protocol, seed, workers, ray, out, restart, device, progress) -> None:
     """Success rate over sensor offset by turning radius (docs/science.md section 5.5), a
     heatmap per rule with the RL training point marked; cells run in parallel and an
     interrupted sweep resumes."""
@@ -73,7 +75,7 @@ def sweep(field, quantity, reading, strategy, offsets, offset_units, radii, tria
                              offsets=np.array(offsets), offset_units=offset_units,
                              radii=np.array(radii), trials=trials, speed=speed,
                              protocol=protocol, seed=seed,
-                             workers=workers, progress=progress, device=device)
+                             workers=workers, progress=progress, device=device, ray=ray)
     wall = time.perf_counter() - start
     steps = sum(c["agent_steps"] for c in record["cells"])
     for name in strategies:

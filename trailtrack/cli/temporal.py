@@ -13,6 +13,7 @@ from trailtrack.cli.options import (
     out_option,
     progress_option,
     quantity_option,
+    ray_option,
     reading_option,
     restart_option,
     seed_option,
@@ -40,6 +41,7 @@ _options = compose(
     speed_option(),
     seed_option(help="Seed of the trial subset and the plume."),
     workers_option(),
+    ray_option(),
     out_option("Folder for temporal.json (resumed from) and temporal.png."),
     restart_option(),
     progress_option(),
@@ -48,7 +50,7 @@ _options = compose(
 
 @_options
 def temporal(field, quantity, reading, strategies, taus, omegas, trials, speed, seed, workers,
-             out, restart, progress) -> None:
+             ray, out, restart, progress) -> None:
     """Success of the temporal-difference rules (raw value now against tau ago) and of the
     Braitenberg rules with a sense-to-response delay tau, over tau by Omega; resumes."""
     from trailtrack.analysis import temporal as study
@@ -59,7 +61,7 @@ def temporal(field, quantity, reading, strategies, taus, omegas, trials, speed, 
                              quantity=quantity, reading=reading,
                              strategies=strategies or None, taus=taus, omegas=omegas,
                              trials=trials, speed=speed, seed=seed, workers=workers,
-                             progress=progress)
+                             ray=ray, progress=progress)
     for name in record["parameters"]["strategies"]:
         click.echo(f"\n{name} (success %, {record['parameters']['trials']} trials per cell)\n")
         click.echo(study.markdown(record, name))

@@ -18,6 +18,7 @@ from trailtrack.cli.options import (
     progress_option,
     protocol_option,
     quantity_option,
+    ray_option,
     reading_option,
     restart_option,
     seed_option,
@@ -63,6 +64,7 @@ _train_options = compose(
                       "max_grad_norm, log_std_init. [defaults: the preset's]"),
     seed_option(help="Seed of instance 0 (instance i: seed + i)."),
     workers_option(),
+    ray_option("instances (--out then on a file system every worker sees)"),
     out_option("Folder of the run: one instance-NN folder per instance."),
     restart_option("the run.json and instance folders"),
     progress_option(),
@@ -71,7 +73,8 @@ _train_options = compose(
 
 @_train_options
 def train(agent, field, quantity, reading, instances, episodes, n_envs, protocol, time_limit,
-          observation, ppo_preset, ppo_settings, seed, workers, out, restart, progress) -> None:
+          observation, ppo_preset, ppo_settings, seed, workers, ray, out, restart,
+          progress) -> None:
     """Train PPO policies (actor and critic 64 x 32) on the unicycle or the fish task; a killed run
     resumes from its checkpoints (the unicycle's to the same episodes and policies as an
     uninterrupted run), finished instances are kept."""
@@ -82,7 +85,7 @@ def train(agent, field, quantity, reading, instances, episodes, n_envs, protocol
                        n_envs=n_envs, ppo_preset=ppo_preset, ppo=ppo_settings,
                        protocol=protocol, episodes=episodes,
                        time_limit=time_limit, seed=seed, observation=observation,
-                       restart=restart)
+                       restart=restart, ray=ray)
     success = [s["recent_success"] for s in states]
     click.echo(f"trained {len(states)} instances into {out}: success over each one's last "
                f"(up to) 1000 episodes {min(success):.0%} to {max(success):.0%}")

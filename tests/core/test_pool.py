@@ -1,0 +1,124 @@
+"""Ray as the engine: a study's cells and training instances run as Ray tasks on a local cluster
+of 2 CPUs write, byte for byte, what local worker processes write; a Ray worker killed in the
+middle of a sweep loses nothing; addresses that cannot be used are refused in one line."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from trailtrack.core import pool
+from trailtrack.core.validation import ParameterError
+
+SWEEP = {"strategies": ("excitatory",), "offsets": np.array([-0.5, 0.0, 0.5]),
+         "radii": np.array([0.05, 0.1, 0.2, 0.4]), "trials": 300, "progress": False}
+
+
+def test_a_sweep_as_ray_tasks_writes_the_bytes_local_processes_write(tmp_path):
+    from trailtrack.analysis.sweep import sweep
+
+    sweep("traveling-wave", **SWEEP, workers=2, path=tmp_path / "local.json")
+    sweep("traveling-wave", **SWEEP, workers=2, ray="local", path=tmp_path / "ray.json")
+    assert (tmp_path / "ray.json").read_bytes() == (tmp_path / "local.json").read_bytes()
+
+
+def test_two_training_instances_as_ray_tasks_equal_local_ones(tmp_path):
+    from trailtrack.train.ppo import TrainConfig, train_instances
+
+    config = TrainConfig(episodes=40, checkpoint_episodes=20, n_envs=16, time_limit=20.0)
+    for name, ray in (("local", None), ("ray", "local")):
+        train_instances(config, 2, tmp_path / name, workers=2, progress=False, ray=ray)
+    local = sorted(p.relative_to(tmp_path / "local") for p in (tmp_path / "local").rglob("*")
+                   if p.is_file() and "tensorboard" not in p.parts)
+    assert local == sorted(p.relative_to(tmp_path / "ray") for p in (tmp_path / "ray").rglob("*")
+                           if p.is_file() and "tensorboard" not in p.parts)
+    assert {p.suffix for p in local} == {".json", ".npz", ".csv", ".zip"}
+    for name in local:
+        a, b = tmp_path / "local" / name, tmp_path / "ray" / name
+        if name.suffix != ".zip":
+            assert a.read_bytes() == b.read_bytes(), name
+        else:  # SB3's archive: the same tensors; its "data" holds memory addresses and times
+            with zipfile.ZipFile(a) as za, zipfile.ZipFile(b) as zb:
+                for entry in ("policy.pth", "policy.optimizer.pth", "pytorch_variables.pth"):
+                    assert za.read(entry) == zb.read(entry), (name, entry)
+
+
+RADII = "0.05,0.1,0.15,0.25,0.4,0.5"
+
+
+def _ray_workers_running(function: str) -> list[int]:
+    """The processes whose title Ray set to ``ray::FUNCTION`` (a worker running that task)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            title = (entry / "cmdline").read_bytes().split(b"\0")[0].decode()
+        except (OSError, ValueError):
+            continue
+        if title.startswith(f"ray::{function}"):
+            found.append(int(entry.name))
+    return found
+
+
+def test_a_ray_worker_killed_mid_sweep_loses_nothing(tmp_path):
+    from trailtrack.analysis.sweep import sweep
+
+    whole = sweep("traveling-wave", strategies=("excitatory",),
+                  offsets=np.array([-0.5, 0.0, 0.5]),
+                  radii=np.array([float(r) for r in RADII.split(",")]), trials=3000, workers=1,
+                  path=tmp_path / "whole.json", progress=False)
+    out = tmp_path / "ray"
+    command = [sys.executable, "-m", "trailtrack.cli", "sweep", "--field", "traveling-wave",
+               "--strategy", "excitatory", "--offsets", "-0.5,0,0.5", "--radii", RADII,
+               "--trials", "3000", "--ray", "local", "--workers", "2", "--no-progress",
+               "--out", str(out)]
+    run = subprocess.Popen(command, env={**os.environ, "MUJOCO_GL": "egl"},
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline, killed = time.monotonic() + 240, None
+    while killed is None:
+        assert run.poll() is None and time.monotonic() < deadline, "no task was seen running"
+        running = _ray_workers_running("_run_cells")
+        if running:
+            os.kill(running[0], signal.SIGKILL)
+            killed = running[0]
+        time.sleep(0.05)
+    assert run.wait(timeout=300) == 0, run.stderr.read()
+    record = json.loads((out / "sweep.json").read_text())
+    assert len(record["cells"]) == len(whole["cells"]) == 18
+    assert (out / "sweep.json").read_bytes() == (tmp_path / "whole.json").read_bytes()
+
+
+def test_addresses_that_cannot_be_used_are_refused_in_one_line(monkeypatch):
+    pool.check_ray(None)
+    pool.check_ray("local", workers=2)
+    for address, workers, message in (
+            ("", None, "--ray needs an address"),
+            ("10.0.0.1:6379", 2, "--workers sizes a local cluster"),
+            ("auto", 4, "--workers sizes a local cluster")):
+        with pytest.raises(ParameterError, match=message) as error:
+            pool.check_ray(address, workers)
+        assert "\n" not in str(error.value)
+    monkeypatch.setattr(pool.importlib.util, "find_spec", lambda name: None)
+    with pytest.raises(ParameterError, match=r"needs Ray, which is not installed: pip install"):
+        pool.check_ray("local")
+
+
+def test_the_cli_refuses_a_bad_ray_option_before_any_cell(tmp_path):
+    from click.testing import CliRunner
+
+    from trailtrack.cli import main
+
+    result = CliRunner().invoke(main, ["sweep", "--field", "traveling-wave", "--ray",
+                                       "10.0.0.1:6379", "--workers", "2", "--out",
+                                       str(tmp_path)])
+    assert result.exit_code != 0
+    assert "--workers sizes a local cluster" in result.output
+    assert not (tmp_path / "sweep.json").exists()

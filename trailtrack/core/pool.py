@@ -1,0 +1,113 @@
+"""Where parallel work runs: worker processes on this machine, or tasks on a Ray cluster.
+
+Studies (``analysis/cells.py``) and multi-instance training (``train/ppo.py``) hand their work to
+a pool with one interface, ``submit(function, *args)`` returning a
+:class:`concurrent.futures.Future`, from :func:`worker_pool`: spawned processes of this machine
+(the default), or Ray tasks when given a Ray address (``local`` starts a cluster on this machine,
+``auto`` joins the one the environment names, anything else is a cluster's address for
+:func:`ray.init`). The work is the same module-level function either way, and its results come
+back to the caller, which writes them: a task whose worker dies runs again (Ray retries it), and
+a caller that is itself restarted resumes from what it wrote. Ray is imported only when asked
+for (the ``[ray]`` extra).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import contextmanager
+from multiprocessing import get_context
+from typing import Any, Protocol
+
+from trailtrack.core.validation import ParameterError
+
+RAY_EXTRA = "pip install 'trailtrack[ray]'"
+LOCAL, AUTO = "local", "auto"
+"""The Ray addresses with a meaning of their own: start a cluster here, or join the one that
+``RAY_ADDRESS`` (or a running ``ray start``) names."""
+TASK_RETRIES = 3
+"""Times Ray runs a task again whose worker died (not one whose function raised)."""
+
+
+class Pool(Protocol):
+    """Runs module-level functions elsewhere."""
+
+    def submit(self, function: Callable[..., Any], /, *args: Any) -> Future: ...
+
+
+def check_ray(ray: str | None, workers: int | None = None) -> None:
+    """Refuse, in one line and before any work, a Ray address that cannot be used: an empty
+    one, Ray not installed, or ``workers`` beside a cluster's address (a cluster's own CPUs
+    decide how many tasks run at once; ``workers`` sizes a ``local`` one)."""
+    if ray is None:
+        return
+    if not ray.strip():
+        raise ParameterError("--ray needs an address: local (a cluster on this machine), auto "
+                             "(the one RAY_ADDRESS names) or the cluster's host:port")
+    if importlib.util.find_spec("ray") is None:
+        raise ParameterError(f"--ray {ray} needs Ray, which is not installed: {RAY_EXTRA}")
+    if workers is not None and ray != LOCAL:
+        raise ParameterError(f"--workers sizes a local cluster; the cluster at {ray} runs as "
+                             "many tasks as it has CPUs: leave out --workers")
+
+
+@contextmanager
+def worker_pool(workers: int | None, ray: str | None = None) -> Iterator[Pool]:
+    """A pool of ``workers`` spawned processes (None: one per core), or (``ray`` an address,
+    see :func:`check_ray`) one that runs each call as a Ray task of one CPU (``workers``: the
+    CPUs of a ``local`` cluster, None: all); work not begun is cancelled on leaving."""
+    check_ray(ray, workers)
+    if ray is None:
+        pool = ProcessPoolExecutor(workers or os.cpu_count() or 1,
+                                   mp_context=get_context("spawn"))
+        try:
+            yield pool
+        finally:
+            pool.shutdown(cancel_futures=True)
+        return
+    pool = _RayPool(ray, workers)
+    try:
+        yield pool
+    finally:
+        pool.close()
+
+
+class _RayPool:
+    """Calls as Ray tasks of one CPU, each retried if its worker dies."""
+
+    def __init__(self, address: str, workers: int | None) -> None:
+        import ray
+
+        self._ray, self._tasks, self._submitted = ray, {}, []
+        self._owned = not ray.is_initialized()
+        if self._owned:
+            where = {"address": LOCAL, "num_cpus": workers} if address == LOCAL else {
+                "address": address}
+            try:
+                ray.init(**where, include_dashboard=False, log_to_driver=False,
+                         logging_level="warning")
+            except Exception as error:  # Ray raises many kinds: say it in one line
+                reason = (str(error).strip().splitlines() or [type(error).__name__])[0]
+                raise ParameterError(f"could not start or join the Ray cluster at {address}: "
+                                     f"{reason}") from None
+
+    def submit(self, function: Callable[..., Any], /, *args: Any) -> Future:
+        task = self._tasks.get(function)
+        if task is None:
+            task = self._tasks[function] = self._ray.remote(
+                num_cpus=1, max_retries=TASK_RETRIES)(function)
+        reference = task.remote(*args)
+        self._submitted.append(reference)
+        return reference.future()
+
+    def close(self) -> None:
+        """Cancel what has not finished; shut down the cluster if this pool started it."""
+        if self._submitted:
+            _, waiting = self._ray.wait(self._submitted, num_returns=len(self._submitted),
+                                        timeout=0)
+            for reference in waiting:
+                self._ray.cancel(reference, force=True)
+        if self._owned:
+            self._ray.shutdown()
