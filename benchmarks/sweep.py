@@ -43,11 +43,9 @@ def main() -> None:
                    workers=args.workers, path=out / "sweep.json", device=args.device)
     wall = time.perf_counter() - start
     steps = sum(c["agent_steps"] for c in record["cells"])
-    kernel = sum(c["wall_time_s"] for c in record["cells"])
     print(json.dumps({"flow": args.flow, "device": args.device, "cells": len(record["cells"]),
                       "trials_per_cell": args.trials, "wall_time_s": wall,
                       "agent_steps": steps, "agent_steps_per_s": steps / wall,
-                      "kernel_s_summed_over_workers": kernel,
                       "target_s": 1800, "record": str(out / "sweep.json"),
                       "machine": machine()}))
 

@@ -162,7 +162,10 @@ IGNORED = [
     (["evaluate", "--precision", "float32"], "--precision: not an option of --device cpu"),
     (["sweep", "--device", "cuda", "--workers", "2", "--out", "{folder}"],
      "device cuda runs the cells in one process, one after another on the GPU; leave out "
-     "workers (or give 1)"),
+     "workers (or give 1) and ray"),
+    (["sweep", "--device", "cuda", "--ray", "local", "--out", "{folder}"],
+     "device cuda runs the cells in one process, one after another on the GPU; leave out "
+     "workers (or give 1) and ray"),
     (["evaluate", "--device", "cuda", "--agent", "fish"], "device cuda runs the unicycle's "
                                                           "compiled rules; evaluate a trained "
                                                           "policy or the fish on device cpu"),

@@ -290,7 +290,7 @@ def ray_option(what: str = "cells") -> Decorator:
                         help=f"Run the {what} as Ray tasks: 'local' starts a Ray cluster on "
                              "this machine (--workers: its CPUs), 'auto' joins the one "
                              "RAY_ADDRESS names, else a cluster's host:port (needs Ray: pip "
-                             "install 'trailtrack[ray]'; docs/guides/ray.md).")
+                             "install 'trailtrack[ray]'; docs/guide/ray.md).")
 
 
 def device_option() -> Decorator:

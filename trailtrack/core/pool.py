@@ -29,6 +29,9 @@ LOCAL, AUTO = "local", "auto"
 ``RAY_ADDRESS`` (or a running ``ray start``) names."""
 TASK_RETRIES = 3
 """Times Ray runs a task again whose worker died (not one whose function raised)."""
+FORWARDED = ("TRAILTRACK_CACHE", "MUJOCO_GL")
+"""Environment variables the caller's Ray workers get from it where it sets them: the cache
+folder (wakes, compiled kernels; on a cluster, one every node sees) and MuJoCo's renderer."""
 
 
 class Pool(Protocol):
@@ -85,9 +88,10 @@ class _RayPool:
         if self._owned:
             where = {"address": LOCAL, "num_cpus": workers} if address == LOCAL else {
                 "address": address}
+            variables = {name: os.environ[name] for name in FORWARDED if name in os.environ}
             try:
-                ray.init(**where, include_dashboard=False, log_to_driver=False,
-                         logging_level="warning")
+                ray.init(**where, runtime_env={"env_vars": variables} if variables else None,
+                         include_dashboard=False, log_to_driver=False, logging_level="warning")
             except Exception as error:  # Ray raises many kinds: say it in one line
                 reason = (str(error).strip().splitlines() or [type(error).__name__])[0]
                 raise ParameterError(f"could not start or join the Ray cluster at {address}: "
