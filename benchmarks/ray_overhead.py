@@ -1,13 +1,14 @@
 """Benchmark: Ray's cost against the local worker processes, on the same sweep in the same run.
 
-The sweep (``--cells`` x ``--cells`` cells of offset by turning radius, ``--trials`` trials each,
+The sweep (``--cells`` x ``--cells`` cells of offset by turning radius, ``--trials`` trials each
+(default: the 76,500 of the protocol),
 excitatory rule, transverse speed, in the shipped default wake) runs twice from scratch: on
 ``--workers`` local worker processes, then as Ray tasks on a local Ray cluster of as many CPUs
 (``--ray local``), starting the cluster included. Prints one JSON line: both wall times, their
 ratio (target: Ray within 15 % on 2 CPUs for 64 cells), whether the two records are the same
 bytes, and the machine.
 
-    python benchmarks/ray_overhead.py [--cells 8] [--trials 5000] [--workers 2]
+    python benchmarks/ray_overhead.py [--cells 8] [--trials full] [--workers 2]
 """
 
 from __future__ import annotations
@@ -20,8 +21,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from machine import machine
 
+if __name__ == "__main__":  # not in worker processes: they import this file without its folder
+    from machine import machine
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
 
@@ -31,11 +33,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--field", "--flow", dest="flow", default="default")
     parser.add_argument("--cells", type=int, default=8, help="cells per axis")
-    parser.add_argument("--trials", type=int, default=5000, help="trials per cell")
+    parser.add_argument("--trials", default="full", help="'full' or a number per cell")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
+    trials = None if args.trials == "full" else int(args.trials)
     options = {"strategies": ("excitatory",), "offsets": np.linspace(-0.75, 0.75, args.cells),
-               "radii": np.geomspace(0.025, 0.5, args.cells), "trials": args.trials,
+               "radii": np.geomspace(0.025, 0.5, args.cells), "trials": trials,
                "workers": args.workers, "progress": False}
     folder = Path(tempfile.mkdtemp(prefix="ray-overhead-"))
     sweep(args.flow, **{**options, "radii": options["radii"][:1], "offsets": [0.0],

@@ -17,8 +17,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-from machine import machine
 
+if __name__ == "__main__":  # not in worker processes: they import this file without its folder
+    from machine import machine
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
 
 
