@@ -109,15 +109,24 @@ class WakeRecipe:
                 "options": plain(self.options), **plain(dict(self.body)),
                 "minutes_on_one_core": self.minutes, "command": self.command()}
 
-    def generate(self, progress: bool = True, **overrides) -> GriddedWake:
+    def generate(self, progress: bool = True, processes: int = 1,
+                 **overrides) -> GriddedWake | None:
         """Run the simulation (minutes) and return the wake, its command recorded.
         ``overrides`` replace fields of ``options`` (``cells_per_length``, ...) or the body's
-        keyword arguments."""
+        keyword arguments. ``processes`` > 1 runs it on that many MPI processes
+        (:func:`flows.mpi_generate.generate_in_parallel`). Run under MPI itself, it returns the
+        wake on the first process and None on the others."""
         self.changed(overrides)  # a clear error for a parameter the recipe lacks
+        if processes > 1:
+            from trailtrack.flows.mpi_generate import generate_in_parallel
+
+            return generate_in_parallel(self.name, processes, progress, overrides)
         shared = {k: v for k, v in overrides.items() if k in _OPTION_FIELDS}
         body = {**self.body, **{k: v for k, v in overrides.items() if k not in _OPTION_FIELDS}}
         frames = self.simulate(dataclasses.replace(self.options, **shared), progress=progress,
                                **body)
+        if frames is None:
+            return None
         wake = frames.to_wake()
         wake.metadata["command"] = self.command(**overrides)
         wake.metadata["name"] = self.name
@@ -194,14 +203,16 @@ def _generation_lock(path: Path) -> Iterator[None]:
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
-def generate_wake(name: str, progress: bool = True, **overrides) -> Path:
+def generate_wake(name: str, progress: bool = True, processes: int = 1, **overrides) -> Path:
     """Generate the catalogued wake ``name`` with ``overrides`` into its cache entry (unless
-    it is there already, or another process is making it: then wait for that one) and
-    return the entry's path. The file is written atomically when the simulation ends."""
+    it is there already, or another process is making it: then wait for that one), on
+    ``processes`` MPI processes, and return the entry's path. The file is written atomically
+    when the simulation ends."""
     path = cached_path(name, **overrides)
     with _generation_lock(path):
         if not path.exists():
-            CATALOGUE[name].generate(progress=progress, **overrides).save(path)
+            CATALOGUE[name].generate(progress=progress, processes=processes,
+                                     **overrides).save(path)
     return path
 
 

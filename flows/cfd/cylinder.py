@@ -74,7 +74,8 @@ def simulate_cylinder(options: WakeOptions = DEFAULT_OPTIONS, *, kick: float = 0
     (with ``15 + 1.3 |xmin|`` the default frames were periodic to only 3 %, against 0.4 %).
     The frames span ``options.cycles`` shedding periods.
 
-    Returns :class:`WakeFrames`; ``metadata`` records the measured Strouhal number, Pe, the
+    Returns :class:`WakeFrames` (None on the processes but the first under MPI:
+    :mod:`flows.cfd.lattice`); ``metadata`` records the measured Strouhal number, Pe, the
     lattice parameters and diagnostics (period measured during sampling, periodicity error,
     wall time).
     """
@@ -86,10 +87,13 @@ def simulate_cylinder(options: WakeOptions = DEFAULT_OPTIONS, *, kick: float = 0
                   init=_potential_flow_init(kick, options.mach))
     source_xy = (CENTRE[0] - RADIUS - 0.15, 0.0)
     lat.set_source(*source_xy, 0.075, options.odor_rate)
-    x, y, period, frame_dt, out, diag = run(
+    sampled = run(
         lat, probe_xy=(-3.0, 0.0), transient=transient,
         frames_per_period=options.frames_per_period, periods=periods, progress=progress,
         dtype=options.dtype, desc=f"cylinder Re {reynolds:g}")
+    if sampled is None:  # a process other than the first, under MPI
+        return None
+    x, y, period, frame_dt, out, diag = sampled
     return wake_frames(x, y, period, frame_dt, out, lat, diag, t_wall, periods=periods,
                        frames_per_period=options.frames_per_period, reynolds=reynolds,
                        peclet=peclet, trailing_edge=[0.0, 0.0], specific={

@@ -229,13 +229,21 @@ def _blend_rigid_body(f, xl, yl, i0, i1, j0, j1, halo, dist, d_x0, d_y0, d_h, xp
 
 
 @nb.njit(cache=True)
-def _moving_source(f, xl, yl, i0, i1, j0, j1, halo, x0, y0, width, amount, weights, k0):
-    """Add ``amount`` of scalar (concentration times cell area) in a Gaussian of ``width``
-    around the reference-frame point ``(x0, y0)``, over the cells ``[i0, i1) x [j0, j1)``."""
+def _gaussian_sum(xl, yl, i0, i1, j0, j1, x0, y0, width):
+    """The sum of the Gaussian of ``width`` around ``(x0, y0)`` over the cells ``[i0, i1) x
+    [j0, j1)`` (the release's normalisation)."""
     total = 0.0
     for i in range(i0, i1):
         for j in range(j0, j1):
             total += math.exp(-((-xl[i] - x0) ** 2 + (yl[j] - y0) ** 2) / (2 * width**2))
+    return total
+
+
+@nb.njit(cache=True)
+def _moving_source(f, xl, yl, i0, i1, j0, j1, halo, x0, y0, width, amount, total, weights, k0):
+    """Add ``amount`` of scalar (concentration times cell area) in a Gaussian of ``width``
+    around the reference-frame point ``(x0, y0)``, over the cells ``[i0, i1) x [j0, j1)``,
+    normalised by ``total`` (:func:`_gaussian_sum` over every process's cells)."""
     if total <= 0.0:
         return
     for i in range(i0, i1):
@@ -325,10 +333,11 @@ class _PenalizedFoil:
         ic = int(np.argmin(np.abs(lattice.xl + xe)))
         jc = int(np.argmin(np.abs(lattice.yl - ye)))
         src = self.src
-        _moving_source(f, lattice.xl, lattice.yl, max(ic - src, 0),
-                       min(ic + src + 1, lattice.xl.size), max(jc - src, 0),
-                       min(jc + src + 1, lattice.yl.size), lattice.halo, xe, ye, self.width,
-                       self.amount, lattice.scalar_weights, 9)
+        cells = (max(ic - src, 0), min(ic + src + 1, lattice.xl.size), max(jc - src, 0),
+                 min(jc + src + 1, lattice.yl.size))
+        total = lattice.total(_gaussian_sum(lattice.xl, lattice.yl, *cells, xe, ye, self.width))
+        _moving_source(f, lattice.xl, lattice.yl, *cells, lattice.halo, xe, ye, self.width,
+                       self.amount, total, lattice.scalar_weights, 9)
 
 
 def _foil_metadata(motion: FoilMotion, body: _PenalizedFoil, thickness: float,
@@ -379,7 +388,8 @@ def simulate_foil(options: WakeOptions = DEFAULT_OPTIONS, motion: FoilMotion | N
     period measured at a wake probe is recorded. ``options.transient`` defaults to ``10 + 1.2
     |xmin|`` (the street moves at about 0.9 U; the measured periodicity error is recorded) and
     the frames start at the first whole cycle after it; ``store_stride`` keeps every n-th
-    lattice cell in the frames (vorticity is computed on the full lattice first).
+    lattice cell in the frames (vorticity is computed on the full lattice first). None on the
+    processes but the first under MPI (:mod:`flows.cfd.lattice`).
     """
     t_wall = time.perf_counter()
     require_pylbm()
@@ -393,11 +403,15 @@ def simulate_foil(options: WakeOptions = DEFAULT_OPTIONS, motion: FoilMotion | N
     body(lat)  # the body at t = 0
     kind = "turning " if motion.turn else "intermittent " if motion.duty < 1 else ""
     periods = options.cycles * motion.cycle_periods
-    x, y, period, frame_dt, out, diag = run(
+    sampled = run(
         lat, probe_xy=(-2.75, 0.0), transient=transient,
         frames_per_period=options.frames_per_period, periods=periods, progress=progress,
         dtype=options.dtype, desc=f"{kind}foil Re {options.reynolds:g} f {motion.frequency:g}",
         forced_period=motion.period, align=motion.cycle, store_stride=store_stride)
+    body.area = lat.total(body.area)  # the whole body's, over the processes
+    if sampled is None:  # a process other than the first, under MPI
+        return None
+    x, y, period, frame_dt, out, diag = sampled
     specific = _foil_metadata(motion, body, thickness, store_stride, options.odor_rate)
     return wake_frames(x, y, period, frame_dt, out, lat, diag, t_wall, periods=periods,
                        frames_per_period=options.frames_per_period, reynolds=options.reynolds,

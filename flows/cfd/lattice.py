@@ -26,6 +26,13 @@ the default; the undershoot near the source is then 5 % of the peak. ``peclet`` 
 
 pylbm is run in a mirrored frame, ``x_lattice = -x``, with the inflow on its left (see
 :mod:`flows.cfd.frames`); :meth:`Lattice.fields` mirrors its fields back.
+
+Run under MPI (``mpiexec -n N``: ``trailtrack wake generate --processes N``), pylbm splits the
+lattice among the processes, each holding its block of cells (``xl``, ``yl`` and the
+distributions are the block's) and trading the edge cells with its neighbours every step. What
+spans the lattice is agreed among them here: the probe's value (from the process holding its
+cell), the source's normalisation, the grid; the frames are gathered to the first process
+(:attr:`Lattice.root`), which alone receives them. On one process every step is the same.
 """
 
 from __future__ import annotations
@@ -166,7 +173,12 @@ class Lattice:
     def __init__(self, options: WakeOptions, *, elements=(), init=None, scalar_a=0.0,
                  scalar_even=1.9, copy_bc=False):
         pylbm, _ = require_pylbm()
+        from mpi4py import MPI  # pylbm's own dependency
+
         _, _, RHO, QX, QY, C, LA = symbols()
+        self.comm, self._max = MPI.COMM_WORLD, MPI.MAX
+        self.root = self.comm.rank == 0
+        """Whether this is the process that receives the frames (the only one, serially)."""
         cells_per_length = options.cells_per_length
         self.dx = dx = 1.0 / cells_per_length
         self.la = la = math.sqrt(3.0) / options.mach  # sound speed la / sqrt(3) = U / mach
@@ -208,12 +220,19 @@ class Lattice:
         self.cy = velocities[:9, 1].astype(np.float64) * la
         self.solid = np.asarray(dom.in_or_out[1:-1, 1:-1] == dom.valout)
         self._equilibria()
+        # the whole lattice's cell centres, whichever process holds them
+        self.lattice_xl = np.unique(np.concatenate(self.comm.allgather(self.xl)))
+        self.lattice_yl = np.unique(np.concatenate(self.comm.allgather(self.yl)))
 
         # stored window and sponge
         inside_x = (self.xl >= -xmax - 1e-9) & (self.xl <= -xmin + 1e-9)
         inside_y = (self.yl >= ymin - 1e-9) & (self.yl <= ymax + 1e-9)
         self.ix = np.flatnonzero(inside_x)
         self.iy = np.flatnonzero(inside_y)
+        # the stored window's coordinates (reference frame, x increasing) over all processes
+        self._window = (-self.xl[self.ix][::-1], self.yl[self.iy])
+        self.window_x = np.unique(np.concatenate(self.comm.allgather(self._window[0])))
+        self.window_y = np.unique(np.concatenate(self.comm.allgather(self._window[1])))
         self.sponge_i, self.sponge_j, self.sponge_rate = sponge_layers(
             self.xl, self.yl, box, self.pad, dx, self.dt, options.sponge_rate, self.halo)
         self.source_i = np.zeros(0, np.int64)
@@ -259,11 +278,19 @@ class Lattice:
 
     # --- geometry helpers -------------------------------------------------------------------
 
-    def cell(self, x: float, y: float) -> tuple[int, int]:
-        """Array indices (with halo) of the cell nearest the reference-frame point ``(x, y)``."""
-        i = int(np.argmin(np.abs(self.xl + x)))
-        j = int(np.argmin(np.abs(self.yl - y)))
-        return i + self.halo, j + self.halo
+    def total(self, value: float) -> float:
+        """The sum of ``value`` over the processes (``value`` itself on one)."""
+        return self.comm.allreduce(value) if self.comm.size > 1 else value
+
+    def cell(self, x: float, y: float) -> tuple[int, int] | None:
+        """Array indices (with halo) of the lattice cell nearest the reference-frame point
+        ``(x, y)``, or None where another process holds it."""
+        xc = self.lattice_xl[np.argmin(np.abs(self.lattice_xl + x))]
+        yc = self.lattice_yl[np.argmin(np.abs(self.lattice_yl - y))]
+        i, j = np.flatnonzero(self.xl == xc), np.flatnonzero(self.yl == yc)
+        if not (i.size and j.size):
+            return None
+        return int(i[0]) + self.halo, int(j[0]) + self.halo
 
     def set_source(self, x0: float, y0: float, radius: float, rate: float) -> None:
         """Release ``rate`` units of scalar per unit time in a Gaussian of width ``radius``
@@ -271,9 +298,9 @@ class Lattice:
         xx, yy = -self.xl[:, None], self.yl[None, :]
         g = np.exp(-((xx - x0) ** 2 + (yy - y0) ** 2) / (2 * radius**2))
         g[self.solid] = 0.0
-        g[g < 1e-3 * g.max()] = 0.0
+        g[g < 1e-3 * self.comm.allreduce(g.max(initial=0.0), op=self._max)] = 0.0
         ii, jj = np.nonzero(g)
-        weight = g[ii, jj] / g[ii, jj].sum()
+        weight = g[ii, jj] / self.total(g[ii, jj].sum())
         self.source_i = (ii + self.halo).astype(np.int64)
         self.source_j = (jj + self.halo).astype(np.int64)
         # concentration added per step: released amount over the cell area dx^2
@@ -296,13 +323,25 @@ class Lattice:
         for hook in self.hooks:
             hook(self)
 
-    def probe_v(self, i: int, j: int) -> float:
-        """Transverse velocity (the reference frame) at the array cell ``(i, j)``."""
-        return float(_probe(self.sim.container.F.array, i, j, self.cy))
+    def probe_v(self, cell: tuple[int, int] | None) -> float:
+        """Transverse velocity (the reference frame) at the array cell ``cell`` that
+        :meth:`cell` found, from the process that holds it."""
+        value = 0.0 if cell is None else float(_probe(self.sim.container.F.array, *cell,
+                                                      self.cy))
+        return self.total(value)
 
-    def fields(self, stride: int = 1) -> dict[str, np.ndarray]:
+    def fields(self, stride: int = 1) -> dict[str, np.ndarray] | None:
         """Macroscopic fields on the stored window, reference frame, arrays (ny, nx), x increasing,
-        every ``stride``-th cell; the vorticity from the full lattice."""
+        every ``stride``-th cell, the vorticity from the whole window; on :attr:`root` (None on
+        the other processes, which send it their blocks)."""
+        out = self._gathered(self._block_fields() if self.ix.size and self.iy.size else {})
+        if out is None:
+            return None
+        out["vorticity"] = vorticity(out["u"], out["v"], self.window_x, self.window_y)
+        return {k: np.ascontiguousarray(a[::stride, ::stride]) for k, a in out.items()}
+
+    def _block_fields(self) -> dict[str, np.ndarray]:
+        """u, v, p and odor on this process's part of the stored window (reference frame)."""
         f = self.sim.container.F.array
         h = self.halo
         sub = f[h + self.ix[0]:h + self.ix[-1] + 1, h + self.iy[0]:h + self.iy[-1] + 1]
@@ -317,17 +356,40 @@ class Lattice:
             uy = np.where(solid, 0.0, qy / rho)
         p = (rho - 1.0) * self.la**2 / 3.0
         # mirror back: x = -x_l (flip the x axis), u = -u_l; arrays (ny, nx)
-        out = {"u": -ux[::-1].T, "v": uy[::-1].T, "p": p[::-1].T, "odor": c[::-1].T}
-        x, y = self.grid()
-        out["vorticity"] = vorticity(out["u"], out["v"], x, y)
-        return {k: np.ascontiguousarray(a[::stride, ::stride]) for k, a in out.items()}
+        return {"u": -ux[::-1].T, "v": uy[::-1].T, "p": p[::-1].T, "odor": c[::-1].T}
+
+    def _gathered(self, block: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
+        """The stored window's arrays assembled on :attr:`root` from every process's block
+        (None elsewhere)."""
+        if self.comm.size == 1:
+            return block
+        blocks = self.comm.gather((self._window, block), root=0)
+        if not self.root:
+            return None
+        whole = {}
+        for (x, y), arrays in blocks:
+            if not arrays:
+                continue
+            i = np.searchsorted(self.window_x, x[0])
+            j = np.searchsorted(self.window_y, y[0])
+            for name, a in arrays.items():
+                if name not in whole:
+                    whole[name] = np.empty((self.window_y.size, self.window_x.size), a.dtype)
+                whole[name][j:j + a.shape[0], i:i + a.shape[1]] = a
+        return whole
 
     def grid(self, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        return -self.xl[self.ix][::-1][::stride].copy(), self.yl[self.iy][::stride].copy()
+        return self.window_x[::stride].copy(), self.window_y[::stride].copy()
 
-    def stored_solid(self, stride: int = 1) -> np.ndarray:
-        s = self.solid[self.ix[0]:self.ix[-1] + 1, self.iy[0]:self.iy[-1] + 1]
-        return np.ascontiguousarray(s[::-1].T[::stride, ::stride])
+    def stored_solid(self, stride: int = 1) -> np.ndarray | None:
+        """The solid cells of the stored window, on :attr:`root` (None elsewhere)."""
+        block = {}
+        if self.ix.size and self.iy.size:
+            s = self.solid[self.ix[0]:self.ix[-1] + 1, self.iy[0]:self.iy[-1] + 1]
+            block = {"solid": s[::-1].T}
+        whole = self._gathered(block)
+        return None if whole is None else np.ascontiguousarray(
+            whole["solid"][::stride, ::stride])
 
     def metadata(self) -> dict:
         """The lattice's parameters, as the frames' metadata records them."""
@@ -345,11 +407,12 @@ class Lattice:
             "relaxation_rates": self.rates,
             "sponge": {"thickness_in_out_side": list(self.pad),
                        "max_rate_per_step": float(self.sponge_rate.max(initial=0.0))},
-            "lattice_box_mirrored": [float(self.xl[0] - self.dx / 2),
-                                     float(self.xl[-1] + self.dx / 2),
-                                     float(self.yl[0] - self.dx / 2),
-                                     float(self.yl[-1] + self.dx / 2)],
-            "lattice_cells": [int(self.xl.size), int(self.yl.size)],
+            "lattice_box_mirrored": [float(self.lattice_xl[0] - self.dx / 2),
+                                     float(self.lattice_xl[-1] + self.dx / 2),
+                                     float(self.lattice_yl[0] - self.dx / 2),
+                                     float(self.lattice_yl[-1] + self.dx / 2)],
+            "lattice_cells": [int(self.lattice_xl.size), int(self.lattice_yl.size)],
             "build_time_s": self.build_s,
+            **({"processes": self.comm.size} if self.comm.size > 1 else {}),
             "pressure": "(rho - 1) lambda^2 / 3 minus its upstream mean (p_reference)",
         }

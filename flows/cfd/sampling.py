@@ -9,6 +9,10 @@ the stored cycle is exactly ``periods * T``. The frame one step past the last (`
 is computed as well, compared with the first and discarded: its difference is the periodicity
 error recorded in ``metadata["periodicity_error"]``. A forced source (the foil) uses its
 forcing period instead, and the frames start at a whole number of forcing periods.
+
+Under MPI every process steps the lattice and reads the same probe; the frames, and all that is
+computed from them, are the first process's (:attr:`Lattice.root`); :func:`run` returns None on
+the others.
 """
 
 from __future__ import annotations
@@ -72,12 +76,12 @@ def _transient(lat: Lattice, probe: tuple[int, int], transient: float, progress:
     n_transient = round(transient / lat.dt)
     times = np.empty(n_transient)
     signal = np.empty(n_transient)
-    bar = _progress(transient, progress, desc)
+    bar = _progress(transient, progress and lat.root, desc)
     every = max(1, round(0.5 / lat.dt))
     for n in range(n_transient):
         lat.step()
         times[n] = lat.t
-        signal[n] = lat.probe_v(*probe)
+        signal[n] = lat.probe_v(probe)
         if (n + 1) % every == 0:
             _advance(bar, every * lat.dt)
     if bar is not None:
@@ -91,39 +95,41 @@ def _transient(lat: Lattice, probe: tuple[int, int], transient: float, progress:
 def _sample(lat: Lattice, probe: tuple[int, int], t_start: float, frame_dt: float, nt: int,
             *, store_stride: int, dtype, progress: bool, desc: str):
     """The ``nt`` frames at ``t_start + k frame_dt`` and the one after them (``last``), each
-    interpolated between the two lattice steps that bracket it; the probe's trace meanwhile."""
+    interpolated between the two lattice steps that bracket it (on :attr:`Lattice.root`; the
+    frames are None elsewhere); the probe's trace meanwhile."""
     x, y = lat.grid(store_stride)
     shape = (nt, y.size, x.size)
-    out = {k: np.empty(shape, dtype=dtype) for k in QUANTITIES}
+    out = {k: np.empty(shape, dtype=dtype) for k in QUANTITIES} if lat.root else None
     last = None
     sample_times, sample_probe = [], []
     # the bar counts from now: up to a whole cycle may pass before the first frame is due
     reached = lat.t
-    bar = _progress(t_start + nt * frame_dt - reached, progress, f"{desc} frames")
+    bar = _progress(t_start + nt * frame_dt - reached, progress and lat.root, f"{desc} frames")
     for k in range(nt + 1):
         target = t_start + k * frame_dt
         while lat.t + lat.dt <= target + 1e-12 * lat.dt:
             lat.step()
             sample_times.append(lat.t)
-            sample_probe.append(lat.probe_v(*probe))
+            sample_probe.append(lat.probe_v(probe))
         a = lat.fields(store_stride)
         t_a = lat.t
         lat.step()
         sample_times.append(lat.t)
-        sample_probe.append(lat.probe_v(*probe))
+        sample_probe.append(lat.probe_v(probe))
         b = lat.fields(store_stride)
-        w = (target - t_a) / lat.dt
-        frame = {q: (1 - w) * a[q] + w * b[q] for q in a}
-        if k < nt:
-            for q in out:
-                out[q][k] = frame[q]
-        else:
-            last = frame
+        if lat.root:
+            w = (target - t_a) / lat.dt
+            frame = {q: (1 - w) * a[q] + w * b[q] for q in a}
+            if k < nt:
+                for q in out:
+                    out[q][k] = frame[q]
+            else:
+                last = frame
         _advance(bar, target - reached)
         reached = target
     if bar is not None:
         bar.close()
-    if not np.all(np.isfinite(out["u"])):
+    if not lat.comm.bcast(bool(np.all(np.isfinite(out["u"]))) if lat.root else None, root=0):
         raise FloatingPointError(f"{desc}: the lattice diverged (NaN) while sampling")
     return x, y, out, last, sample_times, sample_probe
 
@@ -157,7 +163,8 @@ def run(lat: Lattice, *, probe_xy, transient, frames_per_period, periods, progre
 
     With ``forced_period`` (a forced source) the frames use that period, start at a whole
     number of forcing cycles ``align`` (default: one period; so frame time ``t`` is the
-    forcing phase) and the measured period is only recorded."""
+    forcing phase) and the measured period is only recorded. None on the processes other
+    than :attr:`Lattice.root` under MPI."""
     t_wall = time.perf_counter()
     probe_cell = lat.cell(*probe_xy)
     times, probe = _transient(lat, probe_cell, transient, progress, desc)
@@ -183,6 +190,8 @@ def run(lat: Lattice, *, probe_xy, transient, frames_per_period, periods, progre
         progress=progress, desc=desc)
 
     solid = lat.stored_solid(store_stride)
+    if not lat.root:
+        return None
     for q in ("p", "odor"):
         out[q] = fill_solid(out[q], solid)
     last = {q: fill_solid(last[q], solid) if q in ("p", "odor") else last[q] for q in last}

@@ -103,6 +103,54 @@ def test_frames_load_as_a_gridded_wake(wake, tmp_path):
     assert again.metadata["strouhal"] == pytest.approx(wake.metadata["strouhal"])
 
 
+TWO_PROCESSES = """
+import sys
+import numpy as np
+from trailtrack.flows.cfd.cylinder import simulate_cylinder
+from trailtrack.flows.cfd.options import WakeOptions
+options = WakeOptions(reynolds=200.0, cells_per_length=10, box=(-8.0, 3.0, -4.0, 4.0), mach=0.1,
+                      transient=60.0, frames_per_period=40, cycles=1, sponge=(0.5, 1.5, 0.5))
+frames = simulate_cylinder(options, progress=False)
+if frames is not None:
+    np.savez(sys.argv[1], period=frames.period, processes=frames.metadata["processes"],
+             cells=frames.metadata["lattice_cells"], **frames.fields())
+"""
+
+
+def test_two_mpi_processes_give_the_serial_frames_to_rounding(wake, tmp_path):
+    """pylbm splits the lattice in two; the probe, the source and the frames are agreed between
+    the halves. Rounding differences (the order of the sums) grow over the 60 L/U of shedding
+    but stay small: measured up to 1e-4 of each field's range and 2e-6 of the period; the test
+    allows 1e-3 and 1e-5."""
+    import subprocess
+    import sys
+
+    from trailtrack.flows.mpi_generate import mpi_launcher
+
+    script, out = tmp_path / "two.py", tmp_path / "two.npz"
+    script.write_text(TWO_PROCESSES)
+    subprocess.run([mpi_launcher(), "-n", "2", sys.executable, str(script), str(out)],
+                   check=True, timeout=600, capture_output=True)
+    two = np.load(out)
+    assert int(two["processes"]) == 2 and list(two["cells"]) == wake.metadata["lattice_cells"]
+    assert float(two["period"]) == pytest.approx(wake.period, rel=1e-5)
+    for name, serial in wake.fields().items():
+        assert two[name].shape == serial.shape, name
+        assert np.abs(two[name] - serial).max() <= 1e-3 * np.ptp(serial), name
+
+
+def test_processes_without_an_mpi_launcher_are_refused_in_one_line(monkeypatch, tmp_path):
+    import sys
+
+    from trailtrack.core.validation import ParameterError
+    from trailtrack.flows import mpi_generate
+
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "python"))
+    monkeypatch.setattr(mpi_generate.shutil, "which", lambda name: None)
+    with pytest.raises(ParameterError, match=r"--processes needs MPI's mpiexec.*pip install"):
+        mpi_generate.generate_in_parallel("cylinder-re200", 2, False, {})
+
+
 def _foil(motion: FoilMotion | None = None, **options) -> WakeFrames:
     """A coarse, short pitching-foil run (40 cells per chord, Mach 0.1, small box), pitching
     at f 1.25, A 0.2 unless ``motion`` says otherwise."""

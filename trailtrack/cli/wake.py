@@ -57,8 +57,12 @@ def wake_list() -> None:
     click.option("--cells-per-length", type=click.IntRange(4), default=None,
                  help="Lattice cells per body length L. [default: the recipe's: 20 for the "
                       "cylinder, 50 for the foil; another value gets its own cache entry]"),
+    click.option("--processes", type=click.IntRange(1), default=1, show_default=True,
+                 help="MPI processes to run the lattice on: pylbm splits it among them "
+                      "(mpiexec of the [cfd] extra's MPICH); the same frames to rounding."),
 )
-def wake_generate(name: str, out: Path | None, cells_per_length: int | None) -> None:
+def wake_generate(name: str, out: Path | None, cells_per_length: int | None,
+                  processes: int) -> None:
     """Compute the named wake with the lattice-Boltzmann generator (pylbm) and store it."""
     overrides = {} if cells_per_length is None else {"cells_per_length": cells_per_length}
     start = time.perf_counter()
@@ -67,10 +71,10 @@ def wake_generate(name: str, out: Path | None, cells_per_length: int | None) -> 
         if target.exists():
             raise ParameterError(f"{target} holds this wake already; `trailtrack wake remove "
                                  f"{target.stem}` first to generate it again")
-        result = GriddedWake.load(generate_wake(name, **overrides))
+        result = GriddedWake.load(generate_wake(name, processes=processes, **overrides))
     else:
         target = out
-        result = CATALOGUE[name].generate(**overrides)
+        result = CATALOGUE[name].generate(processes=processes, **overrides)
         result.save(target)
     meta = result.metadata
     click.echo(f"wrote {target} in {time.perf_counter() - start:.0f} s: St = "
