@@ -346,11 +346,13 @@ def test_train_restart_discards_the_earlier_run_and_trains_every_instance_again(
 
 
 def test_evaluate_imports_no_physics_engine_learner_or_gpu_target(run_python):
-    """The main job needs numba and the field: not dm_control, MuJoCo, torch, SB3 or CUDA."""
+    """The main job needs numba and the field: not dm_control, MuJoCo, torch, SB3, CUDA or
+    Ray (imported only for --ray)."""
     script = ("import sys\nfrom trailtrack.cli import main\n"
               "main(['evaluate', '--field', 'traveling-wave', '--trials', '10', "
               "'--no-progress'], standalone_mode=False)\n"
-              "heavy = ('dm_control', 'mujoco', 'torch', 'stable_baselines3', 'numba.cuda')\n"
+              "heavy = ('dm_control', 'mujoco', 'torch', 'stable_baselines3', 'numba.cuda', "
+              "'ray')\n"
               "print(sorted(m for m in heavy if m in sys.modules))")
     out = run_python(script)
     assert out.strip().splitlines()[-1] == "[]", out

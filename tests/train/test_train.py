@@ -8,6 +8,7 @@ import multiprocessing
 import os
 import shutil
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -42,6 +43,34 @@ FISH = TrainConfig(agent="fish", episodes=8, checkpoint_episodes=2, n_envs=2, ti
 checkpoints."""
 
 
+def _killed_mid_run(config: TrainConfig, folder: Path, kill_at: float) -> dict:
+    """Train into ``folder`` in a spawned process and SIGKILL it ``kill_at`` seconds after its
+    first checkpoint; returns the bookkeeping it had committed. Where the run ends before the
+    kill (a fast machine), it starts over from scratch with a quarter of the delay."""
+    context = multiprocessing.get_context("spawn")
+    resume = folder / "resume.npz"
+    for _ in range(4):
+        shutil.rmtree(folder, ignore_errors=True)
+        worker = context.Process(target=train_instance, args=(config, folder))
+        worker.start()
+        deadline = time.monotonic() + 240
+        while not resume.exists():  # the first checkpoint, then a moment after it
+            assert worker.is_alive() and time.monotonic() < deadline, "no checkpoint written"
+            time.sleep(0.05)
+        time.sleep(kill_at)
+        worker.kill()
+        worker.join()
+        # the checkpoint's commit point is resume.npz: state.json follows it, so a kill right
+        # after the commit can leave none; the bookkeeping the resume continues is the file's
+        if resume.exists():
+            with np.load(resume, allow_pickle=False) as archive:
+                state = json.loads(str(archive["header"]))["state"]
+            if state["episodes"] < config.episodes:
+                return state
+        kill_at /= 4  # the run ended (or was ending) before the kill: kill sooner
+    pytest.fail("every run ended before its kill")
+
+
 @pytest.mark.parametrize(("preset", "kill_at"), [("default", 0.0), ("default", 0.6),
                                                  ("study", 0.3), ("fish", 0.2)])
 def test_an_instance_killed_at_any_moment_resumes_to_the_uninterrupted_run_bit_for_bit(
@@ -49,21 +78,7 @@ def test_an_instance_killed_at_any_moment_resumes_to_the_uninterrupted_run_bit_f
     config = {"default": TINY, "fish": FISH}.get(preset) or _study_tiny()
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     uninterrupted = train_instance(config, whole)
-    context = multiprocessing.get_context("spawn")
-    worker = context.Process(target=train_instance, args=(config, killed))
-    worker.start()
-    resume = killed / "resume.npz"
-    deadline = time.monotonic() + 240
-    while not resume.exists():  # the first checkpoint, then a moment after it
-        assert worker.is_alive() and time.monotonic() < deadline, "no checkpoint was written"
-        time.sleep(0.05)
-    time.sleep(kill_at)
-    worker.kill()
-    worker.join()
-    # the checkpoint's commit point is resume.npz: state.json follows it, so a kill right
-    # after the commit can leave none; the bookkeeping the resume continues is the file's
-    with np.load(resume, allow_pickle=False) as archive:
-        state = json.loads(str(archive["header"]))["state"]
+    state = _killed_mid_run(config, killed, kill_at)
     final = train_instance(config, killed)
     assert final == uninterrupted and final["done"] and final["episodes"] == config.episodes
     for name in ("progress.csv", "state.json", "config.json", "observation.json", "model.npz",
