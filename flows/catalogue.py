@@ -13,7 +13,10 @@ import dataclasses
 import fcntl
 import json
 import os
+import shutil
+import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
@@ -114,12 +117,10 @@ class WakeRecipe:
         """Run the simulation (minutes) and return the wake, its command recorded.
         ``overrides`` replace fields of ``options`` (``cells_per_length``, ...) or the body's
         keyword arguments. ``processes`` > 1 runs it on that many MPI processes
-        (:func:`flows.mpi_generate.generate_in_parallel`). Run under MPI itself, it returns the
-        wake on the first process and None on the others."""
+        (:func:`generate_in_parallel`). Run under MPI itself, it returns the wake on the first
+        process and None on the others."""
         self.changed(overrides)  # a clear error for a parameter the recipe lacks
         if processes > 1:
-            from trailtrack.flows.mpi_generate import generate_in_parallel
-
             return generate_in_parallel(self.name, processes, progress, overrides)
         shared = {k: v for k, v in overrides.items() if k in _OPTION_FIELDS}
         body = {**self.body, **{k: v for k, v in overrides.items() if k not in _OPTION_FIELDS}}
@@ -132,6 +133,39 @@ class WakeRecipe:
         wake.metadata["name"] = self.name
         wake.metadata["cache_entry"] = self.entry(**overrides)
         return wake
+
+
+def mpi_launcher() -> str:
+    """MPI's ``mpiexec`` beside this Python (where pip puts MPICH's), else on the PATH."""
+    for name in ("mpiexec", "mpirun"):
+        beside = Path(sys.executable).with_name(name)
+        if beside.exists():
+            return str(beside)
+        found = shutil.which(name)
+        if found:
+            return found
+    raise ParameterError("--processes needs MPI's mpiexec, which is not installed: pip install "
+                         "'trailtrack[cfd]' (it brings MPICH)")
+
+
+def generate_in_parallel(name: str, processes: int, progress: bool,
+                         overrides: Mapping[str, Any]) -> GriddedWake:
+    """The catalogued wake ``name`` (with ``overrides``) simulated on ``processes`` MPI
+    processes by :mod:`flows.mpi_generate`; their output (the first one's progress) goes to
+    this process's."""
+    if int(processes) != processes or processes < 1:
+        raise ParameterError(f"processes must be a whole number >= 1 (got {processes})")
+    launcher = mpi_launcher()
+    with tempfile.TemporaryDirectory(prefix="trailtrack-mpi-") as folder:
+        out = Path(folder) / f"{name}.npz"
+        command = [launcher, "-n", str(int(processes)), sys.executable, "-m",
+                   "trailtrack.flows.mpi_generate", name, str(out), json.dumps(dict(overrides)),
+                   "1" if progress else "0"]
+        status = subprocess.run(command, check=False).returncode
+        if status != 0 or not out.exists():
+            raise RuntimeError(f"the {processes}-process run of {name} failed (exit status "
+                               f"{status}); its messages are above")
+        return GriddedWake.load(out)
 
 
 def _recipes() -> list[WakeRecipe]:

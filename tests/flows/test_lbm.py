@@ -125,7 +125,7 @@ def test_two_mpi_processes_give_the_serial_frames_to_rounding(wake, tmp_path):
     import subprocess
     import sys
 
-    from trailtrack.flows.mpi_generate import mpi_launcher
+    from trailtrack.flows.catalogue import mpi_launcher
 
     script, out = tmp_path / "two.py", tmp_path / "two.npz"
     script.write_text(TWO_PROCESSES)
@@ -139,16 +139,26 @@ def test_two_mpi_processes_give_the_serial_frames_to_rounding(wake, tmp_path):
         assert np.abs(two[name] - serial).max() <= 1e-3 * np.ptp(serial), name
 
 
+def test_a_catalogued_wake_generated_on_two_processes_records_them(tmp_path):
+    from trailtrack.flows.catalogue import CATALOGUE
+
+    wake = CATALOGUE["cylinder-re200"].generate(progress=False, processes=2, cells_per_length=6)
+    assert wake.metadata["processes"] == 2 and wake.metadata["lattice_cells"] == [216, 114]
+    assert wake.metadata["command"] == ("trailtrack wake generate cylinder-re200 "
+                                        "--cells-per-length 6")
+    assert np.isfinite(wake.fields["u"]).all() and 0.1 < wake.metadata["strouhal"] < 0.3
+
+
 def test_processes_without_an_mpi_launcher_are_refused_in_one_line(monkeypatch, tmp_path):
     import sys
 
     from trailtrack.core.validation import ParameterError
-    from trailtrack.flows import mpi_generate
+    from trailtrack.flows import catalogue
 
     monkeypatch.setattr(sys, "executable", str(tmp_path / "python"))
-    monkeypatch.setattr(mpi_generate.shutil, "which", lambda name: None)
+    monkeypatch.setattr(catalogue.shutil, "which", lambda name: None)
     with pytest.raises(ParameterError, match=r"--processes needs MPI's mpiexec.*pip install"):
-        mpi_generate.generate_in_parallel("cylinder-re200", 2, False, {})
+        catalogue.generate_in_parallel("cylinder-re200", 2, False, {})
 
 
 def _foil(motion: FoilMotion | None = None, **options) -> WakeFrames:
