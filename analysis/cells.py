@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from trailtrack.core.pool import check_ray, worker_pool
+from trailtrack.core.pool import worker_pool
 from trailtrack.core.records import write_json
 from trailtrack.core.validation import output_folder
 
@@ -42,7 +42,6 @@ def run_cells(record: dict, grid: list[Cell], keys: tuple[str, ...], worker: Wor
     def key(cell: Cell) -> tuple:
         return tuple(cell[k] for k in keys)
 
-    check_ray(ray, workers)
     done = {key(cell) for cell in record["cells"]}
     todo = [cell for cell in grid if key(cell) not in done]
     processes = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
@@ -60,7 +59,7 @@ def run_cells(record: dict, grid: list[Cell], keys: tuple[str, ...], worker: Wor
         if here:
             collect(worker(job, cells) for cells in batches)
         elif batches:
-            with worker_pool(processes if ray is None else workers, ray) as pool:
+            with worker_pool(workers, ray, tasks=len(todo)) as pool:
                 collect(f.result() for f in as_completed(
                     [pool.submit(worker, job, cells) for cells in batches]))
     record["cells"].sort(key=key)

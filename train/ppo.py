@@ -520,7 +520,6 @@ def train_instances(config: TrainConfig, instances: int, out: str | Path,
     every worker sees); finished instances are kept, interrupted ones resume (``restart``: an
     earlier run's ``run.json`` and instance folders are deleted first, and every instance
     starts over)."""
-    import os
     import shutil
     from concurrent.futures import as_completed
     from dataclasses import replace
@@ -547,8 +546,7 @@ def train_instances(config: TrainConfig, instances: int, out: str | Path,
     write_json(run_path, {"config": config.to_json(), "instances": instances,
                           "seeds": [c.seed for c in jobs.values()]})
     states: dict[int, dict] = {}
-    processes = min(workers or os.cpu_count() or 1, instances)
-    with worker_pool(processes if ray is None else workers, ray) as pool, \
+    with worker_pool(workers, ray, tasks=instances) as pool, \
             tqdm(total=instances, desc="train", unit="instance", disable=not progress) as bar:
         futures = {pool.submit(train_instance, jobs[i], folders[i]): i for i in jobs}
         for future in as_completed(futures):

@@ -176,7 +176,7 @@ class Lattice:
         from mpi4py import MPI  # pylbm's own dependency
 
         _, _, RHO, QX, QY, C, LA = symbols()
-        self.comm, self._max = MPI.COMM_WORLD, MPI.MAX
+        self.comm = MPI.COMM_WORLD
         self.root = self.comm.rank == 0
         """Whether this is the process that receives the frames (the only one, serially)."""
         cells_per_length = options.cells_per_length
@@ -282,6 +282,10 @@ class Lattice:
         """The sum of ``value`` over the processes (``value`` itself on one)."""
         return self.comm.allreduce(value) if self.comm.size > 1 else value
 
+    def largest(self, value: float) -> float:
+        """The largest of ``value`` over the processes (``value`` itself on one)."""
+        return max(self.comm.allgather(value)) if self.comm.size > 1 else value
+
     def cell(self, x: float, y: float) -> tuple[int, int] | None:
         """Array indices (with halo) of the lattice cell nearest the reference-frame point
         ``(x, y)``, or None where another process holds it."""
@@ -298,7 +302,7 @@ class Lattice:
         xx, yy = -self.xl[:, None], self.yl[None, :]
         g = np.exp(-((xx - x0) ** 2 + (yy - y0) ** 2) / (2 * radius**2))
         g[self.solid] = 0.0
-        g[g < 1e-3 * self.comm.allreduce(g.max(initial=0.0), op=self._max)] = 0.0
+        g[g < 1e-3 * self.largest(g.max(initial=0.0))] = 0.0
         ii, jj = np.nonzero(g)
         weight = g[ii, jj] / self.total(g[ii, jj].sum())
         self.source_i = (ii + self.halo).astype(np.int64)

@@ -57,14 +57,18 @@ def check_ray(ray: str | None, workers: int | None = None) -> None:
 
 
 @contextmanager
-def worker_pool(workers: int | None, ray: str | None = None) -> Iterator[Pool]:
-    """A pool of ``workers`` spawned processes (None: one per core), or (``ray`` an address,
-    see :func:`check_ray`) one that runs each call as a Ray task of one CPU (``workers``: the
-    CPUs of a ``local`` cluster, None: all); work not begun is cancelled on leaving."""
+def worker_pool(workers: int | None, ray: str | None = None,
+                tasks: int | None = None) -> Iterator[Pool]:
+    """A pool of ``workers`` spawned processes (None: one per core; no more than the ``tasks``
+    calls it will be given), or (``ray`` an address, see :func:`check_ray`) one that runs each
+    call as a Ray task of one CPU (``workers``: the CPUs of a ``local`` cluster, None: all);
+    work not begun is cancelled on leaving."""
     check_ray(ray, workers)
     if ray is None:
-        pool = ProcessPoolExecutor(workers or os.cpu_count() or 1,
-                                   mp_context=get_context("spawn"))
+        processes = workers or os.cpu_count() or 1
+        if tasks is not None:
+            processes = max(1, min(processes, tasks))
+        pool = ProcessPoolExecutor(processes, mp_context=get_context("spawn"))
         try:
             yield pool
         finally:
