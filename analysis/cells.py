@@ -33,7 +33,8 @@ def run_cells(record: dict, grid: list[Cell], keys: tuple[str, ...], worker: Wor
               desc: str, progress: bool = True, ray: str | None = None) -> dict:
     """Run ``worker(job, cells)`` over the cells of ``grid`` that ``record`` does not hold yet
     (a cell is known by its values of ``keys``), in batches of ``batch`` cells on ``workers``
-    processes (default: one per core) or, given a Ray address ``ray``, as Ray tasks
+    processes (default: one per core; in this process, all its threads, when one process or
+    one batch is all there is) or, given a Ray address ``ray``, as Ray tasks
     (:func:`core.pool.worker_pool`), appending each result to ``record["cells"]`` and saving
     the record to ``path`` after every batch; at the end the cells are sorted by ``keys`` and
     saved, so the record is the same whichever ran them. ``worker`` must be a module-level
@@ -44,9 +45,8 @@ def run_cells(record: dict, grid: list[Cell], keys: tuple[str, ...], worker: Wor
 
     done = {key(cell) for cell in record["cells"]}
     todo = [cell for cell in grid if key(cell) not in done]
-    processes = max(1, min(workers or os.cpu_count() or 1, len(todo) or 1))
-    here = processes == 1 and ray is None
     batches = [todo[i:i + batch] for i in range(0, len(todo), batch)]
+    here = ray is None and min(workers or os.cpu_count() or 1, len(batches)) <= 1
     job = {**job, "threads": None if here else 1}
 
     def collect(finished: Iterator[list[dict]]) -> None:
@@ -59,7 +59,7 @@ def run_cells(record: dict, grid: list[Cell], keys: tuple[str, ...], worker: Wor
         if here:
             collect(worker(job, cells) for cells in batches)
         elif batches:
-            with worker_pool(workers, ray, tasks=len(todo)) as pool:
+            with worker_pool(workers, ray, tasks=len(batches)) as pool:
                 collect(f.result() for f in as_completed(
                     [pool.submit(worker, job, cells) for cells in batches]))
     record["cells"].sort(key=key)
@@ -87,6 +87,18 @@ def cached_field(flow: str, seed: int, duration: float = 201.0):
     from trailtrack.flows.named import build_field
 
     return build_field(flow, seed=seed, duration=duration)
+
+
+def named_setting(flow: str, protocol: str, trials: int | None, seed: int):
+    """The named ``protocol``'s rules (:func:`dynamics.protocol.named_protocol`), the field
+    ``flow`` placed in its domain (cached per process) and ``trials`` of its trials drawn with
+    ``seed`` (None: all of them): what a study's worker rebuilds from the names it is sent."""
+    from trailtrack.dynamics.protocol import named_protocol
+
+    rules = named_protocol(protocol)
+    field = rules.field(cached_field(flow, seed, rules.time_limit + 1.0))
+    grid = rules.trials(field)
+    return rules, field, grid if trials is None else grid.subset(trials, seed)
 
 
 def cell_grid(cells: list[Cell], value: str, rows: tuple[str, Sequence[float]],

@@ -3,7 +3,9 @@
 Every subject (a Braitenberg rule, or a trained policy) runs on the same protocol trials at each
 decision step ``dt`` (in periods T, at no threshold) and at each threshold ``s_min`` (a fraction
 of the sensed quantity's largest gradient, at the default step), so their curves compare cell
-for cell. The record is rewritten atomically after each cell; an interrupted run resumes.
+for cell. Cells run in worker processes or Ray tasks, the swimmers sent to them (a policy
+travels as its weights, so workers need no access to its folder); the record is rewritten
+atomically after each cell and an interrupted run resumes (see :mod:`analysis.cells`).
 """
 
 from __future__ import annotations
@@ -12,10 +14,11 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-from tqdm.auto import tqdm
 
+from trailtrack.analysis.cells import cached_field, run_cells, use_threads
 from trailtrack.core.constants import DT
-from trailtrack.core.records import atomic_path, resumed_record, write_json
+from trailtrack.core.pool import check_ray
+from trailtrack.core.records import atomic_path, resumed_record
 from trailtrack.core.validation import ParameterError
 from trailtrack.swimmer import Sensor, Swimmer, make_swimmer
 
@@ -28,20 +31,21 @@ def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse
                dts: tuple[float, ...] = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5),
                thresholds: tuple[float, ...] = (0.0, 1e-4, 1e-3, 1e-2, 1e-1),
                trials: int | None = 5000, seed: int = 0, path: str | Path | None = None,
-               progress: bool = True, trust_pickle: bool = False) -> dict:
+               progress: bool = True, trust_pickle: bool = False, workers: int | None = None,
+               ray: str | None = None) -> dict:
     """Success of both rules (one sensor at ``offset``) and of each trained policy in
     ``policies`` (instance folders, trained in ``flow``; ``trust_pickle`` as
-    :func:`train.policy.load_weights`) at every ``dt`` and ``s_min``."""
-    from trailtrack.dynamics.evaluation import evaluate
-    from trailtrack.dynamics.protocol import protocol_trials
-    from trailtrack.flows.named import build_field
+    :func:`train.policy.load_weights`) at every ``dt`` and ``s_min``; the cells on ``workers``
+    processes (None: one per core) or as Ray tasks (``ray``: a Ray address;
+    :func:`analysis.cells.run_cells`)."""
     from trailtrack.train.policy import policy_label, policy_swimmer
 
     if any(not 0 < dt <= 1 for dt in dts):
         raise ParameterError(f"decision steps must lie in (0, 1] periods (got {list(dts)})")
     if any(t < 0 for t in thresholds):
         raise ParameterError(f"thresholds must be >= 0 (got {list(thresholds)})")
-    field = build_field(flow, seed=seed)
+    check_ray(ray, workers)
+    field = cached_field(flow, seed)
     scale = field.gradient_scale(quantity)
     sensor = Sensor(quantity, reading, offset * (field.wavelength if offset_units == "lambda"
                                                  else 1.0))
@@ -59,27 +63,35 @@ def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse
                   "thresholds": list(thresholds), "gradient_scale": scale,
                   "trials": "full" if trials is None else trials, "seed": seed}
     record = resumed_record(path, parameters)
-    done = {(c["subject"], c["dt"], c["threshold_fraction"]) for c in record["cells"]}
+    grid = [{"subject": name, "dt": dt, "threshold_fraction": 0.0, "threshold": 0.0}
+            for name in subjects for dt in dts] + \
+        [{"subject": name, "dt": DT, "threshold_fraction": t, "threshold": t * scale}
+         for name in subjects for t in thresholds if t > 0]
+    job = {"flow": flow, "subjects": subjects, "trials": trials, "seed": seed}
+    return run_cells(record, grid, ("subject", "dt", "threshold_fraction"), _run_cells, job,
+                     batch=1, workers=workers, path=path, desc="robustness",
+                     progress=progress, ray=ray)
+
+
+def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
+    """Run ``cells`` (a subject of ``job["subjects"]``, decision step, threshold) in this
+    process."""
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import protocol_trials
+
+    use_threads(job)
+    field = cached_field(job["flow"], job["seed"])
     grid = protocol_trials(field)
-    chosen = grid if trials is None else grid.subset(trials, seed)
-    cells = [(name, dt, 0.0) for name in subjects for dt in dts] + \
-        [(name, DT, t) for name in subjects for t in thresholds if t > 0]
-    for name, dt, fraction in tqdm(cells, desc="robustness", unit="cell",
-                                   disable=not progress):
-        if (name, dt, fraction) in done:
-            continue
-        swimmer = subjects[name]
-        swimmer = replace(swimmer, sensors=tuple(replace(s, threshold=fraction * scale)
+    chosen = grid if job["trials"] is None else grid.subset(job["trials"], job["seed"])
+    out = []
+    for cell in cells:
+        swimmer = job["subjects"][cell["subject"]]
+        swimmer = replace(swimmer, sensors=tuple(replace(s, threshold=cell["threshold"])
                                                  for s in swimmer.sensors))
-        result = evaluate(field, swimmer, chosen, dt=dt, seed=seed, progress=False,
-                          flow_parameters=False)
-        record["cells"].append({"subject": name, "dt": dt, "threshold_fraction": fraction,
-                                "threshold": fraction * scale,
-                                "success_rate": result.success_rate})
-        done.add((name, dt, fraction))
-        if path is not None:
-            write_json(path, record)
-    return record
+        result = evaluate(field, swimmer, chosen, dt=cell["dt"], seed=job["seed"],
+                          progress=False, flow_parameters=False)
+        out.append({**cell, "success_rate": result.success_rate})
+    return out
 
 
 def curves(record: dict, subject: str) -> dict[str, np.ndarray]:

@@ -25,8 +25,9 @@ from pathlib import Path
 
 import numba as nb
 import numpy as np
-from tqdm.auto import tqdm
 
+from trailtrack.analysis.cells import run_cells, use_threads
+from trailtrack.core.pool import check_ray
 from trailtrack.core.records import atomic_path, resumed_record, write_json
 from trailtrack.core.validation import ParameterError, choice, positive
 
@@ -138,41 +139,51 @@ def basins(swimmer: WaveSwimmer, starts: int = 2000, duration: float = 200.0,
 def basin_map(offsets: np.ndarray, omegas: np.ndarray, *, reading: str = "transverse",
               sign: int = 1, speed: float = 0.25, starts: int = 1000, duration: float = 200.0,
               trials: int = 2000, seed: int = 0, path: str | Path | None = None,
-              progress: bool = True) -> dict:
+              progress: bool = True, workers: int | None = None, ray: str | None = None) -> dict:
     """Which equilibrium attracts over a grid of sensor offsets ``l`` (in wavelengths of the
     unit wave) and turn rates ``Omega``, beside the evaluator's success rate in the same wave
-    from ``trials`` protocol starts (success: reaching the source, so upstream motion). With
-    ``path`` the record is rewritten atomically after each cell, and a record made with the
-    same parameters resumes."""
-    from trailtrack.dynamics.evaluation import evaluate
-    from trailtrack.dynamics.protocol import protocol_trials
-    from trailtrack.flows import TravelingWave
-    from trailtrack.swimmer import Sensor, make_swimmer
-
+    from ``trials`` protocol starts (success: reaching the source, so upstream motion). The
+    cells run on ``workers`` processes (None: one per core) or as Ray tasks (``ray``: a Ray
+    address); with ``path`` the record is rewritten atomically after each row of ``Omega``,
+    and a record made with the same parameters resumes (:func:`analysis.cells.run_cells`)."""
+    for omega in omegas:  # refuses a bad parameter before any work
+        WaveSwimmer(0.0, float(omega), speed, sign, reading)
+    check_ray(ray, workers)
     parameters = {"offsets": [float(v) for v in offsets], "omegas": [float(v) for v in omegas],
                   "reading": reading, "sign": sign, "speed": speed, "starts": starts,
                   "duration": duration, "trials": trials, "seed": seed,
                   "wave": {"amplitude": 1.0, "wavelength": 1.0, "frequency": 1.0},
                   "attractor": "mean cos(theta) over the last tenth beyond +-0.25"}
     record = resumed_record(path, parameters)
-    done = {(c["offset"], c["omega"]) for c in record["cells"]}
+    grid = [{"offset": float(o), "omega": float(w)} for w in omegas for o in offsets]
+    job = {"reading": reading, "sign": sign, "speed": speed, "starts": starts,
+           "duration": duration, "trials": trials, "seed": seed}
+    return run_cells(record, grid, ("omega", "offset"), _run_cells, job, batch=len(offsets),
+                     workers=workers, path=path, desc="stability", progress=progress, ray=ray)
+
+
+def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
+    """Run ``cells`` (offset, turn rate) in this process: the reduced system's basins and the
+    evaluator in the unit wave."""
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.flows import TravelingWave
+    from trailtrack.swimmer import Sensor, make_swimmer
+
+    use_threads(job)
     wave = TravelingWave()
-    grid = protocol_trials(wave).subset(trials, seed=seed)
-    strategy = "excitatory" if sign > 0 else "inhibitory"
-    cells = [(float(o), float(w)) for w in omegas for o in offsets]
-    for offset, omega in tqdm(cells, desc="stability", unit="cell", disable=not progress):
-        if (offset, omega) in done:
-            continue
-        fractions = basins(WaveSwimmer(offset, omega, speed, sign, reading), starts, duration,
-                           seed=seed)
-        swimmer = make_swimmer(strategy, Sensor("speed", reading, offset), omega=omega,
-                               speed=speed)
-        success = evaluate(wave, swimmer, grid, seed=seed, progress=False).success_rate
-        record["cells"].append({"offset": offset, "omega": omega, **fractions,
-                                "evaluator_success": success})
-        if path is not None:
-            write_json(path, record)
-    return record
+    grid = protocol_trials(wave).subset(job["trials"], seed=job["seed"])
+    strategy = "excitatory" if job["sign"] > 0 else "inhibitory"
+    out = []
+    for cell in cells:
+        fractions = basins(WaveSwimmer(cell["offset"], cell["omega"], job["speed"], job["sign"],
+                                       job["reading"]), job["starts"], job["duration"],
+                           seed=job["seed"])
+        swimmer = make_swimmer(strategy, Sensor("speed", job["reading"], cell["offset"]),
+                               omega=cell["omega"], speed=job["speed"])
+        success = evaluate(wave, swimmer, grid, seed=job["seed"], progress=False).success_rate
+        out.append({**cell, **fractions, "evaluator_success": success})
+    return out
 
 
 def plot_portraits(out: str | Path, offsets: tuple[float, ...] = (-0.25, 0.0, 0.25), *,
@@ -264,13 +275,15 @@ def stability_study(out: str | Path, *, offsets: tuple[float, ...] = (-0.25, 0.0
                     omega: float = 1.0, speed: float = 0.25, strategy: str = "excitatory",
                     map_offsets=(-0.75, 0.75), map_omegas=(0.5, 1.0, 2.0, 3.0, 5.0, 10.0),
                     reading: str = "transverse", starts: int = 1000, trials: int = 2000,
-                    seed: int = 0, restart: bool = False, progress: bool = True) -> dict:
+                    seed: int = 0, restart: bool = False, progress: bool = True,
+                    workers: int | None = None, ray: str | None = None) -> dict:
     """``trailtrack stability``: into the folder ``out``, the phase portraits of the rule
     ``strategy`` at ``offsets`` (``portraits.png``, :func:`plot_portraits`), the basin map over
     ``map_offsets`` by ``map_omegas`` (:func:`basin_map`, resumed from ``stability.json``) with
     the portraits' figures and the attractor counts of their trajectories, and its picture
     (``basins.png``). Offsets in wavelengths of the unit wave; ``restart`` discards an earlier
-    ``stability.json``. Returns the record."""
+    ``stability.json``; ``workers`` and ``ray`` run the map's cells (:func:`basin_map`).
+    Returns the record."""
     choice("strategy", strategy, ("excitatory", "inhibitory"))
     sign = 1 if strategy == "excitatory" else -1
     out = Path(out)
@@ -282,7 +295,7 @@ def stability_study(out: str | Path, *, offsets: tuple[float, ...] = (-0.25, 0.0
         path.unlink(missing_ok=True)
     record = basin_map(np.array(map_offsets), np.array(map_omegas), reading=reading, sign=sign,
                        speed=speed, starts=starts, trials=trials, seed=seed, path=path,
-                       progress=progress)
+                       progress=progress, workers=workers, ray=ray)
     record["portraits"] = {k: v for k, v in portraits.items() if k != "attractors"}
     record["portraits"]["attractors"] = {
         key: {name: names.count(name) for name in sorted(set(names))}

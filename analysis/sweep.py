@@ -12,7 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-from trailtrack.analysis.cells import cached_field, cell_grid, percent_table, run_cells, use_threads
+from trailtrack.analysis.cells import (
+    cached_field,
+    cell_grid,
+    named_setting,
+    percent_table,
+    run_cells,
+    use_threads,
+)
 from trailtrack.core.pool import check_ray
 from trailtrack.core.records import atomic_path, resumed_record
 from trailtrack.core.validation import ParameterError, choice
@@ -88,14 +95,11 @@ def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
 def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
     """Run ``cells`` (strategy, offset in wavelengths, radius) in this process."""
     from trailtrack.dynamics.evaluation import evaluate
-    from trailtrack.dynamics.protocol import named_protocol
     from trailtrack.swimmer import Sensor, make_swimmer
 
     use_threads(job)
-    rules = named_protocol(job["protocol"])
-    field = rules.field(cached_field(job["flow"], job["seed"], rules.time_limit + 1.0))
-    grid = rules.trials(field)
-    trials = grid if job["trials"] is None else grid.subset(job["trials"], job["seed"])
+    rules, field, trials = named_setting(job["flow"], job["protocol"], job["trials"],
+                                         job["seed"])
     out = []
     for cell in cells:
         omega = job["speed"] / cell["radius"]

@@ -31,18 +31,20 @@ class Killed(BaseException):
     """The kill: a BaseException, so no ``except Exception`` of the code under test stops it."""
 
 
-def _killed_after(monkeypatch, writes: int | None) -> list[int]:
-    """Count the records written (and end the run with :class:`Killed` after the ``writes``-th,
-    unless None); returns the counter."""
+def _killed_after(monkeypatch, writes: int | None, folder: Path) -> list[int]:
+    """Count the records written under ``folder`` (and end the run with :class:`Killed` after
+    the ``writes``-th, unless None); returns the counter. Files written elsewhere (kernels
+    generated into a cold cache) are not the study's."""
     real, count = records.atomic_path, [0]
 
     @contextmanager
     def counted(path, suffix=".tmp"):
         with real(path, suffix) as tmp:
             yield tmp
-        count[0] += 1
-        if count[0] == writes:
-            raise Killed
+        if Path(path).is_relative_to(folder):
+            count[0] += 1
+            if count[0] == writes:
+                raise Killed
 
     monkeypatch.setattr(records, "atomic_path", counted)
     return count
@@ -82,7 +84,7 @@ def _robustness(folder: Path) -> None:
     from trailtrack.analysis.robustness import robustness
 
     robustness("traveling-wave", dts=(0.1, 0.2), thresholds=(0.0, 1e-2), trials=60,
-               path=folder / "robustness.json", progress=False)
+               workers=1, path=folder / "robustness.json", progress=False)
 
 
 def _stats(folder: Path) -> None:
@@ -95,14 +97,15 @@ def _stats(folder: Path) -> None:
 def _survey(folder: Path) -> None:
     from trailtrack.analysis.survey import survey_named
 
-    survey_named("traveling-wave", trials=60, path=folder / "survey.json", progress=False)
+    survey_named("traveling-wave", trials=60, workers=1, path=folder / "survey.json",
+                 progress=False)
 
 
 def _stability(folder: Path) -> None:
     from trailtrack.analysis.stability import basin_map
 
     basin_map(np.array([-0.25, 0.25]), np.array([1.0, 3.0]), starts=20, duration=40.0,
-              trials=20, path=folder / "stability.json", progress=False)
+              trials=20, workers=1, path=folder / "stability.json", progress=False)
 
 
 def _fish_design(folder: Path) -> None:
@@ -129,7 +132,7 @@ def test_a_study_killed_after_any_record_write_resumes_to_the_uninterrupted_reco
         tmp_path, monkeypatch, name):
     study = STUDIES[name]
     with monkeypatch.context() as patch:
-        count = _killed_after(patch, None)
+        count = _killed_after(patch, None, tmp_path / "whole")
         study(tmp_path / "whole")
     writes = count[0]
     assert writes >= 2, "the study writes its record once: nothing to interrupt"
@@ -137,10 +140,10 @@ def test_a_study_killed_after_any_record_write_resumes_to_the_uninterrupted_reco
     for k in sorted(rng.choice(np.arange(1, writes), size=min(2, writes - 1), replace=False)):
         folder = tmp_path / f"killed-{k}"
         with monkeypatch.context() as patch, pytest.raises(Killed):
-            _killed_after(patch, int(k))
+            _killed_after(patch, int(k), folder)
             study(folder)
         with monkeypatch.context() as patch:
-            resumed = _killed_after(patch, None)
+            resumed = _killed_after(patch, None, folder)
             study(folder)
         assert _outputs(folder) == _outputs(tmp_path / "whole"), f"killed after write {k}"
         assert resumed[0] == writes - k  # what was written is not computed again

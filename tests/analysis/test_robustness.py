@@ -24,7 +24,7 @@ def _straight_successes(trials: int) -> float:
 
 def test_rules_are_robust_at_the_default_step_and_blind_above_every_gradient(tmp_path,
                                                                            monkeypatch):
-    path = tmp_path / "robustness.json"
+    path = tmp_path / "robustness.json"  # its cells on worker processes (one per core)
     record = robustness("traveling-wave", dts=(0.05, 0.5), thresholds=(0.0, 1.5), trials=500,
                         path=path, progress=False)
     blind = _straight_successes(500)
@@ -40,7 +40,7 @@ def test_rules_are_robust_at_the_default_step_and_blind_above_every_gradient(tmp
 
     monkeypatch.setattr("trailtrack.dynamics.evaluation.evaluate", not_again)
     again = robustness("traveling-wave", dts=(0.05, 0.5), thresholds=(0.0, 1.5), trials=500,
-                       path=path, progress=False)
+                       workers=1, path=path, progress=False)
     assert again["cells"] == record["cells"]
 
 
@@ -52,7 +52,7 @@ def test_trained_policies_join_the_rules_on_the_same_trials(tmp_path):
     train_instance(TrainConfig(episodes=16, checkpoint_episodes=16, n_envs=8, time_limit=10.0),
                    folder)
     record = robustness("traveling-wave", policies=(folder,), dts=(0.05,), thresholds=(0.0,),
-                        trials=200, progress=False)
+                        trials=200, workers=1, progress=False)
     assert record["parameters"]["subjects"] == ["excitatory", "inhibitory",
                                                 "policy instance-00"]
     assert 0.0 <= curves(record, "policy instance-00")["dt"][0, 1] <= 1.0

@@ -44,7 +44,7 @@ def test_inhibitory_rule_is_the_excitatory_one_half_a_wavelength_on():
 def test_basin_map_agrees_with_the_evaluator_and_resumes(tmp_path, monkeypatch):
     path = tmp_path / "stability.json"
     record = basin_map(np.array([-0.25, 0.25]), np.array([1.0]), starts=300, trials=400,
-                       path=path, progress=False)
+                       workers=1, path=path, progress=False)
     cells = {c["offset"]: c for c in record["cells"]}
     assert cells[-0.25]["upstream"] > 0.95 and cells[-0.25]["evaluator_success"] > 0.95
     # ahead of the centre: downstream, and the evaluator's only successes are the starts that
@@ -57,5 +57,5 @@ def test_basin_map_agrees_with_the_evaluator_and_resumes(tmp_path, monkeypatch):
 
     monkeypatch.setattr("trailtrack.analysis.stability.basins", not_again)
     again = basin_map(np.array([-0.25, 0.25]), np.array([1.0]), starts=300, trials=400,
-                      path=path, progress=False)
+                      workers=1, path=path, progress=False)
     assert again["cells"] == saved["cells"]

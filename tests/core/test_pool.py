@@ -1,12 +1,14 @@
 """Ray as the engine: a study's cells and training instances run as Ray tasks on a local cluster
-of 2 CPUs write, byte for byte, what local worker processes write; a Ray worker killed in the
-middle of a sweep loses nothing; addresses that cannot be used are refused in one line."""
+of 2 CPUs write, byte for byte, what local worker processes (or this one) write; a Ray worker
+killed in the middle of a sweep loses nothing; addresses that cannot be used are refused in one
+line."""
 
 from __future__ import annotations
 
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -50,6 +52,41 @@ def test_two_training_instances_as_ray_tasks_equal_local_ones(tmp_path):
             with zipfile.ZipFile(a) as za, zipfile.ZipFile(b) as zb:
                 for entry in ("policy.pth", "policy.optimizer.pth", "pytorch_variables.pth"):
                     assert za.read(entry) == zb.read(entry), (name, entry)
+
+
+def test_a_survey_robustness_and_stability_map_as_ray_tasks_write_the_bytes_one_process_writes(
+        tmp_path):
+    import ray
+
+    from trailtrack.analysis.robustness import robustness
+    from trailtrack.analysis.stability import basin_map
+    from trailtrack.analysis.survey import survey_named
+    from trailtrack.train.ppo import TrainConfig, train_instance
+
+    policy = tmp_path / "instance-00"  # travels to the workers as its weights
+    train_instance(TrainConfig(episodes=16, checkpoint_episodes=16, n_envs=8, time_limit=10.0),
+                   policy)
+    studies = {
+        "survey": lambda **run: survey_named("traveling-wave", trials=200, progress=False,
+                                             **run),
+        "robustness": lambda **run: robustness("traveling-wave", policies=(policy,),
+                                               dts=(0.05, 0.3), thresholds=(0.0, 0.1),
+                                               trials=200, progress=False, **run),
+        "stability": lambda **run: basin_map(np.array([-0.25, 0.25]), np.array([1.0, 3.0]),
+                                             starts=40, duration=40.0, trials=100,
+                                             progress=False, **run)}
+    for name, study in studies.items():
+        study(workers=1, path=tmp_path / f"{name}-here.json")
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:  # one cluster for the three (the pool uses a running one)
+        for name, study in studies.items():
+            study(ray="local", path=tmp_path / f"{name}-ray.json")
+    finally:
+        ray.shutdown()
+    for name in studies:
+        here = (tmp_path / f"{name}-here.json").read_bytes()
+        assert (tmp_path / f"{name}-ray.json").read_bytes() == here, name
+        assert len(json.loads(here)["cells"]) > 1
 
 
 RADII = "0.05,0.1,0.15,0.25,0.4,0.5"
@@ -106,6 +143,17 @@ def test_addresses_that_cannot_be_used_are_refused_in_one_line(monkeypatch):
         with pytest.raises(ParameterError, match=message) as error:
             pool.check_ray(address, workers)
         assert "\n" not in str(error.value)
+    with socket.socket() as closed:  # a port nothing listens on once it is closed
+        closed.bind(("127.0.0.1", 0))
+        port = closed.getsockname()[1]
+    for address, message in ((f"127.0.0.1:{port}", "no Ray head answers there"),
+                             (f"ray://127.0.0.1:{port}", "no Ray head answers there"),
+                             ("head-node", "expected local, auto, or a cluster head's host:port")):
+        started = time.monotonic()
+        with pytest.raises(ParameterError, match=message) as error:
+            pool.check_ray(address)
+        assert "\n" not in str(error.value)
+        assert time.monotonic() - started < pool.CONNECT_TIMEOUT  # not Ray's minute of waiting
     monkeypatch.setattr(pool.importlib.util, "find_spec", lambda name: None)
     with pytest.raises(ParameterError, match=r"needs Ray, which is not installed: pip install"):
         pool.check_ray("local")

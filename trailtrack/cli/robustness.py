@@ -17,12 +17,14 @@ from trailtrack.cli.options import (
     policy_option,
     progress_option,
     quantity_option,
+    ray_option,
     reading_option,
     restart_option,
     rules,
     seed_option,
     sensor_offset,
     trials_option,
+    workers_option,
 )
 
 _options = compose(
@@ -40,6 +42,8 @@ _options = compose(
                  help="Detection thresholds s_min, as fractions of the largest gradient."),
     trials_option(default="5000", help="Protocol trials per cell ('full': all 76,500)."),
     seed_option(help="Seed of the trial subset."),
+    workers_option(),
+    ray_option(),
     out_option("Folder for robustness.json (resumed from) and robustness.png."),
     restart_option(),
     progress_option(),
@@ -49,7 +53,7 @@ _options = compose(
 @_options
 @rules(only_with("policies", ("trust_pickle",)))
 def robustness(field, quantity, reading, offset, offset_units, omega, policies, trust_pickle,
-               dts, thresholds, trials, seed, out, restart, progress) -> None:
+               dts, thresholds, trials, seed, workers, ray, out, restart, progress) -> None:
     """Success of both Braitenberg rules and of trained policies against the decision step and
     the detection threshold, on the same trials; resumes."""
     from trailtrack.analysis import robustness as study
@@ -64,6 +68,7 @@ def robustness(field, quantity, reading, offset, offset_units, omega, policies, 
                              offset=offset,
                              offset_units=offset_units, omega=omega, policies=policies,
                              dts=dts, thresholds=thresholds, trials=trials, seed=seed,
-                             progress=progress, trust_pickle=trust_pickle)
+                             progress=progress, trust_pickle=trust_pickle, workers=workers,
+                             ray=ray)
     click.echo(study.markdown(record))
     click.echo(f"wrote {out / 'robustness.json'} and {out / 'robustness.png'}")

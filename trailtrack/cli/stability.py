@@ -13,11 +13,13 @@ from trailtrack.cli.options import (
     omega_option,
     out_option,
     progress_option,
+    ray_option,
     reading_option,
     restart_option,
     seed_option,
     speed_option,
     strategy_option,
+    workers_option,
 )
 from trailtrack.swimmer.controllers import RULES
 
@@ -39,6 +41,8 @@ _options = compose(
     click.option("--trials", type=click.IntRange(10), default=2000,
                  help="Protocol trials of the evaluator per map cell."),
     seed_option(help="Seed of the starts and trials."),
+    workers_option(),
+    ray_option("basin map's cells"),
     restart_option(),
     progress_option(),
 )
@@ -46,7 +50,7 @@ _options = compose(
 
 @_options
 def stability(out: Path, omega, speed, strategy, offsets, map_offsets, map_omegas, reading,
-              starts, trials, seed, restart, progress) -> None:
+              starts, trials, seed, workers, ray, restart, progress) -> None:
     """Phase portraits of the reduced dynamics in the traveling wave (docs/science.md section
     6), and which equilibrium attracts over (l, Omega), checked against the evaluator;
     resumes."""
@@ -55,7 +59,7 @@ def stability(out: Path, omega, speed, strategy, offsets, map_offsets, map_omega
     record = stability_study(out, offsets=offsets, omega=omega, speed=speed, strategy=strategy,
                              map_offsets=map_offsets, map_omegas=map_omegas, reading=reading,
                              starts=starts, trials=trials, seed=seed, restart=restart,
-                             progress=progress)
+                             progress=progress, workers=workers, ray=ray)
     click.echo(f"wrote {out / 'portraits.png'}")
     click.echo(f"wrote {out / 'basins.png'} and {out / 'stability.json'}")
     click.echo(f"the reduced system and the evaluator agree on which way {agreement(record)} "

@@ -13,11 +13,13 @@ from trailtrack.cli.options import (
     omega_option,
     progress_option,
     protocol_option,
+    ray_option,
     restart_option,
     seed_option,
     speed_option,
     threshold_option,
     trials_option,
+    workers_option,
 )
 
 _options = compose(
@@ -33,6 +35,8 @@ _options = compose(
     seed_option(help="Seed of the trial subset."),
     json_option("Record (and resume from) the cells here."),
     restart_option("the --json record"),
+    workers_option(),
+    ray_option(),
     device_option(),
     progress_option(),
 )
@@ -40,7 +44,7 @@ _options = compose(
 
 @_options
 def survey(field, protocol, trials, omega, speed, threshold, relative_threshold, seed,
-           json_path, restart, device, progress) -> None:
+           json_path, restart, workers, ray, device, progress) -> None:
     """Both Braitenberg rules with every sensed quantity, transverse and longitudinal readings,
     the sensor a quarter wavelength behind and ahead: a table of success rates."""
     from trailtrack.analysis.survey import markdown_table, survey_named
@@ -49,7 +53,8 @@ def survey(field, protocol, trials, omega, speed, threshold, relative_threshold,
         json_path.unlink(missing_ok=True)
     record = survey_named(field, protocol=protocol, trials=trials, omega=omega, speed=speed,
                           threshold=threshold, relative_threshold=relative_threshold, seed=seed,
-                          path=json_path, progress=progress, device=device)
+                          path=json_path, progress=progress, device=device, workers=workers,
+                          ray=ray)
     p = record["parameters"]
     scale = " of each largest gradient" if relative_threshold else ""
     click.echo(f"{p['field']['name']}, {p['n_trials']:,} trials ({protocol} protocol: dt = "

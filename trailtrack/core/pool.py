@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import socket
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
@@ -29,6 +30,8 @@ LOCAL, AUTO = "local", "auto"
 ``RAY_ADDRESS`` (or a running ``ray start``) names."""
 TASK_RETRIES = 3
 """Times Ray runs a task again whose worker died (not one whose function raised)."""
+CONNECT_TIMEOUT = 5.0
+"""Seconds a cluster's head has to accept a connection before its address is refused."""
 FORWARDED = ("TRAILTRACK_CACHE", "MUJOCO_GL")
 """Environment variables the caller's Ray workers get from it where it sets them: the cache
 folder (wakes, compiled kernels; on a cluster, one every node sees) and MuJoCo's renderer."""
@@ -42,8 +45,9 @@ class Pool(Protocol):
 
 def check_ray(ray: str | None, workers: int | None = None) -> None:
     """Refuse, in one line and before any work, a Ray address that cannot be used: an empty
-    one, Ray not installed, or ``workers`` beside a cluster's address (a cluster's own CPUs
-    decide how many tasks run at once; ``workers`` sizes a ``local`` one)."""
+    one, Ray not installed, ``workers`` beside a cluster's address (a cluster's own CPUs
+    decide how many tasks run at once; ``workers`` sizes a ``local`` one), or a cluster's
+    address where nothing answers."""
     if ray is None:
         return
     if not ray.strip():
@@ -54,6 +58,24 @@ def check_ray(ray: str | None, workers: int | None = None) -> None:
     if workers is not None and ray != LOCAL:
         raise ParameterError(f"--workers sizes a local cluster; the cluster at {ray} runs as "
                              "many tasks as it has CPUs: leave out --workers")
+    if ray not in (LOCAL, AUTO):
+        _check_answers(ray)
+
+
+def _check_answers(address: str) -> None:
+    """Refuse a cluster's address (``host:port`` or ``ray://host:port``) that is no address, or
+    where nothing listens: in seconds, where Ray would wait a minute to say so."""
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    host = host.strip("[]")  # an IPv6 address in brackets
+    if not host or not port.isdigit():
+        raise ParameterError(f"--ray {address}: expected local, auto, or a cluster head's "
+                             "host:port (ray://host:port for Ray Client)")
+    try:
+        socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT).close()
+    except OSError as error:
+        reason = error.strerror or str(error) or type(error).__name__
+        raise ParameterError(f"--ray {address}: no Ray head answers there ({reason}); start "
+                             "one (ray start --head) or check the address") from None
 
 
 @contextmanager
