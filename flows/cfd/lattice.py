@@ -38,8 +38,11 @@ cell), the source's normalisation, the grid; the frames are gathered to the firs
 from __future__ import annotations
 
 import math
+import os
+import platform
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
 import numba as nb
 import numpy as np
@@ -94,6 +97,31 @@ def vorticity(u: np.ndarray, v: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.
 
 
 # --- pylbm --------------------------------------------------------------------------------
+
+
+NATIVE_FLAGS = "-march=native -ffp-contract=off"
+"""What pylbm's generated C is compiled with on x86-64 Linux, beside its own ``-O3``: this
+CPU's vector instructions (a faster step: docs/notes/cfd.md), every product and sum rounded on
+its own as without them (no fused multiply-adds), so the distributions are the same bits. The
+module is built afresh by every run, on the machine that runs it."""
+
+
+@contextmanager
+def _native_build() -> Iterator[None]:
+    """``CFLAGS`` with :data:`NATIVE_FLAGS` while pylbm builds its module (setuptools reads
+    them); elsewhere nothing changes."""
+    if not (platform.system() == "Linux" and platform.machine() == "x86_64"):
+        yield
+        return
+    before = os.environ.get("CFLAGS")
+    os.environ["CFLAGS"] = f"{before} {NATIVE_FLAGS}" if before else NATIVE_FLAGS
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ["CFLAGS"]
+        else:
+            os.environ["CFLAGS"] = before
 
 
 def require_pylbm():
@@ -209,7 +237,8 @@ class Lattice:
         if elements:
             config["elements"] = list(elements)
         t0 = time.perf_counter()
-        self.sim = pylbm.Simulation(config)
+        with _native_build():
+            self.sim = pylbm.Simulation(config)
         self.build_s = time.perf_counter() - t0
         dom = self.sim.domain
         self.xl = np.asarray(dom.x, dtype=np.float64)  # interior cell centres (mirrored frame)

@@ -8,6 +8,8 @@ docs/notes/cfd.md).
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -159,6 +161,41 @@ def test_processes_without_an_mpi_launcher_are_refused_in_one_line(monkeypatch, 
     monkeypatch.setattr(catalogue.shutil, "which", lambda name: None)
     with pytest.raises(ParameterError, match=r"--processes needs MPI's mpiexec.*pip install"):
         catalogue.generate_in_parallel("cylinder-re200", 2, False, {})
+
+
+def test_pylbms_module_built_for_this_cpu_steps_to_the_same_bits(monkeypatch):
+    """pylbm's generated C is compiled with this CPU's vector instructions but no fused
+    multiply-adds (``lattice.NATIVE_FLAGS``): every product and sum rounds as in pylbm's own
+    build, so the distributions after 100 steps past a cylinder are the same bits."""
+    import platform
+
+    from trailtrack.flows.cfd import lattice
+
+    if (platform.system(), platform.machine()) != ("Linux", "x86_64"):
+        pytest.skip("the native build is for x86-64 Linux")
+    pylbm, _ = lattice.require_pylbm()
+    options = WakeOptions(reynolds=200.0, cells_per_length=8, box=(-4.0, 2.0, -2.0, 2.0),
+                          mach=0.1, sponge=(0.5, 1.0, 0.5))
+    real, flags, before = pylbm.Simulation, [], os.environ.get("CFLAGS")
+
+    def recorded(config):
+        flags.append(os.environ.get("CFLAGS"))  # what setuptools compiles pylbm's module with
+        return real(config)
+
+    monkeypatch.setattr(pylbm, "Simulation", recorded)
+
+    def stepped() -> bytes:
+        lat = lattice.Lattice(options, elements=[pylbm.Circle([-0.5, 0.0], 0.5, label=2)])
+        lat.set_source(-0.15, 0.0, 0.1, 1.0)
+        for _ in range(100):
+            lat.step()
+        return lat.sim.container.F.array.tobytes()
+
+    native = stepped()
+    monkeypatch.setattr(lattice, "NATIVE_FLAGS", "-O3")  # pylbm's own flags alone
+    assert stepped() == native
+    assert os.environ.get("CFLAGS") == before  # restored after each build
+    assert flags[0].endswith("-march=native -ffp-contract=off") and flags[1].endswith("-O3")
 
 
 def _foil(motion: FoilMotion | None = None, **options) -> WakeFrames:
