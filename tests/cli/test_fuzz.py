@@ -88,7 +88,8 @@ def test_any_output_path_is_written_or_refused_before_any_work(tmp_path_factory,
         assert json.loads(written.read_text())["n_trials"] == 1
     else:
         assert _short_error(result), (path, result.output, result.exception)
-        assert "success" not in result.output  # refused before the trials ran
+        # refused before the trials ran: no result line (the path itself may read "success")
+        assert not any(line.startswith("success ") for line in result.output.splitlines())
 
 
 def _wake_file(path, overrides):
