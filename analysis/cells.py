@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from trailtrack.core.pool import worker_pool
+from trailtrack.core.pool import check_ray, worker_pool
 from trailtrack.core.records import write_json
-from trailtrack.core.validation import output_folder
+from trailtrack.core.validation import ParameterError, output_folder
 
 Cell = dict
 Worker = Callable[[dict, list[Cell]], list[dict]]
@@ -65,6 +65,19 @@ def run_cells(record: dict, grid: list[Cell], keys: tuple[str, ...], worker: Wor
     record["cells"].sort(key=key)
     save(record, path)
     return record
+
+
+def cell_workers(device: str, workers: int | None, ray: str | None) -> int | None:
+    """The ``workers`` a study whose rules may run on ``device`` gives :func:`run_cells`: one
+    on the GPU, where the cells run one after another in this process (``workers`` above one
+    or a Ray address refused there, in one line), else ``workers`` (``ray`` checked)."""
+    from trailtrack.dynamics.rollout_cuda import check_device
+
+    if device == "cuda" and (workers not in (None, 1) or ray is not None):
+        raise ParameterError("device cuda runs the cells in one process, one after another "
+                             "on the GPU; leave out workers (or give 1) and ray")
+    check_ray(ray, workers)
+    return 1 if check_device(device) == "cuda" else workers
 
 
 def save(record: dict, path: str | Path | None) -> None:

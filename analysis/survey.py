@@ -7,14 +7,11 @@ from __future__ import annotations
 import itertools
 from pathlib import Path
 
-from trailtrack.analysis.cells import named_setting, run_cells, use_threads
+from trailtrack.analysis.cells import cell_workers, named_setting, run_cells, use_threads
 from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
-from trailtrack.core.pool import check_ray
 from trailtrack.core.records import resumed_record
-from trailtrack.core.validation import ParameterError
 from trailtrack.dynamics.evaluation import evaluate
 from trailtrack.dynamics.protocol import Trials
-from trailtrack.dynamics.rollout_cuda import check_device
 from trailtrack.flows.base import QUANTITIES, Field
 from trailtrack.swimmer import Sensor, make_swimmer
 
@@ -60,7 +57,8 @@ def survey(
     return _survey(field, trials, {"field": field, "trials": trials}, readings=readings,
                    offsets=offsets, omega=omega, speed=speed, dt=dt, time_limit=time_limit,
                    threshold=threshold, relative_threshold=relative_threshold, seed=seed,
-                   path=path, progress=progress, device=device, workers=workers, ray=ray)
+                   path=path, progress=progress, device=device,
+                   workers=cell_workers(device, workers, ray), ray=ray)
 
 
 def survey_named(flow: str, *, protocol: str = "text", trials: int | None = None,
@@ -78,7 +76,7 @@ def survey_named(flow: str, *, protocol: str = "text", trials: int | None = None
     from trailtrack.dynamics.protocol import named_protocol
 
     named_protocol(protocol)
-    _check_workers(device, workers, ray)  # before the field is built (a turbulent plume is slow)
+    workers = cell_workers(device, workers, ray)  # before the field (a turbulent plume is slow)
     rules, field, chosen = named_setting(flow, protocol, trials, seed)
     return _survey(field, chosen, {"flow": flow, "protocol": protocol, "trials": trials},
                    omega=omega, speed=speed, dt=rules.dt_periods(field),
@@ -87,21 +85,14 @@ def survey_named(flow: str, *, protocol: str = "text", trials: int | None = None
                    progress=progress, device=device, workers=workers, ray=ray)
 
 
-def _check_workers(device: str, workers: int | None, ray: str | None) -> None:
-    if check_device(device) == "cuda" and (workers not in (None, 1) or ray is not None):
-        raise ParameterError("device cuda runs the cells in one process, one after another "
-                             "on the GPU; leave out workers (or give 1) and ray")
-    check_ray(ray, workers)
-
-
 def _survey(field: Field, trials: Trials, setting: dict, *, omega: float, speed: float,
             dt: float, time_limit: float, threshold: float, relative_threshold: bool, seed: int,
             path: str | Path | None, progress: bool, device: str, workers: int | None,
             ray: str | None, readings: tuple[str, ...] = READINGS,
             offsets: tuple[float, ...] = OFFSETS) -> dict:
     """:func:`survey`, its workers rebuilding the field and trials from ``setting`` (the
-    objects themselves, or the names :func:`analysis.cells.named_setting` takes)."""
-    _check_workers(device, workers, ray)
+    objects themselves, or the names :func:`analysis.cells.named_setting` takes) and its
+    ``workers`` those :func:`analysis.cells.cell_workers` gave."""
     parameters = {"field": field.describe(), "n_trials": len(trials),
                   "trial_ids_sum": int(trials.trial_id.sum()), "omega": omega, "speed": speed,
                   "dt_periods": dt, "time_limit_periods": time_limit, "threshold": threshold,
@@ -117,7 +108,7 @@ def _survey(field: Field, trials: Trials, setting: dict, *, omega: float, speed:
     job = {**setting, "omega": omega, "speed": speed, "dt": dt, "time_limit": time_limit,
            "seed": seed, "device": device}
     return run_cells(record, grid, KEYS, _run_cells, job, batch=len(STRATEGIES),
-                     workers=1 if device == "cuda" else workers, path=path, desc="survey",
+                     workers=workers, path=path, desc="survey",
                      progress=progress, ray=ray)
 
 

@@ -15,12 +15,12 @@ import numpy as np
 from trailtrack.analysis.cells import (
     cached_field,
     cell_grid,
+    cell_workers,
     named_setting,
     percent_table,
     run_cells,
     use_threads,
 )
-from trailtrack.core.pool import check_ray
 from trailtrack.core.records import atomic_path, resumed_record
 from trailtrack.core.validation import ParameterError, choice
 
@@ -53,15 +53,9 @@ def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
     cells run one after another on the GPU, in this process; ``ray``: a Ray address to run the
     cells as Ray tasks (:func:`analysis.cells.run_cells`)."""
     from trailtrack.dynamics.protocol import named_protocol
-    from trailtrack.dynamics.rollout_cuda import check_device
 
     named_protocol(protocol)
-    if device == "cuda" and (workers not in (None, 1) or ray is not None):
-        raise ParameterError("device cuda runs the cells in one process, one after another "
-                             "on the GPU; leave out workers (or give 1) and ray")
-    check_ray(ray, workers)
-    if check_device(device) == "cuda":
-        workers = 1
+    workers = cell_workers(device, workers, ray)
     for strategy in strategies:
         choice("strategy", strategy, STRATEGIES)
     offsets = default_offsets() if offsets is None else np.asarray(offsets, dtype=float)

@@ -166,6 +166,9 @@ IGNORED = [
     (["sweep", "--device", "cuda", "--ray", "local", "--out", "{folder}"],
      "device cuda runs the cells in one process, one after another on the GPU; leave out "
      "workers (or give 1) and ray"),
+    (["survey", "--device", "cuda", "--workers", "2"],
+     "device cuda runs the cells in one process, one after another on the GPU; leave out "
+     "workers (or give 1) and ray"),
     (["evaluate", "--device", "cuda", "--agent", "fish"], "device cuda runs the unicycle's "
                                                           "compiled rules; evaluate a trained "
                                                           "policy or the fish on device cpu"),
