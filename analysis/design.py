@@ -15,13 +15,12 @@ and St 0.25; ``data/organisms.csv`` holds the animals and robots of docs/science
 from __future__ import annotations
 
 import csv
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from trailtrack.core.records import atomic_path
+from trailtrack.core.records import atomic_path, read_json
 from trailtrack.core.validation import ParameterError, non_negative, positive
 
 DATA = Path(__file__).parent / "data"
@@ -69,7 +68,7 @@ def load_sweep(path: str | Path | None = None) -> dict:
     """A sweep record (``trailtrack sweep``'s ``sweep.json``); the shipped one by default."""
     path = Path(path) if path is not None else DESIGN_SWEEP
     try:
-        record = json.loads(path.read_text())
+        record = read_json(path)
     except (OSError, ValueError) as error:
         raise ParameterError(f"cannot read the sweep record {path} ({error})") from None
     needed = {"offsets_lambda", "radii", "strategies", "wavelength"}

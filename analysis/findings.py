@@ -232,7 +232,7 @@ def _trained(cue: str, quantity: str, peclet: float | None) -> Callable[[Run], d
     (:func:`train.report.report`), measured once per run for the findings that share it."""
     @cache
     def measure(run: Run) -> dict:
-        from trailtrack.train.ppo import train_run
+        from trailtrack.train.instances import train_run
         from trailtrack.train.report import report
 
         flow = TRAINING_WAKE if peclet is None else odor_wake(run.folder, peclet)

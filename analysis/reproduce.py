@@ -23,7 +23,7 @@ from tqdm.auto import tqdm
 
 from trailtrack.analysis.findings import GROUPS, TOLERANCE, TRAINING, Finding, Run, findings
 from trailtrack.core.pool import check_ray
-from trailtrack.core.records import write_json
+from trailtrack.core.records import read_record, write_json
 from trailtrack.core.validation import ParameterError
 
 QUICK_TRIALS = 5000
@@ -46,7 +46,6 @@ def _reported(out: Path, mode: str, finding: Finding, run: Run) -> dict | None:
     """The measurement of ``finding`` the report shows: ``run``'s, or for a training not run
     at ``run``'s budget, the one cached at the largest budget (most episodes, then
     instances), so that a cue trained further is shown at its best-informed."""
-    import json
 
     path = _cell(out, mode, finding, run)
     if not path.exists() and finding.trains:
@@ -56,7 +55,7 @@ def _reported(out: Path, mode: str, finding: Finding, run: Run) -> dict | None:
 
         cached = sorted(path.parent.glob(f"{finding.key}-{run.protocol}-*x*.json"), key=budget)
         path = cached[-1] if cached else path
-    return json.loads(path.read_text()) if path.exists() else None
+    return read_record(path, "delete it to run that finding again") if path.exists() else None
 
 
 def reproduce(out: str | Path, *, quick: bool = False, only: tuple[str, ...] | None = None,

@@ -13,11 +13,10 @@ import dataclasses
 import fcntl
 import json
 import os
-import shutil
-import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -26,7 +25,9 @@ from typing import Any
 
 import numpy as np
 
+from trailtrack.core import mpi
 from trailtrack.core.compiled import CACHE_ENV, cache_root
+from trailtrack.core.records import parse_json, regular_file
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.cfd.cylinder import simulate_cylinder
 from trailtrack.flows.cfd.foil import FoilMotion, simulate_foil
@@ -112,6 +113,20 @@ class WakeRecipe:
                 "options": plain(self.options), **plain(dict(self.body)),
                 "minutes_on_one_core": self.minutes, "command": self.command()}
 
+    def time_limit_s(self, overrides: Mapping[str, Any]) -> float:
+        """A bound on the wall time of a generation with ``overrides``: ten times
+        :attr:`minutes` scaled to its cells and steps (the cells per length cubed, over the
+        Mach number and the box's area), and ten minutes for pylbm's build."""
+        options = dataclasses.replace(
+            self.options, **{k: v for k, v in overrides.items() if k in _OPTION_FIELDS})
+
+        def area(box) -> float:
+            return (box[1] - box[0]) * (box[3] - box[2])
+
+        work = ((options.cells_per_length / self.options.cells_per_length) ** 3
+                * (self.options.mach / options.mach) * area(options.box) / area(self.options.box))
+        return 600.0 + 10.0 * 60.0 * self.minutes * work
+
     def generate(self, progress: bool = True, processes: int = 1,
                  **overrides) -> GriddedWake | None:
         """Run the simulation (minutes) and return the wake, its command recorded.
@@ -135,36 +150,20 @@ class WakeRecipe:
         return wake
 
 
-def mpi_launcher() -> str:
-    """MPI's ``mpiexec`` beside this Python (where pip puts MPICH's), else on the PATH."""
-    for name in ("mpiexec", "mpirun"):
-        beside = Path(sys.executable).with_name(name)
-        if beside.exists():
-            return str(beside)
-        found = shutil.which(name)
-        if found:
-            return found
-    raise ParameterError("--processes needs MPI's mpiexec, which is not installed: pip install "
-                         "'trailtrack[cfd]' (it brings MPICH)")
-
-
 def generate_in_parallel(name: str, processes: int, progress: bool,
                          overrides: Mapping[str, Any]) -> GriddedWake:
     """The catalogued wake ``name`` (with ``overrides``) simulated on ``processes`` MPI
     processes by :mod:`flows.mpi_generate`; their output (the first one's progress) goes to
-    this process's."""
-    if int(processes) != processes or processes < 1:
-        raise ParameterError(f"processes must be a whole number >= 1 (got {processes})")
-    launcher = mpi_launcher()
+    this process's. A failing process ends the job (:func:`core.mpi.run`), and so does a run
+    far longer than the recipe's estimate (:meth:`WakeRecipe.time_limit_s`)."""
+    recipe = CATALOGUE[name]
     with tempfile.TemporaryDirectory(prefix="trailtrack-mpi-") as folder:
         out = Path(folder) / f"{name}.npz"
-        command = [launcher, "-n", str(int(processes)), sys.executable, "-m",
-                   "trailtrack.flows.mpi_generate", name, str(out), json.dumps(dict(overrides)),
-                   "1" if progress else "0"]
-        status = subprocess.run(command, check=False).returncode
-        if status != 0 or not out.exists():
-            raise RuntimeError(f"the {processes}-process run of {name} failed (exit status "
-                               f"{status}); its messages are above")
+        mpi.run(["-m", "trailtrack.flows.mpi_generate", name, str(out), json.dumps(dict(overrides)),
+                 "1" if progress else "0"], processes, recipe.time_limit_s(overrides),
+                f"the wake {name}")
+        if not out.exists():
+            raise mpi.JobFailed(f"the {processes}-process run of {name} wrote no wake")
         return GriddedWake.load(out)
 
 
@@ -310,10 +309,11 @@ def cache_entries() -> list[CacheEntry]:
     entries = []
     for path in sorted(cache_dir().glob("*.npz")):
         try:
-            with np.load(path, allow_pickle=False) as data:
-                metadata = json.loads(str(data["metadata"]))
+            with np.load(regular_file(path), allow_pickle=False) as data:
+                metadata = parse_json(str(data["metadata"]))
             name, command = metadata.get("name", path.stem), metadata.get("command", "")
-        except (OSError, ValueError, KeyError) as error:
+        except (OSError, ValueError, KeyError, EOFError, AttributeError,
+                zipfile.BadZipFile) as error:
             name, command = path.stem, f"unreadable: {error}"
         stat = path.stat()
         entries.append(CacheEntry(path, name, command, stat.st_size, stat.st_mtime))
@@ -323,10 +323,12 @@ def cache_entries() -> list[CacheEntry]:
 def remove_wake(entry: str) -> Path:
     """Delete the cache entry ``entry`` (a recipe's name, or a non-default entry's name as
     ``wake list`` shows it) and its lock; the shipped copies cannot be removed."""
-    path = cache_dir() / f"{entry}.npz"
-    if not path.exists():
-        held = ", ".join(e.path.stem for e in cache_entries()) or "nothing"
-        raise ParameterError(f"the cache holds no wake {entry!r} (it holds {held})")
+    held = {e.path.stem: e.path for e in cache_entries()}
+    if entry not in held:  # a name only, never a path out of the cache
+        raise ParameterError(f"the cache holds no wake {entry!r} (it holds "
+                             f"{', '.join(held) or 'nothing'}); `trailtrack wake list` shows "
+                             "its entries")
+    path = held[entry]
     with _generation_lock(path):
         path.unlink()
     path.with_name(path.name + ".lock").unlink(missing_ok=True)

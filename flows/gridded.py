@@ -47,6 +47,7 @@ import numba as nb
 import numpy as np
 
 from trailtrack.core.archives import open_arrays, write_arrays
+from trailtrack.core.records import parse_json
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.base import Bounds, Field, FieldKernel
 
@@ -231,7 +232,7 @@ class GriddedWake(Field):
     def load(cls, path: str | Path) -> GriddedWake:
         """Read a wake file, refusing anything corrupt or inconsistent with a one-line error."""
         path = Path(path)
-        archive = open_arrays(path, MAX_FILE_BYTES, "wake", WakeFileError)
+        archive = open_arrays(path, MAX_FILE_BYTES, "wake", WakeFileError, {"int16": 4})
         with archive:
             try:
                 keys = set(archive.files)
@@ -245,7 +246,7 @@ class GriddedWake(Field):
                 if version != VERSION:
                     raise WakeFileError(f"wake file {path} has format version {version}; this "
                                         f"trailtrack reads version {VERSION}")
-                metadata = json.loads(str(archive["metadata"]))
+                metadata = parse_json(str(archive["metadata"]))
                 fields = {k: _decode(archive, k, path) for k in FIELDS if k in keys}
                 x, y, t = archive["x"], archive["y"], archive["t"]
             except (zipfile.BadZipFile, OSError, ValueError, TypeError, EOFError) as error:
@@ -350,7 +351,10 @@ def _decode(archive, name: str, path: Path) -> np.ndarray:
     except KeyError:
         raise WakeFileError(f"wake file {path}: int16 field {name!r} lacks {name}_scale or "
                             f"{name}_offset") from None
-    return (offset + scale * values.astype(np.float64)).astype(np.float32)
+    decoded = np.empty(values.shape, np.float32)
+    for k, frame in enumerate(values):  # a frame at a time: a field's float64 never whole
+        decoded[k] = offset + scale * frame.astype(np.float64)
+    return decoded
 
 
 def check_frames(axes: dict[str, np.ndarray], fields: dict[str, np.ndarray],

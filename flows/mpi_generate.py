@@ -4,7 +4,8 @@
 -m trailtrack.flows.mpi_generate NAME FILE OVERRIDES PROGRESS``; the ``[cfd]`` extra brings
 MPICH) and loads what its first process wrote. pylbm splits the lattice among the processes and
 trades the cells along their edges every step (:mod:`flows.cfd.lattice`); the frames are those
-of a serial run up to rounding (tests/flows/test_lbm.py).
+of a serial run up to rounding (tests/flows/test_lbm.py). A process that fails ends the job
+(:func:`core.mpi.guarded`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import json
 import sys
 
+from trailtrack.core.mpi import guarded
 from trailtrack.flows.catalogue import CATALOGUE
 
 
@@ -24,4 +26,4 @@ def main(arguments: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    guarded(main, sys.argv[1:])

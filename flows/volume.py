@@ -50,6 +50,7 @@ import numba as nb
 import numpy as np
 
 from trailtrack.core.archives import open_arrays, write_arrays
+from trailtrack.core.records import parse_json
 from trailtrack.core.validation import ParameterError, finite, finite_array, positive
 from trailtrack.flows.base import EMPTY_DATA, PARALLEL_POINTS, QUANTITIES, SignalField
 from trailtrack.flows.gridded import (
@@ -359,7 +360,7 @@ class GriddedVolume(VolumeField):
                 if version != VERSION:
                     raise VolumeFileError(f"volume file {path} has format version {version}; "
                                           f"this trailtrack reads version {VERSION}")
-                metadata = json.loads(str(archive["metadata"]))
+                metadata = parse_json(str(archive["metadata"]))
                 unknown = keys - {"format", "version", "x", "y", "z", "t", "metadata",
                                   *QUANTITIES}
                 if unknown:

@@ -31,3 +31,25 @@ def test_modules_stay_under_600_lines_and_functions_under_100(path):
 @pytest.mark.parametrize("path", SOURCES, ids=lambda p: str(p.relative_to(ROOT)))
 def test_code_cites_the_projects_own_science_document(path):
     assert "SPEC" not in path.read_text(), "cite docs/science.md sections, not the SPEC"
+
+
+def test_the_lock_pins_every_requirement_within_the_range_the_project_allows():
+    """``.ci/run`` installs ``.ci/constraints.txt``: a requirement it lacks would be installed at
+    whatever version is newest that day, and a pin outside the declared range would fail."""
+    tomllib = pytest.importorskip("tomllib")
+    from packaging.requirements import Requirement
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    requirements = [Requirement(r) for r in project["dependencies"]]
+    requirements += [Requirement(r) for extra in project["optional-dependencies"].values()
+                     for r in extra if not r.startswith("trailtrack")]
+    pins = {}
+    for line in (ROOT / ".ci" / "constraints.txt").read_text().splitlines():
+        if line and not line.startswith("#"):
+            name, version = line.split("==")
+            pins[name] = version
+    for requirement in requirements:
+        name = requirement.name.replace("_", "-").lower()
+        assert name in pins, f"{name} is not locked: run .ci/run --latest"
+        assert requirement.specifier.contains(pins[name], prereleases=True), (
+            f"{name}=={pins[name]} is outside {requirement}")

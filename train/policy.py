@@ -231,10 +231,10 @@ def render_episode(agent: str, flow: str, out: str | Path, *, strategy: str = "e
     if suite.FIELDS.get(task) != flow:
         raise ParameterError(f"render plays the suite's fields: {', '.join(suite.FIELDS.values())}"
                              f" (got {flow!r})")
-    # the episode outlasts any rendering (``seconds`` ends it); the wake generated on first use,
-    # as every command generates it
+    # the episode lasts the rendering (``seconds``, in time units as dm_control counts them);
+    # the wake generated on first use, as every command generates it
     kwargs = {"random": seed, "offsets": (offset,), "offset_units": offset_units,
-              "time_limit": 1e5, "generate": True}
+              "generate": True}
     if quantity:
         kwargs["quantity"] = quantity
     if reading:
@@ -243,7 +243,8 @@ def render_episode(agent: str, flow: str, out: str | Path, *, strategy: str = "e
     if policy is not None:
         _, learned, trained = policy_actor(policy, agent, trust_pickle)
         kwargs.update(trained)
-    env = suite.load(agent, task, task_kwargs=kwargs)
+    env = suite.load(agent, task, task_kwargs=kwargs,
+                     environment_kwargs={"time_limit": seconds})
     act = suite_actor(env, agent, strategy, learned)
     return render_rollout(env, act, seconds, out, quantity=show, camera=camera,
                           progress=progress)

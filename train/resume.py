@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from trailtrack.core.archives import open_arrays, write_arrays
+from trailtrack.core.records import parse_json
 from trailtrack.core.validation import ParameterError
 
 FORMAT, VERSION = "trailtrack-resume", 1
@@ -76,7 +77,7 @@ def load(path: str | Path, model, env, recovery: str) -> dict:
     try:
         with open_arrays(path, MAX_BYTES, "resume", ValueError) as archive:
             arrays = {name: archive[name] for name in archive.files}
-        header = json.loads(str(arrays.pop("header")))
+        header = parse_json(str(arrays.pop("header")))
         if (header.get("format"), header.get("version")) != (FORMAT, VERSION):
             raise ValueError(f"it is not a {FORMAT} file of version {VERSION}")
         policy = {k.removeprefix("policy/"): torch.from_numpy(v) for k, v in arrays.items()

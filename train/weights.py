@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from trailtrack.core.archives import declared_bytes, write_arrays
+from trailtrack.core.records import parse_json, regular_file
 from trailtrack.core.validation import ParameterError
 
 FORMAT = "trailtrack-policy"
@@ -113,14 +114,14 @@ def from_state_dict(zip_path: str | Path, scale: float | None, action_low, actio
 
     zip_path = Path(zip_path)
     try:
-        with zipfile.ZipFile(zip_path) as archive:
+        with zipfile.ZipFile(regular_file(zip_path)) as archive:
             info = archive.getinfo("policy.pth")
             if info.file_size > MAX_BYTES:
                 raise ParameterError(f"{zip_path}: its policy.pth declares {info.file_size} "
                                      f"bytes, more than a policy holds ({MAX_BYTES})")
             state = torch.load(io.BytesIO(archive.read(info)), map_location="cpu",
                                weights_only=True)
-    except (zipfile.BadZipFile, KeyError, OSError, RuntimeError, EOFError) as error:
+    except (zipfile.BadZipFile, KeyError, OSError, RuntimeError, EOFError, ValueError) as error:
         raise ParameterError(f"{zip_path} is not a stable-baselines3 policy zip ({error})") \
             from None
     if not isinstance(state, dict) or not all(isinstance(t, torch.Tensor)
@@ -171,8 +172,8 @@ def _metadata(entry: np.ndarray | None, path: Path) -> dict:
     if entry is None or entry.dtype.kind != "U" or entry.ndim != 0:
         raise ParameterError(f"{path} has no metadata string; it is not a trailtrack policy")
     try:
-        metadata = json.loads(str(entry))
-    except json.JSONDecodeError as error:
+        metadata = parse_json(str(entry))
+    except ValueError as error:
         raise ParameterError(f"{path}: its metadata is not JSON ({error})") from None
     if not isinstance(metadata, dict) or metadata.get("format") != FORMAT:
         raise ParameterError(f"{path} is not a trailtrack policy (format is not {FORMAT!r})")

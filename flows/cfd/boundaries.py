@@ -5,12 +5,12 @@ D2Q9 distributions are blended toward the free-stream equilibrium (``rho = 1``, 
 a rate that rises quadratically from 0 at the stored box to its maximum at the lattice edge.
 They damp the wake before it reaches the outflow and, above all, the acoustic modes of the box
 that the oscillating lift and drag would otherwise ring up (the swimmers act on the sign of
-tiny far-field gradients). Beyond the sponges: a velocity inflow (Bouzidi bounce-back at
-``U``), walls moving at ``U`` on both sides (periodic sides slosh under the oscillating lift)
-and a Neumann outflow. The scalar has ``c = 0`` at the inflow, zero flux at walls and bodies
-and a Neumann outflow.
+tiny far-field gradients). Beyond the sponges: a velocity inflow (Bouzidi-Firdaouss-Lallemand,
+BFL, bounce-back at ``U``), walls moving at ``U`` on both sides (periodic sides slosh under the
+oscillating lift) and a Neumann outflow. The scalar has ``c = 0`` at the inflow, zero flux at
+walls and bodies and a Neumann outflow.
 
-pylbm's Bouzidi conditions copy all the distributions every step; the subclasses here skip
+pylbm's BFL conditions copy all the distributions every step; the subclasses here skip
 the copy, with bit-identical results (the share of the step it took: docs/notes/cfd.md).
 
 The lattice runs in the mirrored frame ``x_lattice = -x`` (see :mod:`flows.cfd.lattice`), with
@@ -39,45 +39,45 @@ def relax_toward(f, ii, jj, rate, feq, nq):
             f[i, j, k] += r * (feq[k] - f[i, j, k])
 
 
-def _no_copy_args(method, ff):
-    """Arguments of a Bouzidi condition's generated function without pylbm's full copy of the
-    distributions (``fcopy``): the condition writes only at solid or halo points and reads only
-    at fluid points one or two links away from them, which it never writes, so the copy
-    changes nothing here (checked bit for bit)."""
-    args = {"nx": ff.nspace[0], "ny": ff.nspace[1], "f": ff.array, "fcopy": ff.array,
-            "istore": method.istore, "rhs": method.rhs, "dist": method.s,
-            "ncond": method.istore.shape[0]}
-    for i, iload in enumerate(method.iload):
-        args[f"iload{i}"] = iload
-    return args
+def _bfl_classes(pylbm):
+    """pylbm's Bouzidi-Firdaouss-Lallemand bounce-back and anti-bounce-back: named
+    ``BFLBounceBack`` and ``BFLAntiBounceBack`` since pylbm 0.12 (the old ``Bouzidi*`` names
+    are deprecated there), ``BouzidiBounceBack`` and ``BouzidiAntiBounceBack`` before."""
+    bc = pylbm.bc
+    if hasattr(bc, "BFLBounceBack"):
+        return bc.BFLBounceBack, bc.BFLAntiBounceBack
+    return bc.BouzidiBounceBack, bc.BouzidiAntiBounceBack
 
 
-_BOUZIDI = None
+_NO_COPY = None
 
 
-def _bouzidi_classes(pylbm):
-    """pylbm's Bouzidi bounce-back and anti-bounce-back, without the per-step copy."""
-    global _BOUZIDI
-    if _BOUZIDI is None:
+def _no_copy_classes(pylbm):
+    """The BFL conditions without pylbm's full copy of the distributions (``fcopy``) each step:
+    a condition writes only at solid or halo points and reads only at fluid points one or two
+    links away from them, which it never writes, so the copy changes nothing here (checked bit
+    for bit: tests/flows/test_lbm.py). Every other argument of the generated function is
+    pylbm's own (the anti-bounce-back's ``sign`` since 0.12 among them)."""
+    global _NO_COPY
+    if _NO_COPY is None:
 
-        class BouzidiBounceBack(pylbm.bc.BouzidiBounceBack):
-            _get_args = _no_copy_args
+        def without_copy(base):
+            def _get_args(self, ff):
+                args = pylbm.bc.BoundaryMethod._get_args(self, ff)
+                args["fcopy"] = ff.array
+                return args
 
-        class BouzidiAntiBounceBack(pylbm.bc.BouzidiAntiBounceBack):
-            _get_args = _no_copy_args
+            return type(base.__name__, (base,), {"_get_args": _get_args})
 
-        _BOUZIDI = (BouzidiBounceBack, BouzidiAntiBounceBack)
-    return _BOUZIDI
+        _NO_COPY = tuple(without_copy(base) for base in _bfl_classes(pylbm))
+    return _NO_COPY
 
 
 def boundary_conditions(pylbm, rho, qx, qy, c, copy_bc: bool = False) -> dict[int, Any]:
     """pylbm's ``boundary_conditions`` for the labels of :data:`BOX_LABELS` and the bodies (2),
-    in the moments ``rho, qx, qy, c`` (sympy symbols); ``copy_bc`` keeps pylbm's own Bouzidi
+    in the moments ``rho, qx, qy, c`` (sympy symbols); ``copy_bc`` keeps pylbm's own BFL
     conditions (with their per-step copy)."""
-    if copy_bc:
-        bounce, anti_bounce = pylbm.bc.BouzidiBounceBack, pylbm.bc.BouzidiAntiBounceBack
-    else:
-        bounce, anti_bounce = _bouzidi_classes(pylbm)
+    bounce, anti_bounce = _bfl_classes(pylbm) if copy_bc else _no_copy_classes(pylbm)
 
     def bc_free(f, m, x, y):
         m[rho] = 1.0

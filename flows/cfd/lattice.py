@@ -428,6 +428,7 @@ class Lattice:
         """The lattice's parameters, as the frames' metadata records them."""
         return {
             "solver": "pylbm",
+            "solver_version": require_pylbm()[0].__version__,
             "flow_scheme": "D2Q9 MRT (d'Humieres)",
             "scalar_scheme": "D2Q5 MRT, equilibrium flux c q",
             "cells_per_length": round(1.0 / self.dx),

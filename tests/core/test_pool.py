@@ -34,7 +34,8 @@ def test_a_sweep_as_ray_tasks_writes_the_bytes_local_processes_write(tmp_path):
 
 
 def test_two_training_instances_as_ray_tasks_equal_local_ones(tmp_path):
-    from trailtrack.train.ppo import TrainConfig, train_instances
+    from trailtrack.train.instances import train_instances
+    from trailtrack.train.ppo import TrainConfig
 
     config = TrainConfig(episodes=40, checkpoint_episodes=20, n_envs=16, time_limit=20.0)
     for name, ray in (("local", None), ("ray", "local")):

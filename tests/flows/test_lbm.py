@@ -124,15 +124,11 @@ def test_two_mpi_processes_give_the_serial_frames_to_rounding(wake, tmp_path):
     the halves. Rounding differences (the order of the sums) grow over the 60 L/U of shedding
     but stay small: measured up to 1e-4 of each field's range and 2e-6 of the period; the test
     allows 1e-3 and 1e-5."""
-    import subprocess
-    import sys
-
-    from trailtrack.flows.catalogue import mpi_launcher
+    from trailtrack.core import mpi
 
     script, out = tmp_path / "two.py", tmp_path / "two.npz"
     script.write_text(TWO_PROCESSES)
-    subprocess.run([mpi_launcher(), "-n", "2", sys.executable, str(script), str(out)],
-                   check=True, timeout=600, capture_output=True)
+    mpi.run([str(script), str(out)], 2, 600, "the coarse cylinder")
     two = np.load(out)
     assert int(two["processes"]) == 2 and list(two["cells"]) == wake.metadata["lattice_cells"]
     assert float(two["period"]) == pytest.approx(wake.period, rel=1e-5)
@@ -149,18 +145,6 @@ def test_a_catalogued_wake_generated_on_two_processes_records_them(tmp_path):
     assert wake.metadata["command"] == ("trailtrack wake generate cylinder-re200 "
                                         "--cells-per-length 6")
     assert np.isfinite(wake.fields["u"]).all() and 0.1 < wake.metadata["strouhal"] < 0.3
-
-
-def test_processes_without_an_mpi_launcher_are_refused_in_one_line(monkeypatch, tmp_path):
-    import sys
-
-    from trailtrack.core.validation import ParameterError
-    from trailtrack.flows import catalogue
-
-    monkeypatch.setattr(sys, "executable", str(tmp_path / "python"))
-    monkeypatch.setattr(catalogue.shutil, "which", lambda name: None)
-    with pytest.raises(ParameterError, match=r"--processes needs MPI's mpiexec.*pip install"):
-        catalogue.generate_in_parallel("cylinder-re200", 2, False, {})
 
 
 def test_pylbms_module_built_for_this_cpu_steps_to_the_same_bits(monkeypatch):

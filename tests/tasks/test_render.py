@@ -76,3 +76,18 @@ def test_each_frame_carries_its_colour_bar_time_and_stream_direction():
     assert not np.array_equal(early[:40, :120], late[:40, :120])  # the time stamp moves on
     assert np.array_equal(early[200:400, 100:500], blank[200:400, 100:500])  # the view is clear
     assert (early[440:, :200] != 128).any()  # the stream's arrow
+
+
+@pytest.mark.parametrize("agent", ["fish", "unicycle"])
+def test_a_rendered_episode_lasts_the_seconds_asked_for_in_the_wake(agent, tmp_path):
+    """The episode's time limit follows from ``seconds`` (the fish's 2 ms steps in the wake's
+    period once made a fixed long limit of too many decisions)."""
+    from trailtrack.train.policy import render_episode
+
+    out = tmp_path / "final.png"
+    figures = render_episode(agent, "default", out, seconds=0.5, progress=False)
+    assert out.exists() and figures["status"] == -1  # still swimming when the seconds ran out
+    env = suite.load(agent, "wake", task_kwargs={"random": 0})
+    steps = round(0.5 / env.control_timestep())
+    every = max(1, round(1.0 / (20 * env.control_timestep())))  # a frame each 1/20 s or step
+    assert figures["frames"] == -(-steps // every)  # every step of the 0.5 s ran

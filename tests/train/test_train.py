@@ -472,7 +472,7 @@ def test_a_run_with_other_parameters_is_refused_before_its_record_is_touched(tmp
     from dataclasses import replace
 
     from trailtrack.core.records import write_json
-    from trailtrack.train.ppo import train_instances
+    from trailtrack.train.instances import train_instances
 
     write_json(tmp_path / "run.json", {"config": TINY.to_json(), "instances": 1, "seeds": [0]})
     before = (tmp_path / "run.json").read_text()

@@ -8,17 +8,21 @@ from __future__ import annotations
 
 import click
 
+from trailtrack.core.mpi import JobFailed
 from trailtrack.core.validation import ParameterError
 
 
 class _Command(click.Command):
-    """Turns a bad parameter met deep in the library into a one-line usage error."""
+    """Turns a bad parameter met deep in the library into a one-line usage error, and a
+    failed MPI job into a one-line error."""
 
     def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
         except ParameterError as error:
             raise click.UsageError(str(error), ctx) from None
+        except JobFailed as error:
+            raise click.ClickException(str(error)) from None
 
 
 class _Group(click.Group):

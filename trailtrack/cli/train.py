@@ -1,4 +1,4 @@
-"""``trailtrack train`` (:func:`train.ppo.train_run`), ``trailtrack train-report``
+"""``trailtrack train`` (:func:`train.instances.train_run`), ``trailtrack train-report``
 (:func:`train.report.report_runs`) and ``trailtrack train-convert``
 (:func:`train.policy.convert_instance`)."""
 
@@ -78,7 +78,7 @@ def train(agent, field, quantity, reading, instances, episodes, n_envs, protocol
     """Train PPO policies (actor and critic 64 x 32) on the unicycle or the fish task; a killed run
     resumes from its checkpoints (the unicycle's to the same episodes and policies as an
     uninterrupted run), finished instances are kept."""
-    from trailtrack.train.ppo import train_run
+    from trailtrack.train.instances import train_run
 
     states = train_run(out, instances=instances, workers=workers, progress=progress,
                        agent=agent, flow=field, quantity=quantity, reading=reading,

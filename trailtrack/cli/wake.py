@@ -11,6 +11,7 @@ from pathlib import Path
 import click
 
 from trailtrack.cli.options import compose, output_path
+from trailtrack.core.compiled import cache_root
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.catalogue import (
     CATALOGUE,
@@ -42,10 +43,14 @@ def wake_list() -> None:
                    + ("" if path.exists() or name in SHIPPED else
                       f" (about {recipe.minutes} min of CFD)"))
     entries = cache_entries()
-    click.echo(f"\ncache: {cache_dir()}" + ("" if entries else " (empty)"))
+    click.echo(f"\nwakes in the cache: {cache_dir()}" + ("" if entries else " (none yet)"))
     for entry in entries:
         click.echo(f"{entry.path.stem:40s} {entry.size_bytes / 1e6:7.1f} MB  "
                    f"{entry.age_days:6.1f} days  {entry.command}")
+    kernels = [p for p in (cache_root() / "kernels").rglob("*") if p.is_file()]
+    click.echo(f"compiled kernels: {len(kernels)} files, "
+               f"{sum(p.stat().st_size for p in kernels) / 1e6:.1f} MB in "
+               f"{cache_root() / 'kernels'} (made on first use; safe to delete)")
 
 
 @compose(

@@ -13,11 +13,12 @@ give the same file: a resumed run's policies equal an uninterrupted run's, byte 
 from __future__ import annotations
 
 import zipfile
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
 
-from trailtrack.core.records import atomic_path
+from trailtrack.core.records import atomic_path, regular_file
 
 _HEADER_READERS = {(1, 0): np.lib.format.read_array_header_1_0,
                    (2, 0): np.lib.format.read_array_header_2_0}
@@ -40,13 +41,17 @@ def write_arrays(path: str | Path, arrays: dict, compress: bool = False) -> None
                 np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
 
 
-def declared_bytes(path: str | Path) -> int:
+def declared_bytes(path: str | Path, loaded: Mapping[str, int] | None = None) -> int:
     """The most memory reading the ``.npz`` at ``path`` could take: the larger of its members'
-    inflated sizes and the arrays their headers declare. Raises ``zipfile.BadZipFile`` for a
-    file that is not a zip and ``ValueError`` for a member that is not a plain ``.npy`` array
-    (an object array would need pickles)."""
-    inflated = declared = 0
-    with zipfile.ZipFile(path) as archive:
+    inflated sizes and the arrays their headers declare, where ``loaded`` (a dtype's name ->
+    bytes per element) says what a reader widens a dtype to: each such member counts at that
+    width, and the largest of them once more as read (it is widened after it is read). Raises
+    ``zipfile.BadZipFile`` for a file that is not a zip, ``ValueError`` for a member that is
+    not a plain ``.npy`` array (an object array would need pickles) or a path that is no
+    regular file (:func:`core.records.regular_file`)."""
+    loaded = loaded or {}
+    inflated = declared = widened = 0
+    with zipfile.ZipFile(regular_file(path)) as archive:
         for info in archive.infolist():
             inflated += info.file_size
             with archive.open(info) as member:
@@ -57,17 +62,20 @@ def declared_bytes(path: str | Path) -> int:
                 shape, _, dtype = reader(member)
             if dtype.hasobject:
                 raise ValueError(f"member {info.filename} holds Python objects")
-            declared += int(np.prod(shape, dtype=object)) * dtype.itemsize
-    return max(inflated, declared)
+            count = int(np.prod(shape, dtype=object))
+            declared += count * max(dtype.itemsize, loaded.get(dtype.name, 0))
+            if dtype.name in loaded:
+                widened = max(widened, count * dtype.itemsize)
+    return max(inflated, declared + widened)
 
 
-def open_arrays(path: str | Path, limit: int, kind: str,
-                error: type[Exception]) -> np.lib.npyio.NpzFile:
+def open_arrays(path: str | Path, limit: int, kind: str, error: type[Exception],
+                loaded: Mapping[str, int] | None = None) -> np.lib.npyio.NpzFile:
     """The ``.npz`` at ``path`` (a ``kind`` file: ``wake``, ``volume``) opened without pickles,
-    once :func:`declared_bytes` shows it holds at most ``limit`` bytes; a missing, unreadable
-    or oversized file is one line of ``error``."""
+    once :func:`declared_bytes` (with ``loaded``) shows it takes at most ``limit`` bytes; a
+    missing, unreadable or oversized file is one line of ``error``."""
     try:
-        size = declared_bytes(path)  # before anything inflates
+        size = declared_bytes(path, loaded)  # before anything inflates
     except FileNotFoundError:
         raise error(f"{kind} file {path} does not exist") from None
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as failure:

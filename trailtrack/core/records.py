@@ -1,10 +1,13 @@
-"""Results on disk, written atomically, so an interrupted job never leaves a torn file."""
+"""Results on disk, written atomically, so an interrupted job never leaves a torn file; and
+files from elsewhere read within bounds: only regular files (a device or a FIFO would be read
+without end or block for ever), JSON of bounded size and depth."""
 
 from __future__ import annotations
 
 import glob
 import json
 import os
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -61,15 +64,69 @@ def write_json(path: str | Path, data: Any) -> None:
         tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
 
 
+MAX_JSON_BYTES = 64 * 2**20
+"""The largest JSON file or string read from elsewhere (a study's record holds kilobytes)."""
+MAX_JSON_DEPTH = 64
+"""The deepest nesting of lists and objects in JSON read from elsewhere (records nest 5)."""
+
+
+def regular_file(path: str | Path) -> Path:
+    """``path``, once it names a regular file (through any symlinks); raises
+    ``FileNotFoundError`` if nothing is there and ``ValueError`` for a folder, a device, a
+    FIFO or a socket."""
+    mode = os.stat(path).st_mode
+    if not stat.S_ISREG(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file (a device or a FIFO)"
+        raise ValueError(f"{path} is {kind}")
+    return Path(path)
+
+
+def parse_json(text: str) -> Any:
+    """``json.loads(text)`` within :data:`MAX_JSON_BYTES` and :data:`MAX_JSON_DEPTH`; raises
+    ``ValueError`` (one line) for anything else."""
+    if len(text) > MAX_JSON_BYTES:
+        raise ValueError(f"{len(text)} characters of JSON, more than {MAX_JSON_BYTES}")
+    try:
+        data = json.loads(text)
+    except RecursionError:
+        raise ValueError(f"JSON nested deeper than {MAX_JSON_DEPTH} levels") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise ValueError(f"not JSON ({error})") from None
+    level, todo = 0, [data]
+    while todo:  # breadth first, without recursion
+        level += 1
+        if level > MAX_JSON_DEPTH:
+            raise ValueError(f"JSON nested deeper than {MAX_JSON_DEPTH} levels")
+        todo = [v for item in todo if isinstance(item, dict | list)
+                for v in (item.values() if isinstance(item, dict) else item)]
+    return data
+
+
+def read_json(path: str | Path) -> Any:
+    """The JSON in the regular file at ``path``, within the bounds of :func:`parse_json`;
+    ``ValueError`` (one line) for a file that is too large, no text or no such JSON."""
+    path = regular_file(path)
+    if path.stat().st_size > MAX_JSON_BYTES:
+        raise ValueError(f"{path.stat().st_size} bytes, more than {MAX_JSON_BYTES} of JSON")
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError as error:
+        raise ValueError(f"not text ({error})") from None
+    return parse_json(text)
+
+
 def read_record(path: str | Path, recovery: str = "delete it to start that work over") -> Any:
-    """The JSON record at ``path``; one that is damaged (truncated, not JSON, not text) is a
-    one-line :class:`ParameterError` naming it and ``recovery``, never a traceback."""
+    """The JSON record at ``path``; one that is damaged (truncated, not JSON, not text, too
+    large or deep, not a file) is a one-line :class:`ParameterError` naming it and
+    ``recovery``, never a traceback."""
     from trailtrack.core.validation import ParameterError
 
     try:
-        return json.loads(Path(path).read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        return read_json(path)
+    except ValueError as error:
         raise ParameterError(f"{path} is damaged ({error}); {recovery}") from None
+    except OSError as error:
+        raise ParameterError(f"{path} cannot be read ({error.strerror}); {recovery}") from None
 
 
 def resumed_record(path: str | Path | None, parameters: dict) -> dict:
