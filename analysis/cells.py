@@ -20,12 +20,24 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from trailtrack.core.memory import check_memory
 from trailtrack.core.pool import check_ray, worker_pool
 from trailtrack.core.records import write_json
 from trailtrack.core.validation import ParameterError, output_folder
 
 Cell = dict
 Worker = Callable[[dict, list[Cell]], list[dict]]
+
+CELL_BYTES = 1024
+"""The memory one cell of a study takes, in bytes: its grid entry, its result and its share of
+the record's JSON (about 0.8 KiB for a sweep's cell), rounded up."""
+
+
+def check_cells(count: int, what: str, lower: str) -> None:
+    """Refuse, before the grid is made, a study ``what`` ("a sweep") of ``count`` cells whose
+    record would not fit in memory (:func:`core.memory.check_memory`); ``lower``: what to
+    lower."""
+    check_memory(f"{what} of {count:,} cells", count * CELL_BYTES, lower)
 
 
 def run_cells(record: dict, grid: list[Cell], keys: tuple[str, ...], worker: Worker,

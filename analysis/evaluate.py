@@ -77,12 +77,17 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
         from trailtrack.train.policy import policy_swimmer
 
         trained, learned = policy_swimmer(policy, trust_pickle)
-        flow = flow or trained.flow
-    flow = flow or "default"
+    # the field a policy's config names is data from elsewhere: no wake is generated for it
+    generate = bool(flow) or trained is None
+    flow = flow or (trained.flow if trained is not None else "default")
     quantity = quantity or default_quantity(flow)
     reading = reading or default_reading(flow, strategy)
+    if flow != "traveling-wave" and (amplitude, wavelength, frequency) != (1.0, 1.0, 1.0):
+        raise ParameterError(f"amplitude, wavelength and frequency shape the traveling wave "
+                             f"alone, not {flow}; leave them at 1 (got {amplitude:g}, "
+                             f"{wavelength:g}, {frequency:g})")
     field, chosen = _field_and_trials(flow, amplitude, wavelength, frequency, trials, seed,
-                                      rules, time_limit)
+                                      rules, time_limit, None if generate else policy)
     dt = rules.dt_periods(field) if dt is None else dt
     time_limit = rules.time_limit_periods(field) if time_limit is None else time_limit
     check_timing(dt, time_limit)
@@ -121,14 +126,24 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
     return record
 
 
-def _field_and_trials(flow, amplitude, wavelength, frequency, trials, seed, rules, time_limit):
+def _field_and_trials(flow, amplitude, wavelength, frequency, trials, seed, rules, time_limit,
+                      policy=None):
+    """The field and the trials; the field of a ``policy``'s config only if it is at hand
+    (shipped, analytic or generated already), else a one-line error saying how to make it."""
+    from trailtrack.flows.catalogue import WakeNotGeneratedError
     from trailtrack.flows.named import build_field
 
     # The turbulent plume is simulated ahead of time: the trials' phases (< T) plus the limit
     # (its period is the time unit L/U, so a limit in either unit reads the same there).
     limit = rules.time_limit if time_limit is None else time_limit
-    field = rules.field(build_field(flow, amplitude, wavelength, frequency, seed,
-                                    duration=limit + 1.0))
+    try:
+        built = build_field(flow, amplitude, wavelength, frequency, seed, duration=limit + 1.0,
+                            generate=policy is None)
+    except WakeNotGeneratedError as error:
+        raise WakeNotGeneratedError(f"{policy} was trained in {flow}, and loading a policy "
+                                    f"generates no wake: {error}; or evaluate it in another "
+                                    "field with --field") from None
+    field = rules.field(built)
     grid = rules.trials(field)
     return field, grid if trials is None else grid.subset(trials, seed)
 

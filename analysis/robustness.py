@@ -10,6 +10,7 @@ atomically after each cell and an interrupted run resumes (see :mod:`analysis.ce
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -42,8 +43,8 @@ def robustness(flow: str, *, quantity: str = "speed", reading: str = "transverse
 
     if any(not 0 < dt <= 1 for dt in dts):
         raise ParameterError(f"decision steps must lie in (0, 1] periods (got {list(dts)})")
-    if any(t < 0 for t in thresholds):
-        raise ParameterError(f"thresholds must be >= 0 (got {list(thresholds)})")
+    if any(not 0 <= t < math.inf for t in thresholds):
+        raise ParameterError(f"thresholds must be finite and >= 0 (got {list(thresholds)})")
     check_ray(ray, workers)
     field = cached_field(flow, seed)
     scale = field.gradient_scale(quantity)

@@ -20,6 +20,7 @@ evaluator, against which its basins are checked.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,12 +28,17 @@ import numba as nb
 import numpy as np
 
 from trailtrack.analysis.cells import run_cells, use_threads
+from trailtrack.core.memory import check_memory
 from trailtrack.core.pool import check_ray
 from trailtrack.core.records import atomic_path, resumed_record, write_json
 from trailtrack.core.validation import ParameterError, choice, positive
 
 READINGS = ("transverse", "longitudinal")
 ATTRACTORS = ("upstream", "downstream", "neither")
+BASIN_START_BYTES = 8 * (2 * 101 + 2 + 11 + 1) + 2 * 40
+"""The memory one start of :func:`basins` takes while its cell runs, in bytes: its ``z`` and
+``theta`` at 101 samples, its start, the cosines of its last 11 headings and their mean
+(float64), and its attractor's name twice (10 characters of 4 bytes)."""
 
 
 @dataclass(frozen=True)
@@ -149,6 +155,7 @@ def basin_map(offsets: np.ndarray, omegas: np.ndarray, *, reading: str = "transv
     for omega in omegas:  # refuses a bad parameter before any work
         WaveSwimmer(0.0, float(omega), speed, sign, reading)
     check_ray(ray, workers)
+    check_starts(starts, len(omegas), workers, ray)
     parameters = {"offsets": [float(v) for v in offsets], "omegas": [float(v) for v in omegas],
                   "reading": reading, "sign": sign, "speed": speed, "starts": starts,
                   "duration": duration, "trials": trials, "seed": seed,
@@ -160,6 +167,16 @@ def basin_map(offsets: np.ndarray, omegas: np.ndarray, *, reading: str = "transv
            "duration": duration, "trials": trials, "seed": seed}
     return run_cells(record, grid, ("omega", "offset"), _run_cells, job, batch=len(offsets),
                      workers=workers, path=path, desc="stability", progress=progress, ray=ray)
+
+
+def check_starts(starts: int, rows: int, workers: int | None, ray: str | None) -> None:
+    """Refuse ``starts`` a cell whose basins would not fit in this machine's memory on the
+    processes that run the map's ``rows`` rows of cells at once (:func:`analysis.cells.run_cells`:
+    ``workers``, at most one a row; one here where Ray runs them)."""
+    processes = 1 if ray is not None else max(1, min(workers or os.cpu_count() or 1, rows))
+    check_memory(f"a basin map of {starts:,} starts a cell on {processes} process"
+                 f"{'es' if processes > 1 else ''} at once", starts * BASIN_START_BYTES * processes,
+                 "the starts (--starts) or the workers (--workers)")
 
 
 def _run_cells(job: dict, cells: list[dict]) -> list[dict]:
@@ -285,6 +302,7 @@ def stability_study(out: str | Path, *, offsets: tuple[float, ...] = (-0.25, 0.0
     ``stability.json``; ``workers`` and ``ray`` run the map's cells (:func:`basin_map`).
     Returns the record."""
     choice("strategy", strategy, ("excitatory", "inhibitory"))
+    check_starts(starts, len(map_omegas), workers, ray)
     sign = 1 if strategy == "excitatory" else -1
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -101,7 +101,6 @@ def _outcomes(result) -> dict:
         "success_rate": result.success_rate,
         "n_trials": len(result.trials),
         "agent_steps": result.agent_steps,
-        "wall_time_s": result.wall_time_s,
         "terminal_y": _histogram(result.terminal_y[ok], 32, _symmetric(result.terminal_y[ok])),
         "arrival_time_periods": _histogram(result.arrival_time[ok] / result.period, 40),
         "flow_agreement": _histogram(result.flow_agreement[ok], 40),

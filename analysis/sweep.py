@@ -16,6 +16,7 @@ from trailtrack.analysis.cells import (
     cached_field,
     cell_grid,
     cell_workers,
+    check_cells,
     named_setting,
     percent_table,
     run_cells,
@@ -62,6 +63,8 @@ def sweep(flow: str, *, quantity: str = "speed", reading: str = "transverse",
     radii = default_radii() if radii is None else np.asarray(radii, dtype=float)
     if not (radii > 0).all() or speed <= 0:
         raise ParameterError("turning radii and the speed must be positive")
+    check_cells(len(strategies) * radii.size * offsets.size, "a sweep",
+                "the number of offsets or radii (--offsets, --radii)")
     choice("offset units", offset_units, ("lambda", "L"))
     field = cached_field(flow, seed)
     field.quantity_id(quantity)

@@ -190,7 +190,7 @@ def measure(case: str, field: Field, read: Reading, flow: FlowAt | None, quantit
         "threads": args.threads,
         "other_jobs": args.other_jobs,
         "kernel": {"wall_time_s": round(result.wall_time_s, 3),
-                   "compile_s": round(runs[0].parameters["compile_s"], 3),
+                   "compile_s": round(runs[0].compile_s, 3),
                    "agent_steps": result.agent_steps,
                    "agent_steps_per_s": round(kernel_rate),
                    "success_rate": result.success_rate},

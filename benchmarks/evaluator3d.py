@@ -101,7 +101,7 @@ def main() -> None:
         "strategy": args.strategy,
         "sensor_offset_L": offset,
         "kernel": {"wall_time_s": round(result.wall_time_s, 3),
-                   "compile_s": round(runs[0].parameters["compile_s"], 3),
+                   "compile_s": round(runs[0].compile_s, 3),
                    "agent_steps": result.agent_steps,
                    "agent_steps_per_s": round(kernel_rate),
                    "success_rate": result.success_rate},

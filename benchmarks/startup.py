@@ -56,9 +56,9 @@ def main() -> None:
         print(json.dumps({
             "benchmark": "start-up", "case": case, "command": "trailtrack " + " ".join(CASES[case]),
             "cold_s": round(cold, 2), "warm_s": round(warm, 2),
-            "compile_s": {"cold": round(cold_record["parameters"]["compile_s"], 3),
-                          "warm": round(warm_record["parameters"]["compile_s"], 3)},
-            "rollout_s": round(warm_record["wall_time_s"], 3),
+            "compile_s": {"cold": round(cold_record["timing"]["compile_s"], 3),
+                          "warm": round(warm_record["timing"]["compile_s"], 3)},
+            "rollout_s": round(warm_record["timing"]["wall_time_s"], 3),
             "baseline": {"kind": "python -c 'import numpy, numba'", "wall_s": round(baseline, 2)},
             "machine": machine()}), flush=True)
 

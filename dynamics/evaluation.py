@@ -23,7 +23,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from trailtrack.core.constants import DT, START_Y, TIME_LIMIT
-from trailtrack.core.validation import ParameterError, choice
+from trailtrack.core.validation import ParameterError, choice, instance
 from trailtrack.core.validation import seed as check_seed
 from trailtrack.dynamics.delay import DelayLine
 from trailtrack.dynamics.protocol import Trials
@@ -34,6 +34,7 @@ from trailtrack.dynamics.rules import (
     RUNNING,
     SUCCESS,
     TIMEOUT,
+    check_pace,
     check_timing,
     crossing,
     field_geometry,
@@ -75,13 +76,18 @@ def rollout_kernels(sample, velocity, parallel: bool = True):
 
 class Outcomes(ABC):
     """What every evaluation result shares: per-trial outcome codes (indexing
-    :data:`OUTCOMES`) and step counts, their counts, and the record a results file holds."""
+    :data:`OUTCOMES`) and step counts, their counts, and the record a results file holds.
+
+    ``parameters`` say what ran and the results what came of it, the same bits on every run;
+    the wall times (``wall_time_s``, the rollout; ``compile_s``, compiling its kernels, None
+    where nothing compiles) are measurements of one machine, kept apart in :meth:`timing`."""
 
     trials: Trials
     outcome: np.ndarray
     steps: np.ndarray
     parameters: dict
     wall_time_s: float
+    compile_s: float | None
 
     @property
     def success(self) -> np.ndarray:
@@ -110,16 +116,25 @@ class Outcomes(ABC):
     def summary(self) -> dict:
         """The result's statistics, JSON-ready."""
 
+    def timing(self) -> dict:
+        """The wall times of this run: the rollout's (compilation excluded), its agent-steps
+        per second and the kernels' compilation (None where nothing compiles)."""
+        return {
+            "wall_time_s": self.wall_time_s,
+            "agent_steps_per_s": self.agent_steps / self.wall_time_s if self.wall_time_s else None,
+            "compile_s": self.compile_s,
+        }
+
     def record(self) -> dict:
-        """Everything a results file holds: headline figures, parameters and summary."""
+        """Everything a results file holds: headline figures, parameters and summary (the same
+        for the same run anywhere) and, apart from them, the ``timing`` of this run."""
         return {
             "success_rate": self.success_rate,
             "n_trials": len(self.trials),
             "agent_steps": self.agent_steps,
-            "wall_time_s": self.wall_time_s,
-            "agent_steps_per_s": self.agent_steps / self.wall_time_s if self.wall_time_s else None,
             "parameters": self.parameters,
             "summary": self.summary(),
+            "timing": self.timing(),
         }
 
 
@@ -146,6 +161,7 @@ class Evaluation(Outcomes):
     wall_time_s: float
     paths: np.ndarray | None = None
     """Positions at every decision step, ``(steps + 1, N, 2)``, NaN once done (if recorded)."""
+    compile_s: float | None = None
 
     def summary(self) -> dict:
         """Success rate, outcome counts, and means and histograms over successful trials."""
@@ -265,7 +281,6 @@ def evaluate(
         "kernel": "compiled" if compiled else "stepwise",
         "flow_parameters": with_velocity,
         "hold_when_blank": hold_when_blank,
-        "compile_s": compile_s,
     }
     if device != "cpu":
         parameters.update(device=device, precision=precision)
@@ -283,6 +298,7 @@ def evaluate(
         parameters=parameters,
         wall_time_s=wall,
         paths=paths,
+        compile_s=compile_s,
     )
 
 
@@ -394,7 +410,8 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
     agreement, thrust = np.zeros(n), np.zeros(n)
     active = np.arange(n)
     geometry = field_geometry(field)
-    with tqdm(total=n, unit="trial", desc="evaluate", disable=not progress) as bar:
+    start = time.perf_counter()
+    with tqdm(total=max_steps, unit="step", desc="evaluate", disable=not progress) as bar:
         if record is not None:
             record.append(np.column_stack([x, y]))
         for step_index in range(max_steps):
@@ -447,19 +464,43 @@ def _run_stepwise(field, swimmer, trials, table, step, max_steps, seed, progress
             cos_theta[active], sin_theta[active] = cos_new, sin_new
             t[active] += step
             active = active[~done]
-            bar.update(int(done.sum()))
+            bar.set_postfix_str(f"{n - active.size:,}/{n:,} trials ended", refresh=False)
+            bar.update()
+            if progress and step_index + 1 == FORESIGHT_STEPS:
+                _say_if_long(bar, time.perf_counter() - start, max_steps, n)
         elapsed[active] = steps[active] * step
         x_end[active], y_end[active] = x[active], y[active]
-        bar.update(active.size)
+        bar.update(bar.total - bar.n)  # the decisions no trial needed
     return outcome, steps, elapsed, x_end, y_end, agreement, thrust
+
+
+FORESIGHT_STEPS = 20
+"""Decisions of a stepwise run after which it says how long it may take, if long."""
+
+
+def _say_if_long(bar, elapsed_s: float, max_steps: int, n: int) -> None:
+    """Under the progress bar: the longest the run may take, if over a minute (every decision
+    so far took all trials; those that end early shorten it)."""
+    longest = elapsed_s / FORESIGHT_STEPS * max_steps
+    if longest > 60.0:
+        bar.write(f"a controller that runs from Python steps all {n:,} trials one decision at "
+                  f"a time: up to {max_steps:,} decisions, about {longest / 60:.0f} min here at "
+                  "most (trials that end early shorten it; fewer trials run faster)")
 
 
 def _prepare(field: Field, swimmer: Swimmer, trials: Trials, dt: float, time_limit: float):
     """Check the run's parameters; return the step (time units), step count and sensor table."""
+    instance("field", field, Field, "a flows.base.Field, e.g. "
+             "flows.named.build_field('traveling-wave')")
+    instance("swimmer", swimmer, Swimmer, "a swimmer.agent.Swimmer, e.g. "
+             "swimmer.agent.make_swimmer(...)")
+    instance("trials", trials, Trials, "a dynamics.protocol.Trials, e.g. "
+             "protocol_trials(field)")
     check_timing(dt, time_limit)
     if not len(trials):
         raise ParameterError("there are no trials to evaluate")
     step = dt * field.period
+    check_pace(step, swimmer.speed, field.period)
     max_steps = round(time_limit / dt)
     _check_time_span(field, trials, max_steps * step)
     check_delays(swimmer.sensors, time_limit * field.period)

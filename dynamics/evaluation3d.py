@@ -191,6 +191,7 @@ class Evaluation3D(Outcomes):
     paths: np.ndarray | None = None
     """Positions of the first trials at every decision step, ``(steps + 1, n, 3)``, NaN once
     done (if recorded)."""
+    compile_s: float | None = None
 
     def summary(self) -> dict:
         """Success rate, outcome counts, and statistics and histograms over successful trials."""
@@ -325,7 +326,6 @@ def evaluate_3d(
         "time_limit_periods": time_limit,
         "seed": seed,
         **_METHOD,
-        "compile_s": compile_s,
     }
     return Evaluation3D(
         trials=trials,
@@ -339,4 +339,5 @@ def evaluate_3d(
         parameters=parameters,
         wall_time_s=wall,
         paths=np.moveaxis(paths, 0, 1) if record_paths else None,
+        compile_s=compile_s,
     )

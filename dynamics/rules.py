@@ -53,6 +53,21 @@ def check_timing(dt: float, time_limit: float) -> None:
                              f"{MAX_TRIAL_STEPS:.0e}; lengthen the step or shorten the limit")
 
 
+def check_pace(step: float, speed: float, period: float) -> None:
+    """Refuse a decision step of ``step`` time units (L/U; ``period``: the field's period T,
+    in L/U) at which a swimmer of speed ``speed`` takes more than :data:`MAX_TRIAL_STEPS`
+    decisions to swim one body length: no trial could reach the source, and every one would
+    time out (a traveling wave of frequency 1e300 has a period of 1e-300 L/U)."""
+    decisions = 1.0 / (speed * step) if speed * step > 0 else float("inf")
+    if decisions > MAX_TRIAL_STEPS:
+        raise ParameterError(f"a decision step of {step / period:g} T is {step:.3g} L/U (period "
+                             f"T = {period:.3g} L/U): at V = {speed:g} U the swimmer takes "
+                             f"{decisions:.3g} decisions to swim one body length, more than "
+                             f"{MAX_TRIAL_STEPS:.0e} a trial may take; lengthen the step or "
+                             "the period (a traveling wave's lower frequency), or raise the "
+                             "speed")
+
+
 @nb.njit(cache=True, inline="always")
 def clip_turn(turn_rate, omega):
     """The turn rate limited to ``[-Omega, Omega]``."""

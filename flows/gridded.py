@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -206,6 +207,11 @@ class GriddedWake(Field):
         from ``v`` along the line through the trailing edge.
         """
         x, y, t = (np.asarray(a, dtype=np.float64) for a in (x, y, t))
+
+        def fail(message: str) -> NoReturn:
+            raise WakeFileError(f"arrays: {message}")
+
+        check_axes({"x": x, "y": y, "t": t}, fail)  # before the spacings are used
         fields = {"u": np.asarray(u), "v": np.asarray(v)}
         if vorticity is None and fields["u"].ndim == 3:
             vorticity = (np.gradient(fields["v"], x, axis=2) - np.gradient(fields["u"], y, axis=1))
@@ -217,7 +223,7 @@ class GriddedWake(Field):
         meta = dict(metadata or {})
         if t.ndim == 1 and t.size > 1:
             meta.setdefault("cycle", float(cycle if cycle is not None else
-                                           t.size * (t[1] - t[0])))
+                                           t.size * float(t[1] - t[0])))
         meta.setdefault("period", float(period if period is not None else meta.get("cycle", 0)))
         meta.setdefault("trailing_edge", [float(trailing_edge[0]), float(trailing_edge[1])])
         if wavelength is None and "wavelength" not in meta:
@@ -367,17 +373,7 @@ def check_frames(axes: dict[str, np.ndarray], fields: dict[str, np.ndarray],
     wavelength. ``fail(message)`` raises the format's own error."""
     if not isinstance(metadata, dict):
         fail(f"metadata must be a JSON object of named values (got {type(metadata).__name__})")
-    for name, axis in axes.items():
-        if axis.ndim != 1 or axis.size < 2:
-            fail(f"{name} must be a 1-D array of at least 2 values (got shape {axis.shape})")
-        if not np.all(np.isfinite(axis)):
-            fail(f"{name} contains NaN or infinity")
-        step = np.diff(axis)
-        if not np.all(step > 0):
-            fail(f"{name} must be strictly increasing")
-        if np.ptp(step) > 1e-6 * abs(step.mean()) * max(1, axis.size):
-            fail(f"{name} must be evenly spaced (steps range from {step.min():g} to "
-                 f"{step.max():g})")
+    check_axes(axes, fail)
     t = axes["t"]
     space = [k for k in axes if k != "t"][::-1]
     shape = (t.size, *(axes[k].size for k in space))
@@ -398,7 +394,10 @@ def check_frames(axes: dict[str, np.ndarray], fields: dict[str, np.ndarray],
     if missing:
         fail(f"metadata lacks {', '.join(missing)}")
     cycle = metadata["cycle"]
-    spacing = t[1] - t[0]
+    spacing = float(t[1] - t[0])
+    if not math.isfinite(t.size * spacing):
+        fail(f"t holds {t.size} frames {spacing:g} apart: the cycle they span, nt times the "
+             "spacing, must be a finite float (below 1.8e+308)")
     if not (isinstance(cycle, (int, float)) and abs(cycle - t.size * spacing) <= 1e-6 * cycle):
         fail(f"metadata cycle ({cycle}) must equal nt times the frame spacing "
              f"({t.size} x {spacing:g} = {t.size * spacing:g})")
@@ -414,6 +413,30 @@ def check_frames(axes: dict[str, np.ndarray], fields: dict[str, np.ndarray],
     if metadata["wavelength"] > extent:
         fail(f"metadata wavelength ({metadata['wavelength']:g}) must be at most the grid's "
              f"streamwise extent ({extent:g}): a wake shows at least one wavelength")
+
+
+def check_axes(axes: dict[str, np.ndarray], fail: Callable[[str], NoReturn]) -> None:
+    """Each of ``axes`` a 1-D array of at least 2 finite, strictly increasing, evenly spaced
+    values whose extent and spacing, and the spacing's inverse (the kernels locate a point by
+    multiplying by it), are finite floats; ``fail(message)`` raises the format's own error."""
+    for name, axis in axes.items():
+        if axis.ndim != 1 or axis.size < 2:
+            fail(f"{name} must be a 1-D array of at least 2 values (got shape {axis.shape})")
+        if not np.all(np.isfinite(axis)):
+            fail(f"{name} contains NaN or infinity")
+        extent = float(axis[-1]) - float(axis[0])  # Python floats: inf, not a warning
+        if not math.isfinite(extent):
+            fail(f"{name} spans {axis[0]:g} to {axis[-1]:g}: its extent {name}[-1] - {name}[0] "
+                 "must be a finite float (below 1.8e+308)")
+        step = np.diff(axis)
+        if not np.all(step > 0):
+            fail(f"{name} must be strictly increasing")
+        if not math.isfinite(1.0 / float(step.min())):
+            fail(f"{name}'s spacing {step.min():g} is too fine for its inverse to be a float; "
+                 f"spacings must be at least {1 / sys.float_info.max:.4g}")
+        if np.ptp(step) > 1e-6 * abs(step.mean()) * max(1, axis.size):
+            fail(f"{name} must be evenly spaced (steps range from {step.min():g} to "
+                 f"{step.max():g})")
 
 
 def _check_grid(x, y, t, fields, metadata, origin) -> None:

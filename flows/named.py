@@ -3,7 +3,9 @@ the wakes (shipped, catalogued or from a file)."""
 
 from __future__ import annotations
 
-from trailtrack.core.validation import ParameterError
+import os
+
+from trailtrack.core.validation import ParameterError, instance
 from trailtrack.flows.base import Field
 from trailtrack.flows.catalogue import CATALOGUE, is_wake_name, open_wake
 from trailtrack.flows.laminar_plume import LaminarPlume
@@ -43,8 +45,16 @@ def field_name(name: str) -> str:
 
 
 def build_field(name: str, amplitude: float = 1.0, wavelength: float = 1.0,
-                frequency: float = 1.0, seed: int = 0, duration: float = 201.0) -> Field:
-    """The field ``name`` stands for (``duration``: the turbulent plume's simulated time)."""
+                frequency: float = 1.0, seed: int = 0, duration: float = 201.0,
+                generate: bool = True) -> Field:
+    """The field ``name`` stands for, a name or a wake file's path (``duration``: the turbulent
+    plume's simulated time). A catalogued wake not generated yet is generated first (minutes
+    to an hour of CFD), or with ``generate=False`` refused in one line naming the command that
+    generates it (:class:`flows.catalogue.WakeNotGeneratedError`)."""
+    if isinstance(name, os.PathLike):
+        name = os.fspath(name)
+    instance("field name", name, str, "a string (traveling-wave, laminar-plume, default, a "
+             "wake's name, ...) or a wake file's path")
     if name == "traveling-wave":
         return TravelingWave(amplitude=amplitude, wavelength=wavelength, frequency=frequency)
     if name == "laminar-plume":
@@ -56,6 +66,6 @@ def build_field(name: str, amplitude: float = 1.0, wavelength: float = 1.0,
     if name == "uniform":
         return UniformFlow()
     if is_wake_name(name):
-        return open_wake(name)
+        return open_wake(name, generate=generate)
     raise ParameterError(f"unknown field {name!r}; choose one of: {', '.join(ANALYTIC_FIELDS)}, "
                          f"default, {', '.join(CATALOGUE)}, or a wake file (.npz)")

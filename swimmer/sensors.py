@@ -18,6 +18,7 @@ again replays the noise and no two seeds share it.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numba as nb
@@ -117,9 +118,13 @@ def make_sensors(field: Field, quantity: str, reading: str = "transverse",
     """One sensor per offset, all reading ``quantity`` the same way."""
     choice("offset units", offset_units, ("L", "lambda"))
     scale = field.wavelength if offset_units == "lambda" else 1.0
+    if isinstance(offsets, (str, bytes)) or not isinstance(offsets, Iterable):
+        raise ParameterError("sensor offsets must be a sequence of numbers, one per sensor, "
+                             f"e.g. (0.25, -0.25) (got {type(offsets).__name__})")
+    offsets = [finite("sensor offset", o) for o in offsets]
     if not offsets:
         raise ParameterError("a task needs at least one sensor offset")
-    return tuple(Sensor(quantity, reading, float(o) * scale, threshold, noise, delay)
+    return tuple(Sensor(quantity, reading, o * scale, threshold, noise, delay)
                  for o in offsets)
 
 
@@ -142,6 +147,10 @@ def reading_of(value, gx, gy, cos_theta, sin_theta, reading):
 EPISODES_PER_SEED = 2**32
 """Episodes an environment may run after one seeding before its noise keys meet the next
 seed's."""
+
+EPISODE_SEED_LIMIT = 2**63 // EPISODES_PER_SEED - 1
+"""Seeds an environment is reset with lie below this (``2^31 - 1``): the noise key of their
+episodes, :func:`episode_trial`, is a signed 64-bit integer in the compiled kernels."""
 
 
 def episode_trial(seed: int | None, episode: int) -> int:

@@ -22,18 +22,20 @@ from dm_control.rl import control
 from dm_env import specs
 
 from trailtrack.core.constants import FISH_CONTROL_TIMESTEP, FISH_HEADING_WINDOW, TIME_LIMIT
-from trailtrack.core.validation import ParameterError
+from trailtrack.core.validation import ParameterError, mapping
 from trailtrack.dynamics.fish import HeadingAverage, control_substeps, step_fish
 from trailtrack.dynamics.rules import check_timing, field_geometry, goal_rule
 from trailtrack.flows.base import Field
 from trailtrack.models import fish_model
 from trailtrack.swimmer.fish import FlowForcing, LinkForces
 from trailtrack.swimmer.sensors import Sensor
-from trailtrack.tasks.trail import TrailFollowing, checked_action
+from trailtrack.tasks.trail import TrailFollowing, check_sensors, checked_action
+from trailtrack.tasks.view import FieldView
 
 
-class Physics(mujoco.Physics):
-    """The fish's links, joints and sensor sites, and the water's forces on its links."""
+class Physics(FieldView):
+    """The fish's links, joints and sensor sites, and the water's forces on its links; its
+    renders show the field."""
 
     _forcing: FlowForcing | None = None
     phase = 0.0
@@ -178,7 +180,7 @@ def make_environment(field: Field, sensors: tuple[Sensor, ...], *,
     ``flat_observation`` flattens the observation (and its spec); ``control_timestep`` or
     ``n_sub_steps`` (physics steps per decision) set the decision step in place of the task's
     ``control_timestep``."""
-    options = dict(environment_kwargs or {})
+    options = mapping("environment_kwargs", environment_kwargs)
     flat = bool(options.pop("flat_observation", False))
     xml = fish_model(tuple(s.offset for s in sensors), field.bounds.as_tuple(), field.source)
     physics = Physics.from_xml_string(xml)
@@ -192,6 +194,7 @@ def make_environment(field: Field, sensors: tuple[Sensor, ...], *,
     control_timestep = FISH_CONTROL_TIMESTEP if control_timestep is None else control_timestep
     control_substeps(control_timestep, physics.model.opt.timestep)
     check_timing(control_timestep / field.period, time_limit)
+    check_sensors(field, sensors, time_limit)
     physics.couple(field, forcing, density, viscosity)
     task = FishFollowTrail(field, sensors, control_timestep=control_timestep,
                            heading_window=heading_window, starts=starts,

@@ -18,9 +18,11 @@ import gymnasium as gym
 import numpy as np
 from dm_control.rl import control
 
-from trailtrack.core.validation import choice
+from trailtrack.core.validation import choice, flag
+from trailtrack.core.validation import seed as check_seed
 from trailtrack.dynamics.rules import SUCCESS
 from trailtrack.flows.named import field_name, suite_spelling
+from trailtrack.swimmer.sensors import EPISODE_SEED_LIMIT
 from trailtrack.tasks.observation import OBSERVATIONS, compress_observation, reading_scale
 from trailtrack.tasks.suite import FIELDS, load
 from trailtrack.tasks.trail import checked_action
@@ -55,6 +57,7 @@ class DmControlEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f"render_mode must be None or 'rgb_array' (got {render_mode!r})")
         choice("observation", observation, OBSERVATIONS)
+        normalize_actions = flag("normalize_actions", normalize_actions)
         self.env, self.render_mode = env, render_mode
         self._camera, self._size = camera, (height, width)
         spec = env.action_spec()
@@ -79,6 +82,8 @@ class DmControlEnv(gym.Env):
                                     self.readings)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None:  # the task's RandomState and the episodes' noise keys take it
+            seed = check_seed(seed, EPISODE_SEED_LIMIT)
         super().reset(seed=seed)
         if seed is not None:
             self.env.task.reseed(seed)
@@ -114,6 +119,8 @@ def make_gym(domain_name: str, task_name: str, render_mode: str | None = None,
              environment_kwargs: dict | None = None, normalize_actions: bool = True,
              observation: str = "asinh", **task_kwargs) -> DmControlEnv:
     """The Gymnasium environment of a suite task (task kwargs as :func:`tasks.suite.load`)."""
+    flag("normalize_actions", normalize_actions)  # refused before the task's field is built
+    choice("observation", observation, OBSERVATIONS)
     return DmControlEnv(load(domain_name, task_name, task_kwargs, environment_kwargs),
                         render_mode=render_mode, normalize_actions=normalize_actions,
                         observation=observation)

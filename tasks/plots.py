@@ -80,7 +80,8 @@ def plot_trajectories(
     ax.axvline(sx, color="gold", lw=0.8, ls="--")
     ax.set(xlim=(x_lo, x_hi), ylim=(y_lo, y_hi), xlabel="x / L", ylabel="y / L", title=title)
     ax.legend(loc="lower left", fontsize=8, framealpha=0.9)
-    fig.savefig(path, dpi=130)
+    with atomic_path(path, suffix=".png") as tmp:  # atomically, making its folder
+        fig.savefig(tmp, format="png", dpi=130)
 
 
 _PANELS = (("vorticity", "RdBu_r"), ("speed", "viridis"), ("pressure", "PuOr_r"),
@@ -121,7 +122,8 @@ def plot_wake_frame(wake: Field, t: float, path: str | Path, title: str = "") ->
     bottom.set_xlabel("x / L")
     if title:
         fig.suptitle(title)
-    fig.savefig(path, dpi=110)
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, format="png", dpi=110)
 
 
 def plot_trajectories_3d(field: VolumeField, evaluation: Evaluation3D, path: str | Path,

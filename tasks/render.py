@@ -145,7 +145,7 @@ class Legend:
         pad = max(6, height // 60)
         # the colour bar: the floor's palette from its low end (bottom) to its high end (top)
         bar_w, bar_h = max(8, width // 64), height // 3
-        x0, y0 = width - pad - bar_w, pad + height // 24
+        x0, y0 = width - pad - bar_w, 2 * pad + 2 * self.font.size  # below the title
         rows = np.linspace(255, 0, bar_h).astype(int)
         strip = np.repeat(self.painter.palette[rows][:, None, :3], bar_w, axis=1)
         image.paste(Image.fromarray(np.ascontiguousarray(strip)), (x0, y0))

@@ -37,7 +37,14 @@ if not os.environ.get("DISPLAY"):
 from dm_control.rl import control
 
 from trailtrack.core.constants import TIME_LIMIT
-from trailtrack.core.validation import ParameterError, choice, positive
+from trailtrack.core.validation import (
+    ParameterError,
+    choice,
+    flag,
+    mapping,
+    positive,
+    random_state,
+)
 from trailtrack.flows.catalogue import (
     CATALOGUE,
     SHIPPED,
@@ -49,6 +56,7 @@ from trailtrack.flows.named import build_field, suite_spelling
 from trailtrack.swimmer.agent import default_quantity, default_reading
 from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.tasks import fish, unicycle
+from trailtrack.tasks.trail import checked_starts
 
 FIELDS: dict[str, str] = {
     suite_spelling(name): name
@@ -101,12 +109,15 @@ def load(domain_name: str, task_name: str, task_kwargs: dict | None = None,
     """The environment of ``task_name`` (a field) in ``domain_name`` (a body)."""
     choice("domain", domain_name, tuple(DOMAINS))
     choice("task", task_name, tuple(FIELDS))
-    kwargs = dict(task_kwargs or {})
+    kwargs = mapping("task_kwargs", task_kwargs)
+    options = mapping("environment_kwargs", environment_kwargs)
+    # what needs no field is refused before it is built (a wake may be generated first)
+    checked_starts(kwargs.get("starts"))
+    random_state("random", kwargs.get("random"))
     flow = FIELDS[task_name]
-    if not kwargs.pop("generate", False) and not is_available(task_name):
+    if not flag("generate", kwargs.pop("generate", False)) and not is_available(task_name):
         raise WakeNotGeneratedError(f"{not_generated_message(flow)}; or load the task with "
                                     "task_kwargs={'generate': True}")
-    options = dict(environment_kwargs or {})
     limit = options.pop("time_limit", None)  # time units, as dm_control counts it
     if limit is not None and "time_limit" in kwargs:
         raise ParameterError("give the time limit once: task_kwargs time_limit (periods T) "

@@ -20,7 +20,14 @@ from dm_env import specs
 
 from trailtrack.core.constants import DT, OMEGA, SPEED
 from trailtrack.core.streams import set_stream_states, stream_states
-from trailtrack.core.validation import ParameterError, positive, swimming_speed, turn_rate
+from trailtrack.core.validation import (
+    ParameterError,
+    instance,
+    positive,
+    random_state,
+    swimming_speed,
+    turn_rate,
+)
 from trailtrack.dynamics.delay import DelayLine
 from trailtrack.dynamics.protocol import Trials, draw_starts
 from trailtrack.dynamics.rules import (
@@ -33,7 +40,15 @@ from trailtrack.dynamics.rules import (
     step_reward,
 )
 from trailtrack.flows.base import Field
-from trailtrack.swimmer.sensors import READINGS, Sensor, episode_trial, impair, reading_of
+from trailtrack.swimmer.sensors import (
+    READINGS,
+    Sensor,
+    check_delays,
+    check_offsets,
+    episode_trial,
+    impair,
+    reading_of,
+)
 
 
 class SensorReadout:
@@ -89,6 +104,25 @@ class SensorReadout:
         return delayed
 
 
+def checked_starts(starts) -> Trials | None:
+    """``starts`` as a task takes them: None (drawn each episode) or a :class:`Trials` of at
+    least one start."""
+    if starts is None:
+        return None
+    instance("starts", starts, Trials, "None or a dynamics.protocol.Trials, e.g. "
+             "protocol_trials(field)")
+    if not len(starts):
+        raise ParameterError("starts holds no trials; give at least one, or None to draw them")
+    return starts
+
+
+def check_sensors(field: Field, sensors: Sequence[Sensor], time_limit: float) -> None:
+    """Refuse the sensors the evaluator refuses: one farther from the body than the field is
+    long, or delayed past the time limit (periods T), whose delay line would hold every step."""
+    check_offsets(tuple(sensors), field.bounds.xmax - field.bounds.xmin)
+    check_delays(tuple(sensors), time_limit * field.period)
+
+
 def checked_action(action, spec: specs.BoundedArray) -> np.ndarray:
     """``action`` as an array of ``spec``'s shape, refused when it holds another number of
     values or a non-finite one (rather than cut, broadcast or passed to MuJoCo)."""
@@ -118,10 +152,11 @@ class TrailFollowing(base.Task):
         """``dt``: the decision step in periods T; ``starts``: fixed initial conditions, one per
         episode in turn (default: drawn from the evaluation region with the task's random)."""
         self.field = field
+        self._starts = checked_starts(starts)
+        random = random_state("random", random)
         self.step_time = positive("decision step dt", dt) * field.period
         self.readout = SensorReadout(field, sensors, self.step_time, noise_seed)
         self._seed: int | None = None
-        self._starts = starts
         self._episode = -1
         self.status, self.fraction = RUNNING, 1.0
         self.phase = 0.0
@@ -155,6 +190,8 @@ class TrailFollowing(base.Task):
 
     def initialize_episode(self, physics) -> None:
         self._episode += 1
+        physics.show_field(self.field, self.sensors[0].quantity,  # in every render
+                           lambda: self.flow_time(physics))
         if self._starts is not None:
             i = self._episode % len(self._starts)
             start = self._starts.take(np.array([i]))

@@ -12,21 +12,21 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from dm_control import mujoco
 from dm_control.rl import control
 
 from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
-from trailtrack.core.validation import ParameterError
+from trailtrack.core.validation import ParameterError, mapping
 from trailtrack.dynamics.rules import advance, check_timing, field_geometry
 from trailtrack.flows.base import Field
 from trailtrack.models import unicycle_model
 from trailtrack.swimmer.sensors import Sensor
 from trailtrack.swimmer.unicycle import arc_chord
-from trailtrack.tasks.trail import TurnRateTask
+from trailtrack.tasks.trail import TurnRateTask, check_sensors
+from trailtrack.tasks.view import FieldView
 
 
-class Physics(mujoco.Physics):
-    """The unicycle's pose and the frames of its sensor sites."""
+class Physics(FieldView):
+    """The unicycle's pose and the frames of its sensor sites; its renders show the field."""
 
     def pose(self) -> tuple[float, float, float]:
         """``(x, y, heading)`` of the body centre."""
@@ -79,7 +79,7 @@ def make_environment(field: Field, sensors: tuple[Sensor, ...], *, omega: float 
     periods T. Of ``environment_kwargs``, ``flat_observation`` flattens the observation (and
     its spec), ``control_timestep`` (time units) sets the decision step in place of ``dt``,
     and ``n_sub_steps`` can only be 1: the body moves one exact arc per decision."""
-    options = dict(environment_kwargs or {})
+    options = mapping("environment_kwargs", environment_kwargs)
     flat = bool(options.pop("flat_observation", False))
     if options.pop("n_sub_steps", 1) != 1:
         raise ParameterError("the unicycle moves one exact arc per decision step, so "
@@ -92,6 +92,7 @@ def make_environment(field: Field, sensors: tuple[Sensor, ...], *, omega: float 
         dt = options.pop("control_timestep") / field.period
     dt = DT if dt is None else dt
     check_timing(dt, time_limit)
+    check_sensors(field, sensors, time_limit)
     xml = unicycle_model(tuple(s.offset for s in sensors), dt * field.period,
                          field.bounds.as_tuple(), field.source)
     physics = Physics.from_xml_string(xml)

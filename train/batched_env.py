@@ -22,7 +22,7 @@ from stable_baselines3.common.vec_env import VecEnv
 
 from trailtrack.core.constants import DT, OMEGA, SPEED, TIME_LIMIT
 from trailtrack.core.streams import set_stream_states, stream_states
-from trailtrack.core.validation import ParameterError
+from trailtrack.core.validation import ParameterError, flag
 from trailtrack.dynamics.delay import DelayLine
 from trailtrack.dynamics.evaluation import rollout_kernels
 from trailtrack.dynamics.protocol import StartRegion, draw_starts
@@ -54,12 +54,12 @@ class BatchedTrailEnv(VecEnv):
             raise ParameterError(f"num_envs must be at least 1 (got {num_envs})")
         self.field, self.sensors = field, tuple(sensors)
         self.omega, self.speed, self.normalize_actions = float(omega), float(speed), \
-            normalize_actions
+            flag("normalize_actions", normalize_actions)
         self.step_time = dt * field.period
         # dm_control's rule: the episode is truncated once steps >= limit / control step
         self.step_limit = time_limit * field.period / self.step_time
         self.noise_seed = noise_seed
-        self.starts, self.hold_when_blank = starts, hold_when_blank
+        self.starts, self.hold_when_blank = starts, flag("hold_when_blank", hold_when_blank)
         quantities = [field.quantity_id(s.quantity) for s in self.sensors]
         self.table = SensorTable.build(self.sensors, quantities, self.step_time)
         self._delay = DelayLine(self.table.delay_steps, num_envs)
@@ -115,7 +115,19 @@ class BatchedTrailEnv(VecEnv):
         return self._observe(np.arange(self.num_envs))
 
     def step_async(self, actions: np.ndarray) -> None:
-        actions = np.asarray(actions, dtype=np.float64).reshape(self.num_envs)
+        """Take one turn rate per agent, refusing a non-finite one as the Gymnasium adapter
+        does (a NaN would move the agent nowhere and earn a NaN reward)."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.size != self.num_envs:
+            raise ParameterError(f"actions must be one turn rate per environment, "
+                                 f"{self.num_envs} in all (got shape {actions.shape})")
+        actions = actions.reshape(self.num_envs)
+        bad = np.flatnonzero(~np.isfinite(actions))
+        if bad.size:
+            others = f" (and {bad.size - 1} more)" if bad.size > 1 else ""
+            raise ParameterError(f"the action of environment {bad[0]} is {actions[bad[0]]}"
+                                 f"{others}; actions must be finite turn rates (a NaN is "
+                                 "often a diverged policy)")
         self._actions = actions * self.omega if self.normalize_actions else actions
 
     def step_wait(self):

@@ -6,10 +6,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from trailtrack.core.records import read_record, write_json
+import numpy as np
+
+from trailtrack.core.records import read_json, read_record, write_json
 from trailtrack.core.validation import ParameterError, choice
 from trailtrack.swimmer.agent import AGENTS
-from trailtrack.train.ppo import PPO_PRESETS, TrainConfig, train_instance
+from trailtrack.train.ppo import LIVE, PPO_PRESETS, TrainConfig, train_instance
 
 __all__ = ["N_ENVS", "train_instances", "train_run"]
 
@@ -24,7 +26,7 @@ def train_instances(config: TrainConfig, instances: int, out: str | Path,
     earlier run's ``run.json`` and instance folders are deleted first, and every instance
     starts over)."""
     import shutil
-    from concurrent.futures import as_completed
+    from concurrent.futures import FIRST_COMPLETED, wait
     from dataclasses import replace
 
     from tqdm.auto import tqdm
@@ -50,12 +52,40 @@ def train_instances(config: TrainConfig, instances: int, out: str | Path,
                           "seeds": [c.seed for c in jobs.values()]})
     states: dict[int, dict] = {}
     with worker_pool(workers, ray, tasks=instances) as pool, \
-            tqdm(total=instances, desc="train", unit="instance", disable=not progress) as bar:
+            tqdm(total=instances * config.episodes, desc="train", unit="episode",
+                 disable=not progress) as bar:
         futures = {pool.submit(train_instance, jobs[i], folders[i]): i for i in jobs}
-        for future in as_completed(futures):
-            states[futures[future]] = future.result()
-            bar.update()
+        waiting = set(futures)
+        while waiting:
+            finished, waiting = wait(waiting, timeout=2.0, return_when=FIRST_COMPLETED)
+            for future in finished:
+                states[futures[future]] = future.result()
+            if progress:
+                _show(bar, [states.get(i) or _live(folders[i]) for i in jobs])
     return [states[i] for i in sorted(states)]
+
+
+def _live(folder: Path) -> dict:
+    """An instance's progress as it trains (:data:`train.ppo.LIVE`), else as it last
+    committed (``state.json``), else none yet."""
+    for name in (LIVE, "state.json"):
+        try:
+            record = read_json(folder / name)
+        except (OSError, ValueError):  # not yet written, or being replaced
+            continue
+        if isinstance(record, dict):
+            return record
+    return {}
+
+
+def _show(bar, records: list[dict]) -> None:
+    """Episodes over all instances, and the mean success of the instances' recent episodes."""
+    bar.n = sum(int(r.get("episodes", 0)) for r in records)
+    rates = [r.get("success", r.get("recent_success")) for r in records]
+    rates = [float(x) for x in rates if isinstance(x, int | float)]
+    bar.set_postfix_str(f"success {np.mean(rates):.0%} ({len(rates)} instances)" if rates
+                        else "", refresh=False)
+    bar.refresh()
 
 
 N_ENVS = {"unicycle": 256, "fish": 8}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pickle
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -105,6 +106,8 @@ def load_weights(policy: str | Path, trust_pickle: bool = False
 
     try:
         learner = PPO.load(zip_path, device="cpu")
+    except pickle.UnpicklingError as error:  # its tensors, read weights-only even so
+        raise weights.refused_pickle(zip_path, error, weights.NOT_WEIGHTS) from None
     except (ValueError, KeyError, OSError, zipfile.BadZipFile) as error:
         raise ParameterError(f"{zip_path} is not a policy saved by 'trailtrack train' "
                              f"({error})") from error

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import csv
 import json
+import pickle
 import zipfile
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -121,7 +122,24 @@ class PPOSettings:
             positive("max_grad_norm", self.max_grad_norm)
         in_range("gamma", self.gamma, 0.0, 1.0)
         in_range("gae_lambda", self.gae_lambda, 0.0, 1.0)
-        finite("log_std_init", self.log_std_init)
+        for name, (low, high, why) in PPO_BOUNDS.items():
+            value = getattr(self, name)
+            if value is not None and not low <= finite(name, value) <= high:
+                raise ParameterError(f"{name} must be in [{low:g}, {high:g}], {why} (got "
+                                     f"{value:g})")
+
+
+PPO_BOUNDS = {
+    "learning_rate": (0.0, 1.0, "Adam's step per unit gradient (trailtrack's: 3e-4)"),
+    "final_learning_rate": (0.0, 1.0, "Adam's step per unit gradient"),
+    "ent_coef": (0.0, 1e3, "the entropy's weight beside a policy loss of order 1"),
+    "vf_coef": (0.0, 1e3, "the value loss's weight beside a policy loss of order 1"),
+    "log_std_init": (-20.0, 5.0, "an action deviation exp(log_std_init) from 2e-9 to 150 "
+                                 "times the action's range of +-1"),
+}
+"""The ranges :class:`PPOSettings` takes beyond their signs, each with what it means: the
+networks compute in float32, where a learning rate, a loss weight or an action deviation
+near 1e38 turns the losses and then the actions into NaN (``log_std_init=1e308`` did)."""
 
 
 STUDY_PPO = PPOSettings(learning_rate=3e-4, n_steps=250, batch_size=4000, n_epochs=80,
@@ -413,6 +431,10 @@ def use_one_core() -> None:
     torch.set_num_threads(1)
 
 
+LIVE = ".live.json"
+"""An instance's episodes so far and the success of its last 100, rewritten after each rollout
+while it trains and removed when it ends: what the run's progress bar reads."""
+
 DAMAGED = "delete the instance folder to train it again from its start"
 """How to recover an instance whose records are damaged: they cannot be resumed from."""
 
@@ -428,9 +450,11 @@ def _resume(model, env, folder: Path, state: dict) -> tuple[bool, dict]:
         return True, resume.load(resume_path, model, env, DAMAGED)
     if not (checkpoint.exists() and state["episodes"] > 0):
         return False, state
-    try:
+    try:  # SB3 reads the zip's tensors with torch's weights-only loader, never its data
         model.set_parameters(str(checkpoint), exact_match=True, device="cpu")
-    except (zipfile.BadZipFile, KeyError, ValueError, RuntimeError, EOFError,
+    except pickle.UnpicklingError as error:  # pickles more than tensors: code, maybe
+        raise weights.refused_pickle(checkpoint, error, DAMAGED) from None
+    except (zipfile.BadZipFile, KeyError, ValueError, TypeError, RuntimeError, EOFError,
             AssertionError) as error:
         raise ParameterError(f"{checkpoint} is damaged ({error}); {DAMAGED}") from None
     model.num_timesteps = state["timesteps"]
@@ -519,6 +543,9 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
                 self.due = False
 
         def _on_rollout_end(self) -> None:
+            recent = [r[3] for r in rows[-100:]]
+            write_json(folder / LIVE, {"episodes": len(rows),
+                                       "success": float(np.mean(recent)) if recent else None})
             # annealed over episodes, which SB3's schedules (over timesteps) cannot see
             p = config.ppo
             if p.final_learning_rate is not None:
@@ -529,6 +556,6 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
     model.learn(total_timesteps=10**12, callback=Bookkeeping(), tb_log_name="ppo",
                 reset_num_timesteps=not resumed, progress_bar=False)
     save_checkpoint(True)
-    for leftover in (checkpoint, checkpoint.with_suffix(".npz"), resume_path):
+    for leftover in (checkpoint, checkpoint.with_suffix(".npz"), resume_path, folder / LIVE):
         leftover.unlink(missing_ok=True)
     return state

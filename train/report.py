@@ -11,16 +11,28 @@ import numpy as np
 
 from trailtrack.core.records import read_record
 from trailtrack.core.validation import ParameterError, choice
+from trailtrack.flows.catalogue import WakeNotGeneratedError
 from trailtrack.flows.named import build_field
 from trailtrack.train.classify import classify, policy_map
 from trailtrack.train.policy import load_controller
-from trailtrack.train.ppo import DAMAGED, MODELS
+from trailtrack.train.ppo import DAMAGED, MODELS, TrainConfig
 
 CONVERGED = 0.8
 """Success over an instance's last 1000 training episodes that counts as converged."""
 
 COLOURS = {"excitatory": "tab:red", "inhibitory": "tab:blue", "neither": "tab:green",
            "unconverged": "tab:gray"}
+
+
+def _training_field(folder: Path, config: TrainConfig):
+    """The field an instance trained in, as its config names it: a catalogued wake only if it
+    is generated already (a run from elsewhere starts no CFD), else a one-line error naming
+    the command that generates it."""
+    try:
+        return build_field(config.flow, seed=config.seed, duration=10.0, generate=False)
+    except WakeNotGeneratedError as error:
+        raise WakeNotGeneratedError(f"{folder} was trained in {config.flow}, and reading a "
+                                    f"run generates no wake: {error}") from None
 
 
 def _progress(folder: Path) -> np.ndarray:
@@ -83,8 +95,7 @@ def report(run: str | Path, converged: float = CONVERGED, model: str = "final") 
         at_policy = recent if recent_before is None else recent_before
         key = (config.flow, config.quantity)
         if key not in scales:
-            scales[key] = build_field(config.flow, seed=config.seed,
-                                      duration=10.0).gradient_scale(config.quantity)
+            scales[key] = _training_field(folder, config).gradient_scale(config.quantity)
         scale = scales[key]
         mapped = policy_map(controller, scale)
         label = classify(mapped.tail_response, at_policy >= converged)

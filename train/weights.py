@@ -22,6 +22,7 @@ from __future__ import annotations
 import functools
 import io
 import json
+import pickle
 import re
 import zipfile
 from dataclasses import dataclass
@@ -105,6 +106,26 @@ def from_model(model, scale: float | None) -> PolicyWeights:
                          np.asarray(space.high, np.float64).reshape(-1))
 
 
+def refused_pickle(path: str | Path, error: pickle.UnpicklingError, what_to_do: str,
+                   member: str = "a .pth entry") -> ParameterError:
+    """The one-line error for an SB3 zip whose tensors file (``member``) torch's
+    ``weights_only`` loader refused, ``error``: it pickles more than tensors (an object that,
+    unpickled, could run code; the loader ran none of it), or is no pickle torch reads;
+    ``what_to_do`` ends the line."""
+    paragraphs = [" ".join(p.split()) for p in str(error).split("\n\n") if p.strip()]
+    if len(paragraphs) > 1 and paragraphs[0].startswith("Weights only load failed"):
+        paragraphs = paragraphs[1:]  # torch's preamble on its defaults: the reason is next
+    reason = paragraphs[0].rstrip(".") if paragraphs else type(error).__name__
+    return ParameterError(f"{path}: {member} is not plain tensors, and loading it could run code "
+                          f"(torch's weights-only loader: {reason}); nothing of it was loaded "
+                          f"or run: {what_to_do}")
+
+
+NOT_WEIGHTS = ("ask whoever made the run for its .npz policies (written by 'trailtrack "
+               "train'), or train it again")
+"""What to do with a zip whose policy cannot be read as weights alone."""
+
+
 def from_state_dict(zip_path: str | Path, scale: float | None, action_low, action_high,
                     ) -> PolicyWeights:
     """The weights of an SB3 ``.zip`` trailtrack trained (tanh), read from its
@@ -121,6 +142,8 @@ def from_state_dict(zip_path: str | Path, scale: float | None, action_low, actio
                                      f"bytes, more than a policy holds ({MAX_BYTES})")
             state = torch.load(io.BytesIO(archive.read(info)), map_location="cpu",
                                weights_only=True)
+    except pickle.UnpicklingError as error:
+        raise refused_pickle(zip_path, error, NOT_WEIGHTS, "its policy.pth") from None
     except (zipfile.BadZipFile, KeyError, OSError, RuntimeError, EOFError, ValueError) as error:
         raise ParameterError(f"{zip_path} is not a stable-baselines3 policy zip ({error})") \
             from None

@@ -124,9 +124,25 @@ def _native_build() -> Iterator[None]:
             os.environ["CFLAGS"] = before
 
 
+@contextmanager
+def _own_arguments() -> Iterator[None]:
+    """Hide the host program's command line from pylbm, which parses ``sys.argv`` for options
+    of its own when it is imported and when it builds a simulation (``pytest -n 0`` stopped
+    it: "ambiguous option: -n could match -npx, -npy, -npz")."""
+    import sys
+
+    before = sys.argv
+    sys.argv = before[:1]
+    try:
+        yield
+    finally:
+        sys.argv = before
+
+
 def require_pylbm():
     try:
-        import pylbm
+        with _own_arguments():
+            import pylbm
         import sympy
     except ImportError:  # pragma: no cover - depends on the environment
         raise ParameterError(
@@ -237,7 +253,7 @@ class Lattice:
         if elements:
             config["elements"] = list(elements)
         t0 = time.perf_counter()
-        with _native_build():
+        with _native_build(), _own_arguments():
             self.sim = pylbm.Simulation(config)
         self.build_s = time.perf_counter() - t0
         dom = self.sim.domain

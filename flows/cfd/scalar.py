@@ -33,6 +33,7 @@ import numba as nb
 import numpy as np
 from tqdm.auto import tqdm
 
+from trailtrack.core.memory import check_memory
 from trailtrack.core.validation import ParameterError, positive
 from trailtrack.flows.gridded import GriddedWake
 
@@ -156,6 +157,15 @@ def release_of(wake: GriddedWake) -> dict[str, Any]:
     return {"centre": list(centre), "width": width, "rate": rate}
 
 
+def odor_bytes(wake: GriddedWake, refine: int) -> int:
+    """The memory :func:`carry_odor` needs for ``wake`` on a grid ``refine`` times finer, in
+    bytes: the refined fields as stored, their velocity in float64 and its face velocities,
+    the float64 odor frames and the new odor as stored, at every cell of every frame."""
+    cells = wake.t.size * ((wake.y.size - 1) * refine + 1) * ((wake.x.size - 1) * refine + 1)
+    stored = sum(a.dtype.itemsize for a in wake.fields.values())
+    return cells * (stored + 5 * 8 + wake.fields["u"].dtype.itemsize)
+
+
 def carry_odor(wake: GriddedWake, peclet: float, *, refine: int = 1,
                spinup: int | None = None, progress: bool = True) -> GriddedWake:
     """``wake`` with its odor replaced by the scalar of Peclet number ``peclet`` carried by its
@@ -165,6 +175,9 @@ def carry_odor(wake: GriddedWake, peclet: float, *, refine: int = 1,
     cycles run before the stored one (default: enough for the free stream to cross the grid
     twice)."""
     positive("Peclet number", peclet)
+    if int(refine) == refine and refine >= 1:  # else refined() says what it takes
+        check_memory(f"the odor of {wake.metadata.get('name', 'the wake')} on a grid {refine} "
+                     "times finer", odor_bytes(wake, int(refine)), "the refinement (--refine)")
     wake = wake.refined(refine)
     x, y, cycle, nt = wake.x, wake.y, float(wake.metadata["cycle"]), wake.t.size
     dx, dy = float(x[1] - x[0]), float(y[1] - y[0])

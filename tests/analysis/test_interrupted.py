@@ -1,6 +1,7 @@
 """Every long study, killed after any of its record writes, resumes to the record of a run never
-interrupted: the same cells, the same values, in the same order (only the wall times they
-measure differ), with nothing recorded before the kill computed again.
+interrupted: the same cells, the same values, in the same order (study records hold no wall
+times; only reproduce's measurements note theirs), with nothing recorded before the kill
+computed again.
 
 Records are written atomically (``core.records.write_json``), so a kill leaves the files as
 some number of completed writes left them (a torn temporary is cleared by the next write:
@@ -59,9 +60,11 @@ def _without_times(value):
     return value
 
 
-def _outputs(folder: Path) -> dict[str, object]:
-    """Every JSON record under ``folder``, by its path there, without wall times."""
-    return {str(p.relative_to(folder)): _without_times(json.loads(p.read_text()))
+def _outputs(folder: Path, name: str) -> dict[str, object]:
+    """Every JSON record under ``folder``, by its path there (the study ``name``'s: reproduce's
+    without the wall times its report sets aside)."""
+    read = _without_times if name == "reproduce" else (lambda record: record)
+    return {str(p.relative_to(folder)): read(json.loads(p.read_text()))
             for p in sorted(folder.rglob("*.json"))}
 
 
@@ -145,7 +148,8 @@ def test_a_study_killed_after_any_record_write_resumes_to_the_uninterrupted_reco
         with monkeypatch.context() as patch:
             resumed = _killed_after(patch, None, folder)
             study(folder)
-        assert _outputs(folder) == _outputs(tmp_path / "whole"), f"killed after write {k}"
+        assert _outputs(folder, name) == _outputs(tmp_path / "whole", name), \
+            f"killed after write {k}"
         assert resumed[0] == writes - k  # what was written is not computed again
 
 
@@ -181,4 +185,4 @@ def test_a_sweep_killed_with_sigkill_workers_and_all_resumes_to_the_uninterrupte
     partial = len(json.loads(record.read_text())["cells"])
     subprocess.run(_sweep_command(tmp_path), check=True, env=env, capture_output=True)
     assert 0 < partial < len(whole["cells"])  # killed mid-sweep
-    assert _without_times(json.loads(record.read_text())) == _without_times(whole)
+    assert json.loads(record.read_text()) == whole

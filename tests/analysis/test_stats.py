@@ -34,6 +34,24 @@ def test_a_swimmer_that_never_turns_has_the_thrust_of_its_heading(tmp_path):
     assert part(record, "directions")["grid"]["n"] == 0  # no gradient anywhere
 
 
+def test_two_runs_of_the_same_statistics_write_the_same_bytes(tmp_path):
+    """A study record holds what was run and what came of it, no wall times: two runs of the
+    command, each into its own folder, write byte-identical records."""
+    from click.testing import CliRunner
+
+    from trailtrack.cli import main
+
+    written = []
+    for run in ("first", "second"):
+        result = CliRunner().invoke(main, [
+            "stats", "--field", "traveling-wave", "--trials", "30", "--path-trials", "5",
+            "--no-progress", "--out", str(tmp_path / run)])
+        assert result.exit_code == 0, result.output
+        written.append((tmp_path / run / "stats.json").read_bytes())
+    assert written[0] == written[1]
+    assert b"wall_time" not in written[0] and b"compile_s" not in written[0]
+
+
 def test_gradient_directions_in_the_wave_lie_along_the_stream_and_the_run_resumes(
         tmp_path, monkeypatch):
     path = tmp_path / "stats.json"

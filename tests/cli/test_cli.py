@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import click
 import pytest
 from click.testing import CliRunner
 
@@ -42,11 +43,47 @@ def test_evaluate_writes_the_documented_json(runner, tmp_path):
     record = json.loads(out.read_text())
     assert record["n_trials"] == 600
     assert record["success_rate"] > 0.98
-    assert record["agent_steps"] > 600 and record["wall_time_s"] > 0
+    assert record["agent_steps"] > 600 and record["timing"]["wall_time_s"] > 0
     assert record["parameters"]["command"]["offset_units"] == "lambda"
     assert record["parameters"]["swimmer"]["sensors"][0]["offset"] == -0.25
     assert record["parameters"]["seed"] == 0
     assert picture.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+TIMINGS = {"wall_time_s", "compile_s", "agent_steps_per_s"}
+
+
+def _timing_keys(value, where: str = "") -> list[str]:
+    """Where in ``value`` (a record) a key names a timing."""
+    if isinstance(value, dict):
+        return [f"{where}.{k}" for k in value if k in TIMINGS] + [
+            found for k, v in value.items() for found in _timing_keys(v, f"{where}.{k}")]
+    if isinstance(value, list):
+        return [found for i, v in enumerate(value) for found in _timing_keys(v, f"{where}[{i}]")]
+    return []
+
+
+@pytest.mark.parametrize("agent", ["unicycle", "fish"])
+def test_an_evaluation_record_keeps_its_timings_in_the_timing_block_and_is_otherwise_the_same(
+        runner, tmp_path, agent):
+    """Parameters and results are the same bits on every run of the same command; what one
+    machine measured (the rollout's and the compilation's wall times) sits apart in
+    ``timing``, so a record compares whole once that block is set aside."""
+    trials = "40" if agent == "unicycle" else "2"
+    records = []
+    for run in ("first", "second"):
+        out = tmp_path / f"{run}.json"
+        result = runner.invoke(main, [
+            "evaluate", "--field", "traveling-wave", "--agent", agent, "--trials", trials,
+            "--time-limit", "5", "--no-progress", "--json", str(out)])
+        assert result.exit_code == 0, result.output
+        records.append(json.loads(out.read_text()))
+    for record in records:
+        timing = record.pop("timing")
+        assert set(timing) == TIMINGS and timing["wall_time_s"] > 0
+        assert (timing["compile_s"] is None) == (agent == "fish")
+        assert _timing_keys(record) == []  # not in parameters, not among the results
+    assert records[0] == records[1]
 
 
 def test_plumes_default_to_odor_and_temporal_difference_to_raw(runner, tmp_path):
@@ -359,3 +396,25 @@ def test_evaluate_imports_no_physics_engine_learner_or_gpu_target(run_python):
               "print(sorted(m for m in heavy if m in sys.modules))")
     out = run_python(script)
     assert out.strip().splitlines()[-1] == "[]", out
+
+
+def test_every_option_says_its_default_once():
+    """click adds ``[default: ...]`` itself (``show_default``); help text that says it too
+    printed it twice."""
+    import re
+
+    context = click.Context(main)
+    commands = [(name, main.get_command(context, name)) for name in main.list_commands(context)]
+    for name, command in list(commands):
+        if isinstance(command, click.Group):
+            sub = click.Context(command)
+            commands += [(f"{name} {s}", command.get_command(sub, s))
+                         for s in command.list_commands(sub)]
+    for name, command in commands:
+        for parameter in command.params:
+            if not isinstance(parameter, click.Option):
+                continue
+            record = parameter.get_help_record(click.Context(command, info_name=name,
+                                                              show_default=True))
+            if record is not None:
+                assert len(re.findall(r"\[default:", record[1])) <= 1, (name, record)

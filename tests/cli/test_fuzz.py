@@ -61,7 +61,8 @@ def test_evaluate_on_any_numbers_gives_a_valid_record_or_a_short_error(tmp_path_
         record = json.loads(out.read_text())
         trials = int(float(chosen["--trials"])) if "--trials" in chosen else 2  # the last given
         assert record["n_trials"] == trials and 0.0 <= record["success_rate"] <= 1.0
-        assert all(math.isfinite(v) for v in (record["success_rate"], record["wall_time_s"]))
+        assert all(math.isfinite(v) for v in (record["success_rate"],
+                                              record["timing"]["wall_time_s"]))
     else:
         assert _short_error(result), (arguments, result.output, result.exception)
 

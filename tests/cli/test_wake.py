@@ -151,3 +151,84 @@ def test_wake_generate_keeps_an_entry_it_holds_and_remove_deletes_it(tmp_path, m
     result = CliRunner().invoke(main, ["wake", "remove", "cylinder-re300"])
     assert result.exit_code == 0 and not entry.exists()
 
+
+
+@pytest.mark.parametrize("entry", ["../victim", "{outside}/victim", "victim/../../victim"])
+def test_wake_remove_deletes_only_an_entry_the_list_shows(tmp_path, monkeypatch, wake_file,
+                                                          entry):
+    cache, outside = tmp_path / "cache", tmp_path / "outside"
+    cache.mkdir()
+    outside.mkdir()
+    victim = tmp_path / "victim.npz"
+    shutil.copy(wake_file, victim)
+    shutil.copy(wake_file, outside / "victim.npz")
+    monkeypatch.setenv("TRAILTRACK_CACHE", str(cache))
+    result = CliRunner().invoke(main, ["wake", "remove", entry.format(outside=outside)])
+    assert result.exit_code == 2 and "the cache holds no wake" in result.output
+    assert "wake list" in result.output and "Traceback" not in result.output
+    assert victim.exists() and (outside / "victim.npz").exists()
+
+
+def test_wake_list_and_remove_take_an_empty_a_fifo_and_a_device_entry_in_their_stride(
+        tmp_path, monkeypatch):
+    import os
+
+    monkeypatch.setenv("TRAILTRACK_CACHE", str(tmp_path))
+    (tmp_path / "empty.npz").write_bytes(b"")
+    os.mkfifo(tmp_path / "pipe.npz")  # np.load would block on it for ever
+    (tmp_path / "zeros.npz").symlink_to("/dev/zero")  # and read this without end
+    listed = CliRunner().invoke(main, ["wake", "list"])
+    assert listed.exit_code == 0, listed.output
+    for name in ("empty", "pipe", "zeros"):
+        line = next(line for line in listed.output.splitlines() if line.startswith(name))
+        assert "unreadable" in line
+    for name in ("empty", "pipe", "zeros"):
+        removed = CliRunner().invoke(main, ["wake", "remove", name])
+        assert removed.exit_code == 0, removed.output
+    assert list(tmp_path.glob("*.npz")) == []
+
+
+@pytest.mark.parametrize("kind", ["device", "symlink", "fifo"])
+def test_a_wake_path_that_is_no_regular_file_is_refused_in_one_line(tmp_path, kind):
+    import os
+
+    path = {"device": "/dev/zero", "symlink": tmp_path / "x.npz", "fifo": tmp_path / "f.npz"}
+    if kind == "symlink":
+        path[kind].symlink_to("/dev/urandom")
+    if kind == "fifo":
+        os.mkfifo(path[kind])
+    for command in (["wake", "info", str(path[kind])],
+                    ["evaluate", "--field", str(path[kind]), "--trials", "10"]):
+        result = CliRunner().invoke(main, command)
+        assert result.exit_code == 2, result.output
+        assert "not a regular file" in result.output and "Traceback" not in result.output
+
+
+def test_wake_metadata_nested_without_end_is_a_one_line_error(tmp_path, wake_file):
+    with np.load(wake_file) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["metadata"] = np.array("[" * 200_000 + "]" * 200_000)
+    deep = tmp_path / "deep.npz"
+    np.savez(deep, **arrays)
+    result = CliRunner().invoke(main, ["wake", "info", str(deep)])
+    assert result.exit_code == 2 and "nested deeper than" in result.output
+    assert "Traceback" not in result.output and "RecursionError" not in result.output
+
+
+def test_an_int16_wake_is_refused_by_what_it_takes_once_loaded(tmp_path, wake_file,
+                                                                monkeypatch):
+    """int16 fields are decoded to float32: the file's declared size is half of it."""
+    from trailtrack.flows import gridded
+
+    wake = GriddedWake.load(wake_file)
+    packed = tmp_path / "packed.npz"
+    wake.save(packed, precision="int16")
+    from trailtrack.core.archives import declared_bytes
+
+    stored, loaded = declared_bytes(packed), declared_bytes(packed, {"int16": 4})
+    assert loaded > 1.9 * stored  # int16 fields are nearly all of the file
+    monkeypatch.setattr(gridded, "MAX_FILE_BYTES", (stored + loaded) // 2)
+    with pytest.raises(gridded.WakeFileError, match="declares"):
+        GriddedWake.load(packed)
+    monkeypatch.setattr(gridded, "MAX_FILE_BYTES", loaded)
+    assert GriddedWake.load(packed).fields["u"].dtype == np.float32

@@ -185,9 +185,10 @@ def test_summary_and_record_hold_the_documented_keys(wave_trials):
     result = evaluate(TravelingWave(), make_swimmer("excitatory", Sensor()), wave_trials,
                       progress=False)
     record = result.record()
-    for key in ("success_rate", "n_trials", "agent_steps", "wall_time_s", "parameters",
-                "summary"):
-        assert key in record
+    assert set(record) == {"success_rate", "n_trials", "agent_steps", "parameters", "summary",
+                           "timing"}
+    assert set(record["timing"]) == {"wall_time_s", "agent_steps_per_s", "compile_s"}
+    assert "compile_s" not in record["parameters"]
     assert 0.0 <= record["success_rate"] <= 1.0
     assert record["n_trials"] == len(wave_trials)
     assert record["agent_steps"] == int(result.steps.sum()) > 0
@@ -238,3 +239,25 @@ def test_bad_run_parameters_are_refused(wave_trials):
     with pytest.raises(ParameterError, match=r"defined for t in .*longer duration"):
         evaluate(TurbulentPlume(duration=10.0), make_swimmer("excitatory", Sensor("odor")),
                  protocol_trials(LaminarPlume()), time_limit=20.0)
+
+
+def test_a_stepwise_run_says_how_long_it_may_take_only_when_long():
+    """After its first decisions a run of a Python controller projects its longest time (every
+    trial still running at every decision) and says it under the bar when over a minute."""
+    from trailtrack.dynamics import evaluation
+
+    class Bar:
+        def __init__(self):
+            self.lines = []
+
+        def write(self, line):
+            self.lines.append(line)
+
+    steps = evaluation.FORESIGHT_STEPS
+    quick, slow = Bar(), Bar()
+    evaluation._say_if_long(quick, 0.1, 4000, 76_500)  # 0.005 s a decision: 20 s at most
+    evaluation._say_if_long(slow, 0.1 * steps, 4000, 76_500)  # 0.1 s a decision: 6.7 min
+    assert quick.lines == []
+    assert slow.lines == ["a controller that runs from Python steps all 76,500 trials one "
+                          "decision at a time: up to 4,000 decisions, about 7 min here at most "
+                          "(trials that end early shorten it; fewer trials run faster)"]

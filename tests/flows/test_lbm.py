@@ -8,12 +8,14 @@ docs/notes/cfd.md).
 
 from __future__ import annotations
 
+import importlib.util
 import os
 
 import numpy as np
 import pytest
 
-pytest.importorskip("pylbm")
+if importlib.util.find_spec("pylbm") is None:  # imported through require_pylbm, which hides
+    pytest.skip("needs pylbm (the cfd extra)", allow_module_level=True)  # sys.argv from it
 
 from trailtrack.flows.cfd.cylinder import simulate_cylinder
 from trailtrack.flows.cfd.foil import FoilMotion, simulate_foil
@@ -180,6 +182,30 @@ def test_pylbms_module_built_for_this_cpu_steps_to_the_same_bits(monkeypatch):
     assert stepped() == native
     assert os.environ.get("CFLAGS") == before  # restored after each build
     assert flags[0].endswith("-march=native -ffp-contract=off") and flags[1].endswith("-O3")
+
+
+def test_the_copy_free_bfl_conditions_step_to_pylbms_own_bits():
+    """pylbm's BFL bounce-back and anti-bounce-back copy every distribution each step before
+    they write; the conditions of ``flows.cfd.boundaries`` skip the copy (they never read what
+    they write) and pass every other argument pylbm's own do (0.12's ``sign`` among them): 100
+    steps past a cylinder with a source give the same bits either way."""
+    from trailtrack.flows.cfd import lattice
+
+    pylbm, _ = lattice.require_pylbm()
+    options = WakeOptions(reynolds=200.0, cells_per_length=8, box=(-4.0, 2.0, -2.0, 2.0),
+                          mach=0.1, sponge=(0.5, 1.0, 0.5))
+
+    def stepped(copy_bc: bool) -> bytes:
+        lat = lattice.Lattice(options, elements=[pylbm.Circle([-0.5, 0.0], 0.5, label=2)],
+                              copy_bc=copy_bc)
+        lat.set_source(-0.15, 0.0, 0.1, 1.0)
+        for _ in range(100):
+            lat.step()
+        return lat.sim.container.F.array.tobytes()
+
+    free = stepped(False)
+    assert stepped(True) == free
+    assert np.isfinite(np.frombuffer(free)).all()
 
 
 def _foil(motion: FoilMotion | None = None, **options) -> WakeFrames:

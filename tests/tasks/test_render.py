@@ -91,3 +91,34 @@ def test_a_rendered_episode_lasts_the_seconds_asked_for_in_the_wake(agent, tmp_p
     steps = round(0.5 / env.control_timestep())
     every = max(1, round(1.0 / (20 * env.control_timestep())))  # a frame each 1/20 s or step
     assert figures["frames"] == -(-steps // every)  # every step of the 0.5 s ran
+
+
+def _reds_and_blues(frame: np.ndarray) -> tuple[int, int]:
+    rgb = frame.astype(int)
+    red = (rgb[..., 0] > rgb[..., 2] + 60).sum()
+    blue = (rgb[..., 2] > rgb[..., 0] + 60).sum()
+    return int(red), int(blue)
+
+
+def test_physics_render_and_gymnasium_render_paint_the_field_with_its_colour_bar():
+    """Every render of a task shows the field (signed vorticity in a wake: red and blue on the
+    floor) and its legend, as ``trailtrack render`` does; depth renders are MuJoCo's own."""
+    import gymnasium
+
+    import trailtrack  # noqa: F401 - registers the ids
+
+    env = suite.load("unicycle", "wake", task_kwargs={"random": 0})
+    env.reset()
+    frame = env.physics.render(240, 320, camera_id="overview")
+    red, blue = _reds_and_blues(frame)
+    assert red > 500 and blue > 500  # the vortices of both signs
+    assert env.physics.render(240, 320, camera_id="overview", depth=True).ndim == 2
+    gym_env = gymnasium.make("trailtrack/Fish-Wake-v0", render_mode="rgb_array")
+    gym_env.reset(seed=0)
+    shown = gym_env.render()
+    red, blue = _reds_and_blues(shown)
+    assert red > 500 and blue > 500
+    bar = shown[46:198, 624:630].astype(int)  # the colour bar, top right: red above blue
+    assert (bar[:10, :, 0] > bar[:10, :, 2] + 60).all()
+    assert (bar[-10:, :, 2] > bar[-10:, :, 0] + 60).all()
+    gym_env.close()

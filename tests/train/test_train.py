@@ -479,3 +479,18 @@ def test_a_run_with_other_parameters_is_refused_before_its_record_is_touched(tmp
     with pytest.raises(ParameterError, match="holds a run with other parameters"):
         train_instances(replace(TINY, omega=2.0), 1, tmp_path, progress=False)
     assert (tmp_path / "run.json").read_text() == before
+
+
+def test_the_progress_bar_counts_the_episodes_of_every_instance_and_their_success(tmp_path,
+                                                                                   capsys):
+    """The bar counts episodes over all instances as they train (each instance's ``.live.json``,
+    removed when it ends), not finished instances: with 20 instances, 0/20 for hours."""
+    from trailtrack.train.instances import train_instances
+    from trailtrack.train.ppo import LIVE
+
+    states = train_instances(TINY, 2, tmp_path, workers=1, progress=True)
+    shown = capsys.readouterr().err.replace("\r", "\n").splitlines()
+    final = [line for line in shown if line.startswith("train")][-1]
+    assert f"{2 * TINY.episodes}/{2 * TINY.episodes}" in final and "episode" in final
+    assert f"success {np.mean([s['recent_success'] for s in states]):.0%}" in final
+    assert not any((tmp_path / f"instance-0{i}" / LIVE).exists() for i in range(2))

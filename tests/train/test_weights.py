@@ -178,3 +178,107 @@ def test_an_instance_without_a_policy_names_what_it_lacks(tmp_path, learner):
     write_json(folder / "observation.json", observation_record(make_env(CONFIG)))
     result = CliRunner().invoke(main, ["evaluate", "--policy", str(folder), "--no-progress"])
     assert result.exit_code == 2 and "holds no trained policy" in result.output
+
+
+def test_a_policy_trained_in_an_ungenerated_wake_generates_nothing_and_names_the_command(
+        tmp_path, learner, monkeypatch):
+    """A policy folder from elsewhere whose config names a catalogued wake this machine has not
+    generated (minutes to an hour of CFD) is refused in one line naming the command that
+    generates it, by ``evaluate --policy`` and ``train-report`` alike; nothing is simulated."""
+    from dataclasses import replace
+
+    from trailtrack.flows import catalogue
+
+    monkeypatch.setenv("TRAILTRACK_CACHE", str(tmp_path / "empty-cache"))
+
+    def no_cfd(*args, **kwargs):
+        raise AssertionError("loading a policy started the CFD generator")
+
+    monkeypatch.setattr(catalogue, "generate_wake", no_cfd)
+    monkeypatch.setattr(catalogue.WakeRecipe, "generate", no_cfd)
+    monkeypatch.setattr(catalogue, "generate_in_parallel", no_cfd)
+    assert not catalogue.is_available("cylinder-re300")
+    folder = tmp_path / "run" / "instance-00"
+    _instance(folder, learner)
+    write_json(folder / "config.json", replace(CONFIG, flow="cylinder-re300").to_json())
+    (folder / "progress.csv").write_text("return,success\n1.0,1\n")
+    for command in (["evaluate", "--policy", str(folder), "--trials", "20", "--no-progress"],
+                    ["train-report", str(tmp_path / "run")]):
+        result = CliRunner().invoke(main, command)
+        assert result.exit_code == 2, result.output
+        message = " ".join(result.output.split())
+        assert "trailtrack wake generate cylinder-re300" in message and str(folder) in message
+        assert "Traceback" not in result.output and result.exception.__class__ is SystemExit
+    assert not (tmp_path / "empty-cache").exists() or not any(
+        (tmp_path / "empty-cache").rglob("*.npz"))
+    # the field named on the command line is the user's own choice: generated as every
+    # command generates it (here the generator, stubbed, is what it would run)
+    named = CliRunner().invoke(main, ["evaluate", "--policy", str(folder), "--field",
+                                      "cylinder-re300", "--trials", "20", "--no-progress"])
+    assert isinstance(named.exception, AssertionError)
+
+
+def _with_pickled_code(zip_path, marker) -> None:
+    """Replace the ``policy.pth`` of an SB3 zip by a torch file whose pickle, loaded without
+    ``weights_only``, creates ``marker``: a tensors file that carries code."""
+    import torch
+
+    payload = io.BytesIO()
+    torch.save({"action_net.weight": _MakesADirectory(marker)}, payload)
+    with zipfile.ZipFile(zip_path) as archive:
+        entries = {name: archive.read(name) for name in archive.namelist()}
+    entries["policy.pth"] = payload.getvalue()
+    with zipfile.ZipFile(zip_path, "w") as archive:
+        for name, content in entries.items():
+            archive.writestr(name, content)
+
+
+def _one_line_error(result, path) -> str:
+    """The CLI's error line of ``result``, checked to be one line naming ``path``, with no
+    traceback."""
+    assert result.exit_code == 2 and isinstance(result.exception, SystemExit), result.output
+    errors = [line for line in result.output.splitlines() if line.startswith("Error:")]
+    assert len(errors) == 1 and "Traceback" not in result.output, result.output
+    assert result.output.strip().endswith(errors[0]) and str(path) in errors[0]
+    return errors[0]
+
+
+def test_a_policy_pth_that_pickles_code_is_refused_in_one_line_and_none_of_it_runs(
+        tmp_path, learner, monkeypatch):
+    """torch's weights-only loader refuses a ``policy.pth`` that pickles more than tensors;
+    converting the run, evaluating its zip with --trust-pickle (SB3 reads tensors weights-only
+    too) and resuming its training from the zip each say so in one line naming the file and
+    what to do, and the pickle's code never runs."""
+    from trailtrack.train import instances
+
+    marker = tmp_path / "the-pth-ran-code"
+    folder = _instance(tmp_path / "run" / "instance-00", learner, npz=False)
+    _with_pickled_code(folder / "model.zip", marker)
+    converted = CliRunner().invoke(main, ["train-convert", str(tmp_path / "run")])
+    line = _one_line_error(converted, folder / "model.zip")
+    assert "policy.pth" in line and "could run code" in line and ".npz policies" in line
+    assert not (folder / "model.npz").exists()
+    trusted = CliRunner().invoke(main, ["evaluate", "--policy", str(folder), "--trust-pickle",
+                                        "--trials", "20", "--no-progress"])
+    assert "could run code" in _one_line_error(trusted, folder / "model.zip")
+    # an old run (a checkpoint.zip, no resume.npz) resumed by 'trailtrack train'
+    options = ["--instances", "1", "--episodes", "4", "--agents", "4", "--time-limit", "10",
+               "--workers", "1", "--no-progress"]
+    configs = []
+    with monkeypatch.context() as patch:  # the configuration these options make
+        patch.setattr(instances, "train_instances",
+                      lambda config, *a, **k: configs.append(config) or [{"recent_success": 0}])
+        CliRunner().invoke(main, ["train", *options, "--out", str(tmp_path / "unused")])
+    old = tmp_path / "old-run" / "instance-00"
+    old.mkdir(parents=True)
+    write_json(old / "config.json", configs[0].to_json())
+    write_json(old / "state.json", {"episodes": 2, "timesteps": 64, "done": False,
+                                    "best_success": None})
+    (old / "progress.csv").write_text("episode,return,length,success\n0,1.0,32,0\n"
+                                      "1,2.0,32,1\n")
+    learner[0].save(old / "checkpoint.zip")
+    _with_pickled_code(old / "checkpoint.zip", marker)
+    resumed = CliRunner().invoke(main, ["train", *options, "--out", str(old.parent)])
+    line = _one_line_error(resumed, old / "checkpoint.zip")
+    assert "could run code" in line and "delete the instance folder" in line
+    assert not marker.exists()

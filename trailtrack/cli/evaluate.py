@@ -13,6 +13,7 @@ from trailtrack.cli.options import (
     device_option,
     dt_option,
     field_option,
+    field_takes,
     ignored_with,
     json_option,
     only_with,
@@ -74,6 +75,8 @@ _options = compose(
                                "temporal-difference-inverse": ("tau",),
                                "proportional": ("gain",)}),
        only_with("policy", ("trust_pickle",)), only_with("plot_path", ("plot_trials",)),
+       field_takes(("amplitude", "wavelength", "frequency"), ("traveling-wave",),
+                   "the traveling wave's"),
        belongs_to("device", {"cuda": ("precision",)}))
 def evaluate(field, policy, trust_pickle, quantity, reading, offset, offset_units, threshold,
              noise, delay, agent, strategy, omega, speed, tau, gain, protocol, dt, time_limit,
@@ -85,12 +88,16 @@ def evaluate(field, policy, trust_pickle, quantity, reading, offset, offset_unit
     20 headings and 5 wake phases each; a trial succeeds when the swimmer reaches the source
     streamwise within the time limit without leaving the flow domain (--protocol study: the
     study code's grid, domain and times instead). Prints a summary and, with
-    --json, writes success_rate, n_trials, agent_steps, wall_time_s, parameters and summary.
+    --json, writes success_rate, n_trials, agent_steps, parameters, summary and, apart, the
+    run's timing (wall_time_s, agent_steps_per_s, compile_s).
     """
     from trailtrack.analysis.evaluate import evaluate_named
     from trailtrack.core.records import write_json
 
     offset, offset_units = sensor_offset(offset, offset_units)
+    if policy is not None and trials is None and progress:
+        click.echo("a trained policy runs from Python, a decision of every trial at a time: "
+                   "the full protocol takes minutes; --trials N runs N of its trials", err=True)
     record = evaluate_named(
         field, policy=policy, agent=agent, quantity=quantity, reading=reading,
         strategy=strategy, offset=offset, offset_units=offset_units, omega=omega, speed=speed,
@@ -141,10 +148,11 @@ def print_summary(record: dict) -> None:
     if s["flow_agreement_mean"] is not None:
         lines.append(f"flow        agreement {s['flow_agreement_mean']:+.3f}, "
                      f"thrust {s['thrust_mean']:.3f}")
-    rate = record["agent_steps_per_s"]
+    timing = record["timing"]
+    rate = timing["agent_steps_per_s"]
     rate_text = f"{rate / 1e6:.1f} M/s" if rate >= 1e5 else f"{rate / 1e3:.1f} k/s"
     device = record["parameters"].get("device")
     where = f", on {device} ({record['parameters']['precision']} field)" if device else ""
     lines.append(f"speed       {record['agent_steps']:,} agent-steps in "
-                 f"{record['wall_time_s']:.2f} s ({rate_text}{where})")
+                 f"{timing['wall_time_s']:.2f} s ({rate_text}{where})")
     click.echo("\n".join(lines))

@@ -79,7 +79,7 @@ def evaluate3d(field, strategy, offset, offset_units, omega, speed, dt, time_lim
                    f"mean {s['terminal_y']['mean']:+.3f} L, z mean {s['terminal_z']['mean']:+.3f}"
                    f" L, mean distance from the axis {s['terminal_radius_mean']:.3f} L")
     click.echo(f"speed       {record['agent_steps']:,} agent-steps in "
-               f"{record['wall_time_s']:.2f} s")
+               f"{record['timing']['wall_time_s']:.2f} s")
     if json_path is not None:
         write_json(json_path, record)
         click.echo(f"wrote {json_path}")

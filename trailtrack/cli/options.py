@@ -303,7 +303,7 @@ def device_option() -> Decorator:
 def precision_option() -> Decorator:
     return click.option("--precision", type=click.Choice(PRECISIONS), default="float64",
                         help="How the field's arrays are held in GPU memory (the arithmetic "
-                             "is float64 either way). [default: float64]")
+                             "is float64 either way).")
 
 
 def restart_option(what: str = "the record") -> Decorator:
@@ -387,21 +387,46 @@ def _ppo_settings(ctx, param, values: tuple[str, ...]) -> dict:
         except ValueError:
             kind = "an integer" if types[key] == "int" else "a number"
             raise click.BadParameter(f"{key} takes {kind} (got {text!r})") from None
+    try:
+        PPOSettings(**settings)  # each setting's range, as the command line is read
+    except ParameterError as error:
+        raise click.BadParameter(str(error)) from None
     return settings
 
 
 def _floats(ctx, param, value: str, spacing=np.linspace) -> tuple[float, ...]:
-    """A comma-separated list of numbers, or ``start:stop:count`` for an even grid."""
+    """A comma-separated list of finite numbers, or ``start:stop:count`` for an even grid;
+    each value is a cell of a study at least, so a list whose cells would not fit in memory
+    is refused before it is made."""
     try:
         if ":" in value:
             start, stop, count = value.split(":")
             if int(count) < 1:
                 raise ValueError
-            return tuple(float(v) for v in spacing(float(start), float(stop), int(count)))
-        return tuple(float(v) for v in value.split(","))
+            _fits_in_memory(int(count))
+            values = tuple(float(v) for v in spacing(float(start), float(stop), int(count)))
+        else:
+            values = tuple(float(v) for v in value.split(","))
+            _fits_in_memory(len(values))
     except ValueError:
         raise click.BadParameter(f"expected numbers separated by commas, or start:stop:count "
                                  f"(got {value!r})") from None
+    if not np.isfinite(values).all():
+        raise click.BadParameter(f"expected finite numbers (got {value!r}); leave out nan and "
+                                 "inf")
+    return values
+
+
+def _fits_in_memory(count: int) -> None:
+    """Refuse ``count`` values of a grid option whose cells would not fit in memory."""
+    from trailtrack.analysis.cells import CELL_BYTES
+    from trailtrack.core.memory import check_memory
+
+    try:
+        check_memory(f"{count:,} values (a cell of the study each, at least)",
+                     count * CELL_BYTES, "the count")
+    except ParameterError as error:
+        raise click.BadParameter(str(error)) from None
 
 
 def _log_floats(ctx, param, value: str) -> tuple[float, ...]:
@@ -499,6 +524,23 @@ def only_with(option: str, names: Sequence[str]) -> Rule:
     return rule
 
 
+def field_takes(names: Sequence[str], fields: Sequence[str], whose: str) -> Rule:
+    """Options that only the fields ``fields`` take (``whose``: "the traveling wave's"): given
+    with another --field, or with none and no --policy (the default wake), they are refused.
+    Without --field, a --policy's own field decides; the library checks that one."""
+
+    def rule(ctx: click.Context) -> None:
+        field = ctx.params["field"] or (None if ctx.params.get("policy") else "default")
+        given = _given(ctx, names) if field is not None and field not in fields else []
+        if given:
+            one = len(given) == 1
+            raise ParameterError(f"{', '.join(given)}: not {'an option' if one else 'options'} "
+                                 f"of --field {field}, {whose} alone; leave "
+                                 f"{'it' if one else 'them'} out")
+
+    return rule
+
+
 def needs(option: str, value: str, name: str, why: str = "") -> Rule:
     """With ``option`` at ``value``, the option ``name`` must have a value."""
 
@@ -513,8 +555,8 @@ def needs(option: str, value: str, name: str, why: str = "") -> Rule:
 
 def rules(*checks: Rule) -> Decorator:
     """Check ``checks`` (:func:`exclusive`, :func:`together`, :func:`belongs_to`,
-    :func:`ignored_with`, :func:`only_with`, :func:`needs`) before the command runs; place it
-    right above the function."""
+    :func:`ignored_with`, :func:`only_with`, :func:`field_takes`, :func:`needs`) before the
+    command runs; place it right above the function."""
 
     def decorate(function: Callable) -> Callable:
         @functools.wraps(function)

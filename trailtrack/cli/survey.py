@@ -11,10 +11,12 @@ from trailtrack.cli.options import (
     field_option,
     json_option,
     omega_option,
+    only_with,
     progress_option,
     protocol_option,
     ray_option,
     restart_option,
+    rules,
     seed_option,
     speed_option,
     threshold_option,
@@ -43,6 +45,7 @@ _options = compose(
 
 
 @_options
+@rules(only_with("json_path", ("restart",)))
 def survey(field, protocol, trials, omega, speed, threshold, relative_threshold, seed,
            json_path, restart, workers, ray, device, progress) -> None:
     """Both Braitenberg rules with every sensed quantity, transverse and longitudinal readings,

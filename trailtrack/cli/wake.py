@@ -5,6 +5,7 @@ time-periodic wakes, and recompute their odor (:mod:`flows.catalogue`, :mod:`flo
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -163,11 +164,24 @@ def wake_info(name: str, as_json: bool) -> None:
         info = {"generated": False, **CATALOGUE[name].describe()}
     else:
         info = open_wake(name).parameters()
+    info = _json_ready(info)
     if as_json:
-        click.echo(json.dumps(info, indent=2))
+        click.echo(json.dumps(info, indent=2, allow_nan=False))
         return
     for key, value in info.items():
-        click.echo(f"{key:16s} {json.dumps(value)}")
+        click.echo(f"{key:16s} {json.dumps(value, allow_nan=False)}")
+
+
+def _json_ready(value):
+    """``value`` with every NaN or infinite number (a generator's unmeasured phase speed, a
+    period never found) as null: JSON has no NaN, and ``wake info`` prints JSON."""
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_ready(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
 
 
 @compose(
@@ -208,8 +222,8 @@ _import_options = compose(
                  help="Point data of the velocity components, as name or name:component, "
                       "comma-separated."),
     click.option("--pressure", default="p", help="Point data of the pressure ('' if none)."),
-    click.option("--vorticity", default="",
-                 help="Point data of the vorticity. [default: computed from the velocity]"),
+    click.option("--vorticity", default="", show_default="computed from the velocity",
+                 help="Point data of the vorticity."),
     click.option("--odor", default="", help="Point data of a passive scalar ('' if none)."),
     click.option("--flip-x", is_flag=True,
                  help="Mirror x (the data's stream runs toward +x; the frame's toward -x)."),
@@ -228,9 +242,11 @@ def wake_import(files, out, cycle, period, spacing, box, velocity, pressure, vor
     order) onto a regular grid as a wake file."""
     from trailtrack.flows.importers import import_meshio
 
-    components = tuple(velocity.split(","))
-    if len(components) != 2:
-        raise ParameterError(f"--velocity needs two comma-separated components (got {velocity!r})")
+    components = tuple(part.strip() for part in velocity.split(","))
+    if len(components) != 2 or not all(components):
+        raise ParameterError(f"--velocity must be two point-data names, each NAME or "
+                             f"NAME:COMPONENT, joined by one comma, such as U:0,U:1 (got "
+                             f"{velocity!r})")
     result = import_meshio(list(files), cycle, spacing=spacing, box=box, velocity=components,
                            pressure=pressure or None, vorticity=vorticity or None,
                            odor=odor or None, flip_x=flip_x, period=period,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 import numpy as np
@@ -74,12 +74,61 @@ SEED_LIMIT = 2**63
 """Seeds lie below this: the compiled kernels key their noise with 64-bit integers."""
 
 
-def seed(value: int) -> int:
-    """A random seed: a whole number in ``[0, 2^63)``."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or \
-            not 0 <= value < SEED_LIMIT:
-        raise ParameterError(f"seed must be a whole number from 0 to 2^63 - 1 (got {value!r})")
+def _shown(value) -> str:
+    """``value``'s repr on one line and at most 80 characters, for a one-line message."""
+    shown = " ".join(repr(value).split())
+    return shown if len(shown) <= 80 else shown[:77] + "..."
+
+
+def _whole_below(value, limit: int) -> bool:
+    """Whether ``value`` is a whole number (not a bool) in ``[0, limit)``."""
+    return not isinstance(value, bool) and isinstance(value, (int, np.integer)) and \
+        0 <= value < limit
+
+
+def seed(value: int, limit: int = SEED_LIMIT) -> int:
+    """A random seed: a whole number in ``[0, limit)`` (default ``2^63``)."""
+    if not _whole_below(value, limit):
+        power = limit.bit_length() - 1
+        top = f"2^{power} - 1" if limit == 2**power else f"{limit - 1}"
+        raise ParameterError(f"seed must be a whole number from 0 to {top} (got {_shown(value)})")
     return int(value)
+
+
+RANDOM_STATE_LIMIT = 2**32
+"""Seeds of ``numpy.random.RandomState`` (dm_control's ``random``) lie below this."""
+
+
+def random_state(name: str, value):
+    """dm_control's ``random``: None, a ``numpy.random.RandomState`` or a seed in
+    ``[0, 2^32)``, the seeds the RandomState it is turned into takes."""
+    if value is None or isinstance(value, np.random.RandomState):
+        return value
+    if not _whole_below(value, RANDOM_STATE_LIMIT):
+        raise ParameterError(f"{name} must be None, a numpy.random.RandomState or a whole-number "
+                             f"seed from 0 to 2^32 - 1 (got {_shown(value)})")
+    return int(value)
+
+
+def flag(name: str, value) -> bool:
+    """A switch: ``True`` or ``False`` only, since any other value (``"no"``) is truthy."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ParameterError(f"{name} must be True or False (got {_shown(value)})")
+    return bool(value)
+
+
+def instance(name: str, value, kind: type | tuple[type, ...], what: str):
+    """``value`` when it is a ``kind``; else an error saying that ``name`` takes ``what``."""
+    if not isinstance(value, kind):
+        raise ParameterError(f"{name} must be {what} (got {type(value).__name__})")
+    return value
+
+
+def mapping(name: str, value) -> dict:
+    """A copy of keyword options given as a mapping (None: none)."""
+    if value is None:
+        return {}
+    return dict(instance(name, value, Mapping, "a dict of keyword options or None"))
 
 
 MAX_TURN_RATE = 1e3
@@ -122,14 +171,21 @@ def output_file(name: str, path: str | os.PathLike, suffixes: Iterable[str] = ()
     if not str(path).strip():
         raise ParameterError(f"{name} must name a file (got an empty path)")
     path = Path(path)
-    if path.is_dir():
-        raise ParameterError(f"{name} {str(path)!r} is a folder; name a file in it")
-    suffixes = tuple(suffixes)
-    if suffixes and path.suffix.lower() not in suffixes:
-        raise ParameterError(f"{name} must end in {' or '.join(suffixes)} (got {str(path)!r})")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise ParameterError(f"{name} {str(path)!r} may not be written; choose another path")
-    _writable_folder(name, path.parent)
+    _short_enough(name, path, _TEMPORARY_NAME, _TEMPORARY_NAME)
+    try:
+        if path.is_dir():
+            raise ParameterError(f"{name} {str(path)!r} is a folder; name a file in it")
+        suffixes = tuple(suffixes)
+        if suffixes and path.suffix.lower() not in suffixes:
+            raise ParameterError(f"{name} must end in {' or '.join(suffixes)} (got "
+                                 f"{str(path)!r})")
+        if path.exists() and not os.access(path, os.W_OK):
+            raise ParameterError(f"{name} {str(path)!r} may not be written; choose another "
+                                 "path")
+        _writable_folder(name, path.parent)
+    except OSError as error:  # a folder on the way that may not be searched, ...
+        raise ParameterError(f"{name} {_clipped(str(path))!r} cannot be checked "
+                             f"({error.strerror}); choose another path") from None
     return path
 
 
@@ -139,8 +195,64 @@ def output_folder(name: str, path: str | os.PathLike) -> Path:
     if not str(path).strip():
         raise ParameterError(f"{name} must name a folder (got an empty path)")
     path = Path(path)
-    _writable_folder(name, path)
+    _short_enough(name, path, 0, _FILES_INSIDE)
+    try:
+        _writable_folder(name, path)
+    except OSError as error:
+        raise ParameterError(f"{name} {_clipped(str(path))!r} cannot be checked "
+                             f"({error.strerror}); choose another path") from None
     return path
+
+
+_TEMPORARY_NAME = 22
+"""The bytes the atomic write adds to a file's name for the temporary file it writes first
+(:func:`core.records.atomic_path`: ``.NAME.PID.XXXXXXXX.tmp``)."""
+_FILES_INSIDE = 64
+"""The bytes a job's files add to the path of the folder it writes them in (``/sweep.json``
+and its temporary name)."""
+
+
+def _clipped(text: str, most: int = 40) -> str:
+    return text if len(text) <= most else text[:most - 3] + "..."
+
+
+def _pathconf(folder: Path, limit: str, default: int) -> int:
+    try:
+        return int(os.pathconf(folder, limit))
+    except (OSError, ValueError, TypeError):
+        return default
+
+
+def _short_enough(name: str, path: Path, last: int, longer: int) -> None:
+    """Every name along ``path`` within the file system's limit on a name (``last`` bytes less
+    for its final name), and the whole path, ``longer`` bytes longer, within its limit on a
+    path: a longer one would fail only as the job writes it ("File name too long")."""
+    absolute = Path(os.path.abspath(path))
+    existing = absolute
+    while existing != existing.parent:
+        try:
+            if existing.exists():
+                break
+        except OSError:  # a name too long, a folder that may not be searched: go up
+            pass
+        existing = existing.parent
+    name_max = _pathconf(existing, "PC_NAME_MAX", 255)
+    path_max = _pathconf(existing, "PC_PATH_MAX", 4096)
+    parts = absolute.parts[1:]
+    for i, part in enumerate(parts):
+        allowed = name_max - (last if i == len(parts) - 1 else 0)
+        size = len(os.fsencode(part))
+        if size > allowed:
+            spare = f" ({name_max} less the {last} its temporary file adds)" \
+                if allowed < name_max else ""
+            raise ParameterError(f"{name}: the name {_clipped(part)!r} is {size} bytes long; "
+                                 f"names there take at most {allowed} bytes{spare}; choose a "
+                                 "shorter name")
+    size = len(os.fsencode(str(absolute))) + longer
+    if size >= path_max:
+        raise ParameterError(f"{name}: the path {_clipped(str(absolute))!r} is {size} bytes "
+                             f"long with what is written there; paths there take at most "
+                             f"{path_max - 1} bytes; choose a shorter path")
 
 
 def _writable_folder(name: str, folder: Path) -> None:
