@@ -494,3 +494,47 @@ def test_the_progress_bar_counts_the_episodes_of_every_instance_and_their_succes
     assert f"{2 * TINY.episodes}/{2 * TINY.episodes}" in final and "episode" in final
     assert f"success {np.mean([s['recent_success'] for s in states]):.0%}" in final
     assert not any((tmp_path / f"instance-0{i}" / LIVE).exists() for i in range(2))
+
+
+@pytest.mark.parametrize(("config", "says"), [
+    ("no ppo", "no 'ppo'"),
+    ("extra key", "unknown keys colour"),
+    ("ppo list", "'ppo' must be an object"),
+    ("offsets 5", "'offsets' must be a list of numbers"),
+    ("bare number", "a JSON object is needed, not int"),
+    ("folder", "is a folder"),
+])
+def test_a_config_json_that_is_no_training_configuration_is_one_line(tmp_path, config, says):
+    """Every command that reads an instance's ``config.json`` (evaluate, robustness,
+    train-report, train-convert) reads it through ``instance_config``."""
+    from click.testing import CliRunner
+
+    from trailtrack.cli import main
+
+    folder = tmp_path / "run" / "instance-00"
+    folder.mkdir(parents=True)
+    (folder / "model.npz").write_bytes(b"")
+    data = TINY.to_json()
+    if config == "no ppo":
+        del data["ppo"]
+    elif config == "extra key":
+        data["colour"] = "red"
+    elif config == "ppo list":
+        data["ppo"] = [1, 2]
+    elif config == "offsets 5":
+        data["offsets"] = 5
+    elif config == "bare number":
+        data = 5
+    if config == "folder":
+        (folder / "config.json").mkdir()
+    else:
+        (folder / "config.json").write_text(json.dumps(data))
+    for command in (["evaluate", "--policy", str(folder), "--trials", "10"],
+                    ["robustness", "--policy", str(folder), "--trials", "10",
+                     "--out", str(tmp_path / "robust")],
+                    ["train-report", str(tmp_path / "run")],
+                    ["train-convert", str(tmp_path / "run")]):
+        result = CliRunner().invoke(main, command)
+        assert result.exit_code == 2, (command, result.output)
+        assert says in result.output and "Traceback" not in result.output, (command,
+                                                                           result.output)
