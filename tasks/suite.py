@@ -52,7 +52,7 @@ from trailtrack.flows.catalogue import (
     not_generated_message,
 )
 from trailtrack.flows.catalogue import is_available as catalogue_available
-from trailtrack.flows.named import build_field, suite_spelling
+from trailtrack.flows.named import ANALYTIC_FIELDS, build_field, suite_spelling
 from trailtrack.swimmer.agent import default_quantity, default_reading
 from trailtrack.swimmer.sensors import make_sensors
 from trailtrack.tasks import fish, unicycle
@@ -60,7 +60,7 @@ from trailtrack.tasks.trail import checked_starts
 
 FIELDS: dict[str, str] = {
     suite_spelling(name): name
-    for name in ("traveling-wave", "laminar-plume", "turbulent-plume", "default", *CATALOGUE)
+    for name in (*ANALYTIC_FIELDS, "default", *CATALOGUE)
 }
 """Task names and the field each follows (as :func:`trailtrack.flows.named.build_field` names
 it; :func:`trailtrack.flows.named.field_name` maps either spelling to it)."""

@@ -29,7 +29,7 @@ SHORTER = [
     ("--policy runs/speed/instance-00 --out policy.gif",
      "--policy runs/speed/instance-00 --out policy.gif --seconds 1"),
     ("trailtrack evaluate --policy runs/speed/instance-00",
-     "trailtrack evaluate --policy runs/speed/instance-00 --trials 100"),
+     "trailtrack evaluate --policy runs/speed/instance-00 --trials 20 --time-limit 10"),
     ("wake generate cylinder-re300", "wake generate cylinder-re300 --cells-per-length 6 "
                                      "--out cylinder-re300.npz"),
     ("wake show cylinder-re300", "wake show cylinder-re300.npz"),

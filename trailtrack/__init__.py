@@ -15,10 +15,13 @@ GYMNASIUM_IDS: dict[str, tuple[str, str]] = {
     f"trailtrack/{body}-{field}-v0": (body.lower(), task)
     for body in ("Unicycle", "Fish")
     for field, task in (("TravelingWave", "traveling_wave"), ("LaminarPlume", "laminar_plume"),
-                        ("TurbulentPlume", "turbulent_plume"), ("Wake", "wake"))
+                        ("TurbulentPlume", "turbulent_plume"),
+                        ("TurbulentPlumePlumetracknets", "turbulent_plume_plumetracknets"),
+                        ("Wake", "wake"))
 }
 """Every registered Gymnasium id and the suite's ``(domain_name, task_name)`` it makes: the
-tasks that load from the package's data; ``Wake`` takes any wake by ``wake=``."""
+tasks that load from the package's data (but uniform flow, whose readings, zero everywhere,
+the observations cannot be compressed by); ``Wake`` takes any wake by ``wake=``."""
 
 
 def register_envs() -> None:

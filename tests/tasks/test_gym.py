@@ -24,7 +24,8 @@ def test_every_benchmarking_task_has_a_registered_id():
     tasks = {(domain, task) for domain, task in suite.BENCHMARKING}
     wakes = {(d, t) for d, t in tasks if suite.FIELDS[t] in ("default", "cylinder-re200",
                                                               "foil-re5000-st0.25")}
-    assert made == (tasks - wakes) | {(d, "wake") for d, _ in wakes}  # wakes by wake=
+    uniform = {(d, t) for d, t in tasks if t == "uniform"}  # nothing to compress: zeros
+    assert made == (tasks - wakes - uniform) | {(d, "wake") for d, _ in wakes}  # by wake=
     assert set(trailtrack.GYMNASIUM_IDS) <= set(gymnasium.registry)
 
 

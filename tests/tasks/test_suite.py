@@ -52,7 +52,8 @@ def test_registry_names_every_field_and_tags_what_needs_cfd(tmp_path, monkeypatc
                                     for t in ts}
     benchmarking = set(suite.BENCHMARKING)
     assert benchmarking | set(suite.tasks_by_tag("cfd")) == set(suite.ALL_TASKS)
-    assert {("unicycle", "wake"), ("fish", "foil_re5000_st0_25")} <= benchmarking
+    assert {("unicycle", "wake"), ("fish", "foil_re5000_st0_25"), ("fish", "uniform"),
+            ("unicycle", "turbulent_plume_plumetracknets")} <= benchmarking  # every field
     for domain, task in suite.tasks_by_tag("cfd"):
         # at once, before any work: the error names the command and its cost
         with pytest.raises(WakeNotGeneratedError, match=r"trailtrack wake generate .* min of CFD"):
@@ -71,8 +72,26 @@ def test_environment_is_deterministic(domain, task):
         np.testing.assert_array_equal(x["sensors"], y["sensors"])
 
 
+TRAILS = [(domain, task) for domain, task in suite.BENCHMARKING
+          if suite.FIELDS[task] != "uniform"]
+"""The benchmarking tasks with a trail to read (uniform flow has none: its own test)."""
+
+
+def test_uniform_flow_reads_zero_on_every_sensor_and_steps_to_spec():
+    """Uniform flow is the control without a trail: no gradient anywhere, so every reading of
+    both bodies is zero at every step, whatever the body does."""
+    for domain in suite.DOMAINS:
+        env = _load(domain, "uniform", seed=3)
+        observations, rewards = _rollout(env, _random_actions(env, 30, seed=4))
+        for observation in observations:
+            for name, spec in env.observation_spec().items():
+                spec.validate(observation[name])
+            assert not np.any(observation["sensors"]), domain
+        assert np.isfinite(rewards).all()
+
+
 @pytest.mark.parametrize("flat", [False, True], ids=["named", "flat"])
-@pytest.mark.parametrize(("domain", "task"), suite.BENCHMARKING)
+@pytest.mark.parametrize(("domain", "task"), TRAILS)
 def test_steps_conform_to_specs_and_observations_change(domain, task, flat):
     # start in the trail, 3 L behind the source (off it, the intermittent turbulent plume may
     # leave the sensors dry for a whole short episode)
@@ -107,7 +126,7 @@ def test_initial_state_is_randomized_across_seeds(domain, task):
     assert len({tuple(np.round(p, 12)) for p in poses}) == 3
 
 
-@pytest.mark.parametrize(("domain", "task"), suite.BENCHMARKING)
+@pytest.mark.parametrize(("domain", "task"), TRAILS)
 def test_initial_observations_are_randomized_across_resets(domain, task):
     env = _load(domain, task, seed=42, environment_kwargs=FLAT)
     first = [env.reset().observation["observations"] for _ in range(5)]
