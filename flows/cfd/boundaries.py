@@ -57,7 +57,13 @@ def _no_copy_classes(pylbm):
     a condition writes only at solid or halo points and reads only at fluid points one or two
     links away from them, which it never writes, so the copy changes nothing here (checked bit
     for bit: tests/flows/test_lbm.py). Every other argument of the generated function is
-    pylbm's own (the anti-bounce-back's ``sign`` since 0.12 among them)."""
+    pylbm's own (the anti-bounce-back's ``sign`` since 0.12 among them).
+
+    They also tell pylbm (0.12) that no link reads the node beyond the fluid node: pylbm checks
+    whether that node is fluid with a halo exchange that only the processes holding such links
+    make, so under MPI the others never join it and the job hangs (docs/notes/cfd.md). No link
+    here needs the check: the box's walls lie half a link out, and a cylinder spans cells
+    enough that the next node of its links is fluid."""
     global _NO_COPY
     if _NO_COPY is None:
 
@@ -67,7 +73,11 @@ def _no_copy_classes(pylbm):
                 args["fcopy"] = ff.array
                 return args
 
-            return type(base.__name__, (base,), {"_get_args": _get_args})
+            def needs_next_node(cls, distance):
+                return np.zeros(np.shape(distance), dtype=bool)
+
+            return type(base.__name__, (base,), {"_get_args": _get_args,
+                                                 "needs_next_node": classmethod(needs_next_node)})
 
         _NO_COPY = tuple(without_copy(base) for base in _bfl_classes(pylbm))
     return _NO_COPY

@@ -22,8 +22,10 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
 import traceback
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 from trailtrack.core.validation import ParameterError
@@ -80,12 +82,13 @@ def run(program: Sequence[str], processes: int, time_limit_s: float, what: str) 
         env = {**YIELDING, **os.environ, ERROR_ENV: str(error)}
         job = subprocess.Popen(command, env=env, start_new_session=True)
         try:
-            status = job.wait(timeout=time_limit_s)
+            with _stopped_by_signals():
+                status = job.wait(timeout=time_limit_s)
         except subprocess.TimeoutExpired:
             _end(job)
             raise JobFailed(f"{what} ran past its time limit of {time_limit_s:.0f} s on "
                             f"{processes} processes and was stopped") from None
-        except BaseException:  # Ctrl-C: end the processes, not only the launcher
+        except BaseException:  # Ctrl-C, SIGTERM: end the processes, not only the launcher
             _end(job)
             raise
         if error.exists():
@@ -93,6 +96,25 @@ def run(program: Sequence[str], processes: int, time_limit_s: float, what: str) 
         if status != 0:
             raise JobFailed(f"{what} failed on {processes} processes (exit status {status}); "
                             "its messages are above")
+
+
+@contextmanager
+def _stopped_by_signals() -> Iterator[None]:
+    """SIGTERM and SIGHUP raise ``SystemExit`` here meanwhile (they would end this process at
+    once, leaving the job's processes, in a session of their own, running)."""
+    def stop(number, frame):
+        raise SystemExit(128 + number)
+
+    handled = (signal.SIGTERM, signal.SIGHUP)
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signals reach the main thread only
+        return
+    before = {number: signal.signal(number, stop) for number in handled}
+    try:
+        yield
+    finally:
+        for number, handler in before.items():
+            signal.signal(number, handler)
 
 
 def _end(job: subprocess.Popen) -> None:
