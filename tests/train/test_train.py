@@ -488,10 +488,13 @@ def test_the_progress_bar_counts_the_episodes_of_every_instance_and_their_succes
     from trailtrack.train.instances import train_instances
     from trailtrack.train.ppo import LIVE
 
-    states = train_instances(TINY, 2, tmp_path, workers=1, progress=True)
+    from dataclasses import replace
+
+    config = replace(TINY, episodes=32, checkpoint_episodes=16)
+    states = train_instances(config, 2, tmp_path, workers=1, progress=True)
     shown = capsys.readouterr().err.replace("\r", "\n").splitlines()
     final = [line for line in shown if line.startswith("train")][-1]
-    assert f"{2 * TINY.episodes}/{2 * TINY.episodes}" in final and "episode" in final
+    assert f"{2 * config.episodes}/{2 * config.episodes}" in final and "episode" in final
     assert f"success {np.mean([s['recent_success'] for s in states]):.0%}" in final
     assert not any((tmp_path / f"instance-0{i}" / LIVE).exists() for i in range(2))
 
