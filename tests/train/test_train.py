@@ -485,10 +485,10 @@ def test_the_progress_bar_counts_the_episodes_of_every_instance_and_their_succes
                                                                                    capsys):
     """The bar counts episodes over all instances as they train (each instance's ``.live.json``,
     removed when it ends), not finished instances: with 20 instances, 0/20 for hours."""
+    from dataclasses import replace
+
     from trailtrack.train.instances import train_instances
     from trailtrack.train.ppo import LIVE
-
-    from dataclasses import replace
 
     config = replace(TINY, episodes=32, checkpoint_episodes=16)
     states = train_instances(config, 2, tmp_path, workers=1, progress=True)
