@@ -132,11 +132,19 @@ class WakeRecipe:
         """Run the simulation (minutes) and return the wake, its command recorded.
         ``overrides`` replace fields of ``options`` (``cells_per_length``, ...) or the body's
         keyword arguments. ``processes`` > 1 runs it on that many MPI processes
-        (:func:`generate_in_parallel`). Run under MPI itself, it returns the wake on the first
-        process and None on the others."""
+        (:func:`generate_in_parallel`), or on one, saying so, when fewer cores than that are
+        free (:func:`core.mpi.free_cores`). Run under MPI itself, it returns the wake on the
+        first process and None on the others."""
         self.changed(overrides)  # a clear error for a parameter the recipe lacks
         if processes > 1:
-            return generate_in_parallel(self.name, processes, progress, overrides)
+            free = mpi.free_cores()
+            if free < processes - 0.5:
+                print(f"{self.name}: only {free:.1f} of this machine's cores are free, fewer "
+                      f"than {processes} processes; running on one process instead (MPI "
+                      "processes that share a busy core wait for each other: slower than one; "
+                      "docs/notes/cfd.md)", file=sys.stderr, flush=True)
+            else:
+                return generate_in_parallel(self.name, processes, progress, overrides)
         shared = {k: v for k, v in overrides.items() if k in _OPTION_FIELDS}
         body = {**self.body, **{k: v for k, v in overrides.items() if k not in _OPTION_FIELDS}}
         frames = self.simulate(dataclasses.replace(self.options, **shared), progress=progress,

@@ -139,8 +139,11 @@ def test_two_mpi_processes_give_the_serial_frames_to_rounding(wake, tmp_path):
         assert np.abs(two[name] - serial).max() <= 1e-3 * np.ptp(serial), name
 
 
-def test_a_catalogued_wake_generated_on_two_processes_records_them(tmp_path):
+def test_a_catalogued_wake_generated_on_two_processes_records_them(tmp_path, monkeypatch):
+    from trailtrack.core import mpi
     from trailtrack.flows.catalogue import CATALOGUE
+
+    monkeypatch.setattr(mpi, "free_cores", lambda: 2.0)  # the other test worker's core too
 
     wake = CATALOGUE["cylinder-re200"].generate(progress=False, processes=2, cells_per_length=6)
     assert wake.metadata["processes"] == 2 and wake.metadata["lattice_cells"] == [216, 114]
@@ -326,3 +329,49 @@ def test_turning_source_lays_a_curved_trail():
     trail_y = (c4 * frames.y).sum(axis=1) / c4.sum(axis=1)
     lag = round(0.75 / (frames.t[1] - frames.t[0]))
     assert np.corrcoef(np.roll(trail_y, -lag), edge_y)[0, 1] > 0.8
+
+
+def test_processes_beyond_the_free_cores_run_as_one_saying_so(monkeypatch, capsys):
+    """Two MPI processes sharing a busy core wait for each other: slower than one process
+    (docs/notes/cfd.md, "Under load"), so a generation asks for no more than the free cores."""
+    import dataclasses
+
+    from trailtrack.core import mpi
+    from trailtrack.flows import catalogue
+
+    class Serial(Exception):
+        pass
+
+    def serial(*args, **kwargs):
+        raise Serial
+
+    def parallel(*args, **kwargs):
+        raise AssertionError("the MPI job was started")
+
+    recipe = dataclasses.replace(catalogue.CATALOGUE["cylinder-re200"], simulate=serial)
+    monkeypatch.setattr(catalogue, "generate_in_parallel", parallel)
+    monkeypatch.setattr(mpi, "free_cores", lambda: 0.9)
+    with pytest.raises(Serial):
+        recipe.generate(progress=False, processes=2)
+    assert "only 0.9 of this machine's cores are free" in capsys.readouterr().err
+    monkeypatch.setattr(mpi, "free_cores", lambda: 1.6)
+    with pytest.raises(AssertionError, match="the MPI job was started"):
+        recipe.generate(progress=False, processes=2)
+
+
+def test_free_cores_sees_a_process_that_started_a_moment_ago():
+    """Read from the cores' idle time over half a second, not the last minute's load average,
+    which a process started a moment ago has not yet raised."""
+    import subprocess
+    import sys
+    import time
+
+    from trailtrack.core import mpi
+
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        time.sleep(0.3)
+        free = mpi.free_cores(0.5)
+    finally:
+        busy.kill()
+    assert 0.0 <= free <= min(len(os.sched_getaffinity(0)), os.cpu_count() - 0.5)

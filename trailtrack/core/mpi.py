@@ -23,6 +23,7 @@ import subprocess
 import sys
 import tempfile
 import threading
+import time
 import traceback
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
@@ -58,15 +59,30 @@ def launcher() -> str:
                          "'trailtrack[cfd]' (it brings MPICH)")
 
 
-def free_cores() -> float:
-    """About how many of this machine's cores are idle: those it may use less the load of the
-    last minute."""
+def free_cores(window_s: float = 0.5) -> float:
+    """About how many of the cores this process may use are idle now: the machine's idle share
+    over ``window_s`` (``/proc/stat``) times its cores, at most those this process may use;
+    elsewhere, those cores less the last minute's load."""
     usable = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    usable = float(usable or 1)
     try:
-        load = os.getloadavg()[0]
-    except OSError:  # pragma: no cover - no load average on this system
-        load = 0.0
-    return max(0.0, float(usable or 1) - load)
+        first = _cpu_times()
+        time.sleep(window_s)
+        second = _cpu_times()
+    except (OSError, ValueError, IndexError):
+        try:
+            return max(0.0, usable - os.getloadavg()[0])
+        except OSError:  # pragma: no cover - no load average on this system
+            return usable
+    spent = [b - a for a, b in zip(first, second, strict=True)]
+    idle = (spent[3] + spent[4]) / max(sum(spent), 1)  # idle and iowait
+    return min(usable, idle * (os.cpu_count() or 1))
+
+
+def _cpu_times() -> list[int]:
+    """The machine's CPU time so far, by kind (``/proc/stat``'s first line)."""
+    with open("/proc/stat") as stat:
+        return [int(v) for v in stat.readline().split()[1:9]]
 
 
 def run(program: Sequence[str], processes: int, time_limit_s: float, what: str) -> None:
