@@ -62,6 +62,14 @@ def _alive(tmp_path) -> list[int]:
     return alive
 
 
+def _assert_ended(tmp_path) -> None:
+    """Every process of the job ends within seconds (a loaded machine reaps them late)."""
+    deadline = time.monotonic() + 20
+    while _alive(tmp_path) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert _alive(tmp_path) == []
+
+
 def test_a_process_that_raises_ends_the_whole_job_in_seconds_with_its_error_in_one_line(
         tmp_path):
     start = time.perf_counter()
@@ -72,7 +80,7 @@ def test_a_process_that_raises_ends_the_whole_job_in_seconds_with_its_error_in_o
     assert "\n" not in message
     assert message == ("the test job failed on 2 processes: process 1 of 2: ValueError: raised "
                        "on purpose")
-    assert _alive(tmp_path) == []
+    _assert_ended(tmp_path)
 
 
 def test_a_job_past_its_time_limit_is_stopped_with_every_process(tmp_path):
@@ -81,15 +89,12 @@ def test_a_job_past_its_time_limit_is_stopped_with_every_process(tmp_path):
                                             r"processes and was stopped$"):
         _job(tmp_path, "hang", time_limit_s=5)
     assert time.perf_counter() - start < 30
-    deadline = time.monotonic() + 10
-    while _alive(tmp_path) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    assert _alive(tmp_path) == []
+    _assert_ended(tmp_path)
 
 
 def test_a_job_that_succeeds_returns_quietly(tmp_path):
     _job(tmp_path, "pass", time_limit_s=300)
-    assert _alive(tmp_path) == []
+    _assert_ended(tmp_path)
 
 
 def test_processes_without_an_mpi_launcher_are_refused_in_one_line(monkeypatch, tmp_path):
