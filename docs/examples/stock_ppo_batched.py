@@ -10,12 +10,12 @@ rollouts and minibatches, which SB3 sets for one environment:
 - ``n_steps=64``: 256 agents x 64 steps make 16,384 samples an update (SB3's default of 2,048
   steps would make half a million).
 - ``batch_size=4096``: SB3's default of 64 would cut each update into 256 minibatches, 2,560
-  gradient steps for 10 epochs, each on 64 samples from a few agents' trajectories; 4,096 makes
-  four minibatches (40 gradient steps an update), each averaged over all 256 agents, which
-  learns and costs a fraction of the time.
-- ``timesteps=500_000``: about 2,000 steps, one or two whole episodes (of up to 2,000 steps,
-  100 T), per agent: PPO learns this task from the bonus at the source, which an agent meets
-  only at the end of an episode.
+  gradient steps over 10 epochs, each on 64 samples; 4,096 makes four minibatches of samples
+  from all 256 agents, 40 gradient steps an update: the policy learns to steer sooner, at a
+  small fraction of the cost.
+- ``timesteps=500_000``: about 2,000 steps per agent, so that each has finished an episode or
+  two (an episode runs up to 2,000 steps, 100 T): the bonus at the source, PPO's main signal,
+  comes at an episode's end.
 
 What these were chosen from, and what they learn: docs/notes/training.md ("Stock PPO on the
 batched environment").
