@@ -76,8 +76,7 @@ SEED_LIMIT = 2**63
 
 def _shown(value) -> str:
     """``value``'s repr on one line and at most 80 characters, for a one-line message."""
-    shown = " ".join(repr(value).split())
-    return shown if len(shown) <= 80 else shown[:77] + "..."
+    return _clipped(" ".join(repr(value).split()), 80)
 
 
 def _whole_below(value, limit: int) -> bool:
