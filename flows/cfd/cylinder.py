@@ -1,4 +1,5 @@
-"""The wake of a fixed circular cylinder, a pylbm element.
+"""The wake of a fixed circular cylinder: a pylbm element (interpolated bounce-back), or the
+cells inside it under XLB (halfway bounce-back; ``options.solver``).
 
 The cylinder ran stably up to Re 5000 at 20 cells per diameter but sheds periodically (as the
 frames need) only up to Re 500 (measured on box [-5, 1.6] x [-2, 2]).
@@ -14,6 +15,7 @@ from trailtrack.flows.cfd.frames import WakeFrames
 from trailtrack.flows.cfd.lattice import Lattice, require_pylbm, symbols
 from trailtrack.flows.cfd.options import WakeOptions
 from trailtrack.flows.cfd.sampling import run, wake_frames
+from trailtrack.flows.cfd.xlb_lattice import XlbLattice
 
 __all__ = ["DEFAULT_OPTIONS", "simulate_cylinder"]
 
@@ -26,38 +28,46 @@ FORCE_BOX = (-0.5, 1.5, -1.0, 1.0)
 """The control volume of the cylinder's force (reference frame): half a diameter around it."""
 
 
-def _potential_flow_init(kick: float, mach: float):
-    """Initial moments ``rho, qx, qy`` (functions of the mirrored lattice's ``x, y``): the
-    potential flow past the cylinder with circulation ``kick`` (in U L), its density from
-    Bernoulli."""
-    radius, centre = RADIUS, CENTRE
-    xc_l = -centre[0]  # mirrored frame
-
-    def potential(x, y, component):
-        # potential flow past the cylinder with circulation ``kick`` (mirrored frame, U = +1)
-        xr, yr = x - xc_l, y - centre[1]
-        r2 = np.maximum(xr**2 + yr**2, radius**2)
-        a2 = radius**2
-        u = 1.0 - a2 * (xr**2 - yr**2) / r2**2 + kick / (2 * np.pi) * yr / r2
-        v = -2.0 * a2 * xr * yr / r2**2 - kick / (2 * np.pi) * xr / r2
-        inside = xr**2 + yr**2 < a2
-        return np.where(inside, 0.0, u if component == "u" else v)
-
-    # Bernoulli: rho - 1 = p / cs^2, p = (1 - |u|^2) / 2, cs^2 = lambda^2 / 3 = 1 / mach^2
+def _potential_flow(xl: np.ndarray, yl: np.ndarray, kick: float, mach: float):
+    """The potential flow past the cylinder with circulation ``kick`` (in U L) at the mirrored
+    frame's points ``xl, yl`` (free stream ``+1``): ``rho, ux, uy``, the density from Bernoulli
+    (``rho - 1 = p / cs^2``, ``p = (1 - |u|^2) / 2``, ``cs = 1 / mach``); at rest inside."""
+    xr, yr = xl + CENTRE[0], yl - CENTRE[1]  # the centre sits at x_l = -0.5
+    r2 = np.maximum(xr**2 + yr**2, RADIUS**2)
+    a2 = RADIUS**2
+    inside = xr**2 + yr**2 < a2
+    ux = np.where(inside, 0.0, 1.0 - a2 * (xr**2 - yr**2) / r2**2
+                  + kick / (2 * np.pi) * yr / r2)
+    uy = np.where(inside, 0.0, -2.0 * a2 * xr * yr / r2**2 - kick / (2 * np.pi) * xr / r2)
     cs2 = 1.0 / mach**2
+    rho = 1.0 + 0.5 * (1.0 - (ux**2 + uy**2)) / cs2
+    return rho, ux, uy
 
-    def init_rho(x, y):
-        u, v = potential(x, y, "u"), potential(x, y, "v")
-        return 1.0 + 0.5 * (1.0 - (u**2 + v**2)) / cs2
 
-    def init_qx(x, y):
-        return init_rho(x, y) * potential(x, y, "u")
-
-    def init_qy(x, y):
-        return init_rho(x, y) * potential(x, y, "v")
-
+def _pylbm_lattice(options: WakeOptions, kick: float) -> Lattice:
+    """pylbm's lattice: the cylinder a pylbm element (interpolated bounce-back), started from
+    the potential flow."""
+    pylbm, _ = require_pylbm()
     _, _, RHO, QX, QY, _, _ = symbols()
-    return {RHO: init_rho, QX: init_qx, QY: init_qy}
+
+    def moment(k: int):
+        def value(x, y):
+            rho, ux, uy = _potential_flow(x, y, kick, options.mach)
+            return (rho, rho * ux, rho * uy)[k]
+        return value
+
+    return Lattice(options, elements=[pylbm.Circle([-CENTRE[0], CENTRE[1]], RADIUS, label=2)],
+                   init={RHO: moment(0), QX: moment(1), QY: moment(2)})
+
+
+def _xlb_lattice(options: WakeOptions, kick: float) -> XlbLattice:
+    """XLB's lattice: the cylinder the cells whose centres lie inside it (halfway
+    bounce-back), started from the potential flow."""
+    def solid(x, y):
+        return (x + CENTRE[0]) ** 2 + (y - CENTRE[1]) ** 2 < RADIUS**2
+
+    return XlbLattice(options, solid=solid,
+                      init=lambda x, y: _potential_flow(x, y, kick, options.mach))
 
 
 def simulate_cylinder(options: WakeOptions = DEFAULT_OPTIONS, *, kick: float = 0.5,
@@ -74,7 +84,8 @@ def simulate_cylinder(options: WakeOptions = DEFAULT_OPTIONS, *, kick: float = 0
     saturation by t = 15; ``options.transient`` (L/U) defaults to that plus about 1.6 times the
     time the street needs to cross the box (it moves at about 0.9 U): ``15 + 1.8 |xmin|``
     (with ``15 + 1.3 |xmin|`` the default frames were periodic to only 3 %, against 0.4 %).
-    The frames span ``options.cycles`` shedding periods.
+    The frames span ``options.cycles`` shedding periods. ``options.solver`` picks the lattice:
+    pylbm's (:mod:`flows.cfd.lattice`) or XLB's (:mod:`flows.cfd.xlb_lattice`, no odor).
 
     Returns :class:`WakeFrames` (None on the processes but the first under MPI:
     :mod:`flows.cfd.lattice`); ``metadata`` records the measured Strouhal number, Pe, the
@@ -82,13 +93,14 @@ def simulate_cylinder(options: WakeOptions = DEFAULT_OPTIONS, *, kick: float = 0
     wall time).
     """
     t_wall = time.perf_counter()
-    pylbm, _ = require_pylbm()
     reynolds, peclet, periods = options.reynolds, options.odor_peclet, options.cycles
     transient = options.default_transient(15.0, 1.8)
-    lat = Lattice(options, elements=[pylbm.Circle([-CENTRE[0], CENTRE[1]], RADIUS, label=2)],
-                  init=_potential_flow_init(kick, options.mach))
     source_xy = (CENTRE[0] - RADIUS - 0.15, 0.0)
-    lat.set_source(*source_xy, 0.075, options.odor_rate)
+    if options.solver == "xlb":
+        lat = _xlb_lattice(options, kick)
+    else:
+        lat = _pylbm_lattice(options, kick)
+        lat.set_source(*source_xy, 0.075, options.odor_rate)
     sampled = run(
         lat, probe_xy=(-3.0, 0.0), force_box=FORCE_BOX, transient=transient,
         frames_per_period=options.frames_per_period, periods=periods, progress=progress,
@@ -103,7 +115,8 @@ def simulate_cylinder(options: WakeOptions = DEFAULT_OPTIONS, *, kick: float = 0
         "geometry": {"diameter": 1.0, "centre": list(CENTRE),
                      "placement": "centre at x = 0.5 so that the rear point is the origin"},
         "strouhal": 1.0 / period,
-        "odor_source": {"kind": "gaussian release", "centre": list(source_xy),
-                        "width": 0.075, "rate": options.odor_rate},
+        **({} if lat.scalar is None else {"odor_source": {
+            "kind": "gaussian release", "centre": list(source_xy), "width": 0.075,
+            "rate": options.odor_rate}}),
         "kick_circulation": kick,
     })

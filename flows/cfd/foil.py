@@ -336,7 +336,7 @@ class _PenalizedFoil:
 
     def __call__(self, lattice: Lattice) -> None:
         xp, yp, vx, vy, angle, rate = self.motion.state(lattice.t)
-        f = lattice.sim.container.F.array
+        f = lattice.populations()
         self.area, gx, gy = _blend_rigid_body(
             f, lattice.xl, lattice.yl, self.i0, self.i1, self.j0, self.j1, lattice.halo,
             self.dist, self.d_x0, self.d_y0, self.d_h, xp, yp, vx, vy, angle, rate, lattice.dx,
@@ -407,6 +407,9 @@ def simulate_foil(options: WakeOptions = DEFAULT_OPTIONS, motion: FoilMotion | N
     processes but the first under MPI (:mod:`flows.cfd.lattice`).
     """
     t_wall = time.perf_counter()
+    if options.solver != "pylbm":
+        raise ParameterError(f"the foil runs on pylbm only (its moving body is pylbm's "
+                             f"penalized blend); leave out solver {options.solver!r}")
     require_pylbm()
     motion = motion or FoilMotion()
     if int(store_stride) != store_stride or store_stride < 1:

@@ -31,7 +31,7 @@ import numba as nb
 import numpy as np
 
 from trailtrack.flows.cfd.frames import period_from_crossings
-from trailtrack.flows.cfd.lattice import Lattice
+from trailtrack.flows.cfd.layout import LatticeLayout
 
 __all__ = ["ForceRecorder", "force_statistics", "momentum_balance"]
 
@@ -71,7 +71,7 @@ class ForceRecorder:
     ``(xmin, xmax, ymin, ymax)``). Append it after the other hooks; it starts from the
     lattice's state when it is made."""
 
-    def __init__(self, lat: Lattice, box: tuple[float, float, float, float]):
+    def __init__(self, lat: LatticeLayout, box: tuple[float, float, float, float]):
         xmin, xmax, ymin, ymax = box
         h = lat.halo
         # array indices (with halo) of the box's cells (mirrored x); they may lie beyond
@@ -104,12 +104,11 @@ class ForceRecorder:
         stop = math.floor((hi - centres[0]) / dx + 1e-9) + 1
         return start + halo, stop + halo
 
-    def _balance(self, lat: Lattice) -> tuple[float, float, float, float]:
-        f = lat.sim.container.F.array
-        return momentum_balance(f, self.fluid, self.ex, self.ey, self.i0, self.i1, self.j0,
-                                self.j1, lat.xl.size, lat.yl.size, lat.halo)
+    def _balance(self, lat: LatticeLayout) -> tuple[float, float, float, float]:
+        return momentum_balance(lat.populations(), self.fluid, self.ex, self.ey, self.i0,
+                                self.i1, self.j0, self.j1, lat.xl.size, lat.yl.size, lat.halo)
 
-    def __call__(self, lat: Lattice) -> None:
+    def __call__(self, lat: LatticeLayout) -> None:
         mx, my, px, py = self._balance(lat)
         mx0, my0, px0, py0 = self._state
         # the fluid's momentum gain from the body, lattice frame
@@ -124,9 +123,9 @@ class ForceRecorder:
                                  float(on_body[1])))
             self._impulse[:] = 0.0
 
-    def series(self, lat: Lattice) -> np.ndarray | None:
+    def series(self, lat: LatticeLayout) -> np.ndarray | None:
         """``(n, 3)``: time, drag and lift (per unit span, ``rho = U = L = 1``) of every
-        interval, summed over the processes; on :attr:`Lattice.root` (None elsewhere)."""
+        interval, summed over the processes; on :attr:`LatticeLayout.root` (None elsewhere)."""
         local = np.asarray(self._series, dtype=np.float64).reshape(-1, 3)
         if lat.comm.size == 1:
             return local

@@ -30,7 +30,8 @@ class WakeFrames:
     (nt,) the frame times ``0, T/n, ...``, evenly spaced, covering ``cycle = nt * (t[1] - t[0])``
     (a whole number of shedding periods ``period``). The fields are (nt, ny, nx) arrays: velocity
     ``u``, ``v`` (free stream ``(-U, 0)``), pressure ``p`` (relative to the upstream far field),
-    signed vorticity ``dv/dx - du/dy`` and odor concentration. Inside the cylinder ``u = v =
+    signed vorticity ``dv/dx - du/dy`` and odor concentration (None where the solver carries
+    no scalar: XLB). Inside the cylinder ``u = v =
     0`` and ``p``, ``odor`` hold the value of the nearest fluid cell; inside the (penalized)
     foil the velocity is the rigid-body velocity. ``metadata`` holds at least ``period``,
     ``cycle``, ``wavelength`` and ``trailing_edge`` (the keys :mod:`flows.gridded` needs).
@@ -44,7 +45,7 @@ class WakeFrames:
     v: np.ndarray
     p: np.ndarray
     vorticity: np.ndarray
-    odor: np.ndarray
+    odor: np.ndarray | None
     metadata: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -58,8 +59,8 @@ class WakeFrames:
         return float(edge[0]), float(edge[1])
 
     def fields(self) -> dict[str, np.ndarray]:
-        return {"u": self.u, "v": self.v, "p": self.p, "vorticity": self.vorticity,
-                "odor": self.odor}
+        out = {"u": self.u, "v": self.v, "p": self.p, "vorticity": self.vorticity}
+        return out if self.odor is None else {**out, "odor": self.odor}
 
     def to_wake(self) -> GriddedWake:
         """The frames as a :class:`flows.gridded.GriddedWake`."""
@@ -94,8 +95,9 @@ def far_field_noise(frames: WakeFrames, far: tuple[float, float, float, float] |
     ``x = -4``... i.e. beside the body, where the wake has not spread."""
     x, y = frames.x, frames.y
     speed = np.hypot(frames.u, frames.v)
-    quantities = {"speed": speed, "pressure": frames.p, "vorticity": np.abs(frames.vorticity),
-                  "odor": frames.odor}
+    quantities = {"speed": speed, "pressure": frames.p, "vorticity": np.abs(frames.vorticity)}
+    if frames.odor is not None:
+        quantities["odor"] = frames.odor
 
     def region(box):
         return (((x >= box[0]) & (x <= box[1]))[None, :]

@@ -37,11 +37,10 @@ cell), the source's normalisation, the grid; the frames are gathered to the firs
 
 from __future__ import annotations
 
-import math
 import os
 import platform
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 
 import numba as nb
@@ -54,10 +53,11 @@ from trailtrack.flows.cfd.boundaries import (
     relax_toward,
     sponge_layers,
 )
+from trailtrack.flows.cfd.layout import LatticeLayout
 from trailtrack.flows.cfd.options import WakeOptions
 
 __all__ = ["Lattice", "add_scalar", "feq9", "relaxation_rates", "require_pylbm", "schemes",
-           "symbols", "vorticity"]
+           "symbols"]
 
 
 # --- compiled helpers ---------------------------------------------------------------------
@@ -79,21 +79,6 @@ def feq9(coef, rho, qx, qy, out):
     for k in range(9):
         out[k] = (coef[0, k] * rho + coef[1, k] * qx + coef[2, k] * qy + coef[3, k] * qx * qx
                   + coef[4, k] * qy * qy + coef[5, k] * qx * qy)
-
-
-@nb.njit(cache=True)
-def _probe(f, i, j, cy):
-    rho = 0.0
-    qy = 0.0
-    for k in range(cy.size):
-        rho += f[i, j, k]
-        qy += f[i, j, k] * cy[k]
-    return qy / rho
-
-
-def vorticity(u: np.ndarray, v: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Signed vorticity ``dv/dx - du/dy`` by central differences (one-sided at the edges)."""
-    return np.gradient(v, x, axis=-1) - np.gradient(u, y, axis=-2)
 
 
 # --- pylbm --------------------------------------------------------------------------------
@@ -204,7 +189,7 @@ def schemes(rates: dict[str, list[float]], scalar_a: float) -> list[dict]:
     return [flow_scheme, scalar_scheme]
 
 
-class Lattice:
+class Lattice(LatticeLayout):
     """A pylbm simulation of the flow and scalar in the mirrored frame, plus sponge layers.
 
     ``options.box`` is the stored region ``(xmin, xmax, ymin, ymax)`` in the reference frame
@@ -213,6 +198,8 @@ class Lattice:
     2), ``init`` the initial moments (default: the free stream); after each step the ``hooks`` run
     on the lattice.
     """
+
+    scalar = slice(9, 14)
 
     def __init__(self, options: WakeOptions, *, elements=(), init=None, scalar_a=0.0,
                  scalar_even=1.9, copy_bc=False):
@@ -223,22 +210,10 @@ class Lattice:
         self.comm = MPI.COMM_WORLD
         self.root = self.comm.rank == 0
         """Whether this is the process that receives the frames (the only one, serially)."""
-        cells_per_length = options.cells_per_length
-        self.dx = dx = 1.0 / cells_per_length
-        self.la = la = math.sqrt(3.0) / options.mach  # sound speed la / sqrt(3) = U / mach
-        self.dt = dx / la
-        self.reynolds, self.mach, self.peclet = options.reynolds, options.mach, options.odor_peclet
-        self.nu = 1.0 / self.reynolds
-        self.kappa = 1.0 / self.peclet
+        self._scale(options)
+        dx, la = self.dx, self.la
         self.rates = relaxation_rates(self.nu, self.kappa, la, dx, scalar_a, scalar_even)
-
-        xmin, xmax, ymin, ymax = box = options.box
-        p_in, p_out, p_side = (round(p * cells_per_length) * dx for p in options.sponge)
-        self.box = box
-        self.pad = (p_in, p_out, p_side)
-        # mirrored frame: x_l = -x; inflow at x_l = -xmax - p_in
-        lx = (-xmax - p_in, -xmin + p_out)
-        ly = (ymin - p_side, ymax + p_side)
+        lx, ly = self.lattice_extent()
         init = init or {RHO: 1.0, QX: 1.0, QY: 0.0}
         config = {
             "box": {"x": list(lx), "y": list(ly), "label": list(BOX_LABELS)},
@@ -265,25 +240,12 @@ class Lattice:
         self.cy = velocities[:9, 1].astype(np.float64) * la
         self.solid = np.asarray(dom.in_or_out[1:-1, 1:-1] == dom.valout)
         self._equilibria()
-        # the whole lattice's cell centres, whichever process holds them
-        self.lattice_xl = np.unique(np.concatenate(self.comm.allgather(self.xl)))
-        self.lattice_yl = np.unique(np.concatenate(self.comm.allgather(self.yl)))
-
-        # stored window and sponge
-        inside_x = (self.xl >= -xmax - 1e-9) & (self.xl <= -xmin + 1e-9)
-        inside_y = (self.yl >= ymin - 1e-9) & (self.yl <= ymax + 1e-9)
-        self.ix = np.flatnonzero(inside_x)
-        self.iy = np.flatnonzero(inside_y)
-        # the stored window's coordinates (reference frame, x increasing) over all processes
-        self._window = (-self.xl[self.ix][::-1], self.yl[self.iy])
-        self.window_x = np.unique(np.concatenate(self.comm.allgather(self._window[0])))
-        self.window_y = np.unique(np.concatenate(self.comm.allgather(self._window[1])))
+        self._lay_out()
         self.sponge_i, self.sponge_j, self.sponge_rate = sponge_layers(
-            self.xl, self.yl, box, self.pad, dx, self.dt, options.sponge_rate, self.halo)
+            self.xl, self.yl, self.box, self.pad, dx, self.dt, options.sponge_rate, self.halo)
         self.source_i = np.zeros(0, np.int64)
         self.source_j = np.zeros(0, np.int64)
         self.source_amount = np.zeros(0, np.float64)
-        self.hooks: list[Callable[[Lattice], None]] = []
 
     def _equilibria(self) -> None:
         """The equilibria from the scheme's own matrices: the free stream's, the scalar's rest
@@ -321,26 +283,6 @@ class Lattice:
                 raise RuntimeError("the D2Q9 equilibrium is not quadratic in (rho, q)")
         return coef
 
-    # --- geometry helpers -------------------------------------------------------------------
-
-    def total(self, value: float) -> float:
-        """The sum of ``value`` over the processes (``value`` itself on one)."""
-        return self.comm.allreduce(value) if self.comm.size > 1 else value
-
-    def largest(self, value: float) -> float:
-        """The largest of ``value`` over the processes (``value`` itself on one)."""
-        return max(self.comm.allgather(value)) if self.comm.size > 1 else value
-
-    def cell(self, x: float, y: float) -> tuple[int, int] | None:
-        """Array indices (with halo) of the lattice cell nearest the reference-frame point
-        ``(x, y)``, or None where another process holds it."""
-        xc = self.lattice_xl[np.argmin(np.abs(self.lattice_xl + x))]
-        yc = self.lattice_yl[np.argmin(np.abs(self.lattice_yl - y))]
-        i, j = np.flatnonzero(self.xl == xc), np.flatnonzero(self.yl == yc)
-        if not (i.size and j.size):
-            return None
-        return int(i[0]) + self.halo, int(j[0]) + self.halo
-
     def set_source(self, x0: float, y0: float, radius: float, rate: float) -> None:
         """Release ``rate`` units of scalar per unit time in a Gaussian of width ``radius``
         around the reference-frame point ``(x0, y0)``, restricted to fluid cells."""
@@ -358,12 +300,15 @@ class Lattice:
     # --- stepping ----------------------------------------------------------------------------
 
     @property
-    def t(self) -> float:
-        return self.sim.nt * self.dt
+    def steps(self) -> int:
+        return int(self.sim.nt)
+
+    def populations(self) -> np.ndarray:
+        return self.sim.container.F.array  # buffers swap every step: fetch it again
 
     def step(self) -> None:
         self.sim.one_time_step()
-        f = self.sim.container.F.array  # buffers swap every step: fetch it again
+        f = self.populations()
         if self.sponge_i.size:
             relax_toward(f, self.sponge_i, self.sponge_j, self.sponge_rate, self.feq_free, 9)
         if self.source_i.size:
@@ -372,74 +317,6 @@ class Lattice:
         for hook in self.hooks:
             hook(self)
 
-    def probe_v(self, cell: tuple[int, int] | None) -> float:
-        """Transverse velocity (the reference frame) at the array cell ``cell`` that
-        :meth:`cell` found, from the process that holds it."""
-        value = 0.0 if cell is None else float(_probe(self.sim.container.F.array, *cell,
-                                                      self.cy))
-        return self.total(value)
-
-    def fields(self, stride: int = 1) -> dict[str, np.ndarray] | None:
-        """Macroscopic fields on the stored window, reference frame, arrays (ny, nx), x increasing,
-        every ``stride``-th cell, the vorticity from the whole window; on :attr:`root` (None on
-        the other processes, which send it their blocks)."""
-        out = self._gathered(self._block_fields() if self.ix.size and self.iy.size else {})
-        if out is None:
-            return None
-        out["vorticity"] = vorticity(out["u"], out["v"], self.window_x, self.window_y)
-        return {k: np.ascontiguousarray(a[::stride, ::stride]) for k, a in out.items()}
-
-    def _block_fields(self) -> dict[str, np.ndarray]:
-        """u, v, p and odor on this process's part of the stored window (reference frame)."""
-        f = self.sim.container.F.array
-        h = self.halo
-        sub = f[h + self.ix[0]:h + self.ix[-1] + 1, h + self.iy[0]:h + self.iy[-1] + 1]
-        flow = sub[..., :9]
-        rho = flow.sum(axis=-1)
-        qx = flow @ self.cx
-        qy = flow @ self.cy
-        c = sub[..., 9:14].sum(axis=-1)
-        solid = self.solid[self.ix[0]:self.ix[-1] + 1, self.iy[0]:self.iy[-1] + 1]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ux = np.where(solid, 0.0, qx / rho)
-            uy = np.where(solid, 0.0, qy / rho)
-        p = (rho - 1.0) * self.la**2 / 3.0
-        # mirror back: x = -x_l (flip the x axis), u = -u_l; arrays (ny, nx)
-        return {"u": -ux[::-1].T, "v": uy[::-1].T, "p": p[::-1].T, "odor": c[::-1].T}
-
-    def _gathered(self, block: dict[str, np.ndarray]) -> dict[str, np.ndarray] | None:
-        """The stored window's arrays assembled on :attr:`root` from every process's block
-        (None elsewhere)."""
-        if self.comm.size == 1:
-            return block
-        blocks = self.comm.gather((self._window, block), root=0)
-        if not self.root:
-            return None
-        whole = {}
-        for (x, y), arrays in blocks:
-            if not arrays:
-                continue
-            i = np.searchsorted(self.window_x, x[0])
-            j = np.searchsorted(self.window_y, y[0])
-            for name, a in arrays.items():
-                if name not in whole:
-                    whole[name] = np.empty((self.window_y.size, self.window_x.size), a.dtype)
-                whole[name][j:j + a.shape[0], i:i + a.shape[1]] = a
-        return whole
-
-    def grid(self, stride: int = 1) -> tuple[np.ndarray, np.ndarray]:
-        return self.window_x[::stride].copy(), self.window_y[::stride].copy()
-
-    def stored_solid(self, stride: int = 1) -> np.ndarray | None:
-        """The solid cells of the stored window, on :attr:`root` (None elsewhere)."""
-        block = {}
-        if self.ix.size and self.iy.size:
-            s = self.solid[self.ix[0]:self.ix[-1] + 1, self.iy[0]:self.iy[-1] + 1]
-            block = {"solid": s[::-1].T}
-        whole = self._gathered(block)
-        return None if whole is None else np.ascontiguousarray(
-            whole["solid"][::stride, ::stride])
-
     def metadata(self) -> dict:
         """The lattice's parameters, as the frames' metadata records them."""
         return {
@@ -447,21 +324,11 @@ class Lattice:
             "solver_version": require_pylbm()[0].__version__,
             "flow_scheme": "D2Q9 MRT (d'Humieres)",
             "scalar_scheme": "D2Q5 MRT, equilibrium flux c q",
-            "cells_per_length": round(1.0 / self.dx),
-            "dx": self.dx,
-            "dt": self.dt,
-            "lattice_velocity": self.la,
-            "mach": self.mach,
-            "nu": self.nu,
+            **self.scales(),
             "kappa": self.kappa,
             "relaxation_rates": self.rates,
             "sponge": {"thickness_in_out_side": list(self.pad),
                        "max_rate_per_step": float(self.sponge_rate.max(initial=0.0))},
-            "lattice_box_mirrored": [float(self.lattice_xl[0] - self.dx / 2),
-                                     float(self.lattice_xl[-1] + self.dx / 2),
-                                     float(self.lattice_yl[0] - self.dx / 2),
-                                     float(self.lattice_yl[-1] + self.dx / 2)],
-            "lattice_cells": [int(self.lattice_xl.size), int(self.lattice_yl.size)],
             "build_time_s": self.build_s,
             **({"processes": self.comm.size} if self.comm.size > 1 else {}),
             "pressure": "(rho - 1) lambda^2 / 3 minus its upstream mean (p_reference)",

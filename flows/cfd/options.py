@@ -17,7 +17,11 @@ import numpy as np
 
 from trailtrack.core.validation import ParameterError, finite, non_negative, positive
 
-__all__ = ["WakeOptions"]
+__all__ = ["SOLVERS", "WakeOptions"]
+
+SOLVERS = ("pylbm", "xlb")
+"""The lattice-Boltzmann solvers a wake is generated with: pylbm (the recipes' own) and XLB,
+the second, independent one (:mod:`flows.cfd.xlb_lattice`)."""
 
 
 def _whole(name: str, value: Any, low: int) -> None:
@@ -49,7 +53,8 @@ class WakeOptions:
       grows with ``|xmin|`` (the street must cross the box);
     - ``frames_per_period`` frames per (shedding or forcing) period, over ``cycles`` whole
       cycles of the source (the cylinder's cycle is one shedding period, the foil's
-      ``cycle_periods`` pitching periods); ``dtype`` the frames' floating type.
+      ``cycle_periods`` pitching periods); ``dtype`` the frames' floating type;
+    - ``solver``: which of :data:`SOLVERS` steps the lattice.
     """
 
     reynolds: float
@@ -65,8 +70,12 @@ class WakeOptions:
     frames_per_period: int = 40
     cycles: int = 1
     dtype: Any = np.float32
+    solver: str = "pylbm"
 
     def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ParameterError(f"solver must be one of {', '.join(SOLVERS)} (got "
+                                 f"{self.solver!r})")
         positive("reynolds", self.reynolds)
         _whole("cells_per_length", self.cells_per_length, 1)
         positive("mach", self.mach)

@@ -11,8 +11,8 @@ error recorded in ``metadata["periodicity_error"]``. A forced source (the foil) 
 forcing period instead, and the frames start at a whole number of forcing periods.
 
 Under MPI every process steps the lattice and reads the same probe; the frames, and all that is
-computed from them, are the first process's (:attr:`Lattice.root`); :func:`run` returns None on
-the others.
+computed from them, are the first process's (:attr:`LatticeLayout.root`); :func:`run` returns
+None on the others. Both solvers' lattices (:mod:`flows.cfd.layout`) run through it.
 """
 
 from __future__ import annotations
@@ -26,11 +26,12 @@ import numpy as np
 
 from trailtrack.flows.cfd.forces import ForceRecorder, force_statistics
 from trailtrack.flows.cfd.frames import WakeFrames, period_from_crossings, street_wavelength
-from trailtrack.flows.cfd.lattice import Lattice
+from trailtrack.flows.cfd.layout import LatticeLayout
 
 __all__ = ["run", "wake_frames"]
 
 QUANTITIES = ("u", "v", "p", "vorticity", "odor")
+"""The fields sampled (``odor`` only where the lattice carries a scalar)."""
 
 
 def fill_solid(a: np.ndarray, solid: np.ndarray) -> np.ndarray:
@@ -58,7 +59,7 @@ def _advance(bar, step: float) -> None:
         bar.update(min(step, bar.total - bar.n))
 
 
-def _transient(lat: Lattice, probe: tuple[int, int], transient: float, progress: bool,
+def _transient(lat: LatticeLayout, probe: tuple[int, int], transient: float, progress: bool,
                desc: str) -> tuple[np.ndarray, np.ndarray]:
     """Run ``transient`` (L/U); the times and the probe's transverse velocity after each step."""
     n_transient = round(transient / lat.dt)
@@ -80,14 +81,15 @@ def _transient(lat: Lattice, probe: tuple[int, int], transient: float, progress:
     return times, signal
 
 
-def _sample(lat: Lattice, probe: tuple[int, int], t_start: float, frame_dt: float, nt: int,
+def _sample(lat: LatticeLayout, probe: tuple[int, int], t_start: float, frame_dt: float, nt: int,
             *, store_stride: int, dtype, progress: bool, desc: str):
     """The ``nt`` frames at ``t_start + k frame_dt`` and the one after them (``last``), each
-    interpolated between the two lattice steps that bracket it (on :attr:`Lattice.root`; the
+    interpolated between the two lattice steps that bracket it (on :attr:`LatticeLayout.root`; the
     frames are None elsewhere); the probe's trace meanwhile."""
     x, y = lat.grid(store_stride)
     shape = (nt, y.size, x.size)
-    out = {k: np.empty(shape, dtype=dtype) for k in QUANTITIES} if lat.root else None
+    quantities = QUANTITIES if lat.scalar is not None else QUANTITIES[:-1]
+    out = {k: np.empty(shape, dtype=dtype) for k in quantities} if lat.root else None
     last = None
     sample_times, sample_probe = [], []
     # the bar counts from now: up to a whole cycle may pass before the first frame is due
@@ -127,7 +129,7 @@ def _periodicity(out: dict[str, np.ndarray], last: dict[str, np.ndarray],
     """RMS difference of the frame after the last from the first, relative to each field's
     RMS fluctuation; for the pressure also without its mean drift, and by x band."""
     scale = {q: float(np.sqrt(np.mean((out[q] - out[q].mean(axis=0)) ** 2))) for q in
-             ("u", "v", "p", "odor")}
+             ("u", "v", "p", "odor") if q in out}
     periodicity = {q: float(np.sqrt(np.mean((last[q] - out[q][0]) ** 2)) / max(scale[q], 1e-300))
                    for q in scale}
     # the same without the (gradient-free) drift of the mean pressure level, and by x band
@@ -158,7 +160,7 @@ def _forces(series: np.ndarray, recorder: ForceRecorder, since: float) -> dict[s
     }
 
 
-def run(lat: Lattice, *, probe_xy, force_box, transient, frames_per_period, periods, progress,
+def run(lat: LatticeLayout, *, probe_xy, force_box, transient, frames_per_period, periods, progress,
         dtype, desc, forced_period=None, align=None, store_stride=1):
     """Run the transient, measure the period at the probe, then sample the frames (every
     ``store_stride``-th cell). Returns ``x, y, period, frame_dt``, the fields and diagnostics,
@@ -168,7 +170,7 @@ def run(lat: Lattice, *, probe_xy, force_box, transient, frames_per_period, peri
     With ``forced_period`` (a forced source) the frames use that period, start at a whole
     number of forcing cycles ``align`` (default: one period; so frame time ``t`` is the
     forcing phase) and the measured period is only recorded. None on the processes other
-    than :attr:`Lattice.root` under MPI."""
+    than :attr:`LatticeLayout.root` under MPI."""
     t_wall = time.perf_counter()
     recorder = ForceRecorder(lat, force_box)
     lat.hooks.append(recorder)
@@ -200,7 +202,8 @@ def run(lat: Lattice, *, probe_xy, force_box, transient, frames_per_period, peri
     if not lat.root:
         return None
     for q in ("p", "odor"):
-        out[q] = fill_solid(out[q], solid)
+        if q in out:
+            out[q] = fill_solid(out[q], solid)
     last = {q: fill_solid(last[q], solid) if q in ("p", "odor") else last[q] for q in last}
     # pressure relative to the upstream far field (time mean over the cycle at x max, |y|<1)
     ref_rows = np.abs(y) <= 1.0
@@ -227,12 +230,12 @@ def run(lat: Lattice, *, probe_xy, force_box, transient, frames_per_period, peri
         "p_reference": p_ref,
         "run_wall_time_s": time.perf_counter() - t_wall,
         "transient": transient,
-        "lattice_steps": int(lat.sim.nt),
+        "lattice_steps": lat.steps,
     }
     return x, y, period, frame_dt, out, diagnostics
 
 
-def wake_frames(x, y, period, frame_dt, out, lat: Lattice, diag, t_wall, *, periods,
+def wake_frames(x, y, period, frame_dt, out, lat: LatticeLayout, diag, t_wall, *, periods,
                 frames_per_period, reynolds, peclet, trailing_edge, specific) -> WakeFrames:
     """The sampled frames with the metadata every source shares: scales, sampling, the measured
     wavelengths (of v, and of the speed's second harmonic), lattice and diagnostics."""
@@ -260,4 +263,4 @@ def wake_frames(x, y, period, frame_dt, out, lat: Lattice, diag, t_wall, *, peri
     }
     t = np.arange(frames_per_period * periods) * frame_dt
     return WakeFrames(x=x, y=y, t=t, period=period, u=out["u"], v=out["v"], p=out["p"],
-                      vorticity=out["vorticity"], odor=out["odor"], metadata=meta)
+                      vorticity=out["vorticity"], odor=out.get("odor"), metadata=meta)

@@ -27,6 +27,7 @@ from trailtrack.flows.catalogue import (
     open_wake,
     remove_wake,
 )
+from trailtrack.flows.cfd.options import SOLVERS
 from trailtrack.flows.gridded import GriddedWake
 
 
@@ -67,11 +68,20 @@ def wake_list() -> None:
     click.option("--processes", type=click.IntRange(1), default=1, show_default=True,
                  help="MPI processes to run the lattice on: pylbm splits it among them "
                       "(mpiexec of the [cfd] extra's MPICH); the same frames to rounding."),
+    click.option("--solver", type=click.Choice(SOLVERS), default="pylbm", show_default=True,
+                 help="The lattice-Boltzmann solver: pylbm (the recipes'), or XLB, the second, "
+                      "independent one (the [xlb] extra; the cylinder; no odor; its own cache "
+                      "entry)."),
 )
 def wake_generate(name: str, out: Path | None, cells_per_length: int | None,
-                  processes: int) -> None:
-    """Compute the named wake with the lattice-Boltzmann generator (pylbm) and store it."""
+                  processes: int, solver: str) -> None:
+    """Compute the named wake with a lattice-Boltzmann solver (pylbm, or XLB) and store it."""
     overrides = {} if cells_per_length is None else {"cells_per_length": cells_per_length}
+    if solver != "pylbm":
+        if processes > 1:
+            raise ParameterError(f"--processes {processes} runs pylbm under MPI; the {solver} "
+                                 "solver runs on one process (leave --processes out)")
+        overrides["solver"] = solver
     start = time.perf_counter()
     if out is None:
         target = cached_path(name, **overrides)

@@ -1,12 +1,13 @@
 """The catalogued wakes beside the published flow, and which setting moves them
 (docs/validation.md).
 
-Each variant of a catalogued recipe is generated with pylbm, validated (a cylinder's Strouhal
+Each variant of a catalogued recipe is generated (with pylbm, or XLB for the ``xlb``
+settings), validated (a cylinder's Strouhal
 number of the lift, mean drag, lift amplitude, recirculation length and centreline deficit; a
 foil's thrust and wake type: :mod:`flows.cfd.validate`) and packed as the shipped copies are
 (about 0.13 L, int16) for later evaluations; ``OUT/VARIANT.json`` records the variant's options
-and its validation. A recipe's own wake also goes into the cache (as ``trailtrack wake
-generate RECIPE`` would put it).
+and its validation. A recipe's own wake, and its XLB wake, also go into the cache (as
+``trailtrack wake generate RECIPE [--solver xlb]`` would put them).
 
     python docs/results/experiments/wake_validation.py OUT [VARIANT ...]
 
@@ -32,6 +33,8 @@ SETTINGS = {
     "fine": {"cells_per_length": 30},
     "mach": {"mach": 0.025},  # half the lattice Mach number
     "coarse": {"cells_per_length": 40},  # the foil at 40 cells per chord instead of 50
+    "xlb": {"solver": "xlb"},  # the second solver (flows/cfd/xlb_lattice.py)
+    "xlb-fine": {"solver": "xlb", "cells_per_length": 30},
 }
 """What a variant changes in its recipe."""
 
@@ -55,8 +58,9 @@ def main(out: Path, variants: list[str]) -> None:
         packed = out / f"{variant.replace(':', '--')}-packed.npz"
         stride = max(1, round(0.13 / float(wake.x[1] - wake.x[0])))
         wake.cropped(STORED, stride=stride).save(packed, precision="int16")
-        if not setting and not cached_path(recipe).exists():  # the recipe's own wake
-            wake.save(cached_path(recipe))
+        entry = cached_path(recipe, **overrides)
+        if (not setting or "solver" in overrides) and not entry.exists():  # a recipe's wake
+            wake.save(entry)
         del wake
         GriddedWake.load(packed)  # the packed copy loads
         partial = target.with_suffix(".json.partial")
