@@ -29,8 +29,10 @@ import numpy as np
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.cfd.frames import WakeFrames
 from trailtrack.flows.cfd.lattice import Lattice, feq9, require_pylbm
+from trailtrack.flows.cfd.layout import LatticeLayout
 from trailtrack.flows.cfd.options import WakeOptions
 from trailtrack.flows.cfd.sampling import run, wake_frames
+from trailtrack.flows.cfd.xlb_lattice import XlbLattice
 
 __all__ = ["DEFAULT_OPTIONS", "FoilMotion", "joukowski_section", "simulate_foil"]
 
@@ -291,7 +293,7 @@ class _PenalizedFoil:
     the foil's reach toward the rigid-body equilibrium and releases the odor just behind the
     moving trailing edge (a Gaussian of ``width``, ``offset`` behind it along the chord)."""
 
-    def __init__(self, lat: Lattice, motion: FoilMotion, thickness: float, odor_rate: float):
+    def __init__(self, lat: LatticeLayout, motion: FoilMotion, thickness: float, odor_rate: float):
         self.motion = motion
         polygon = joukowski_section(thickness, 1.0, motion.pivot)
         self.d_h = d_h = min(lat.dx / 4, 0.005)
@@ -309,7 +311,7 @@ class _PenalizedFoil:
         span): the force on the body is minus its rate (:mod:`flows.cfd.forces` measures it
         from a momentum balance instead, for every body)."""
 
-    def _reach(self, lat: Lattice) -> tuple[int, int, int, int]:
+    def _reach(self, lat: LatticeLayout) -> tuple[int, int, int, int]:
         """The cells that the moving table can reach over a cycle (lattice indices, mirrored
         x)."""
         motion, d_x0, d_y0, d_h = self.motion, self.d_x0, self.d_y0, self.d_h
@@ -334,7 +336,7 @@ class _PenalizedFoil:
         j1 = min(int(np.searchsorted(lat.yl, ys.max() + margin)), lat.yl.size)
         return i0, i1, j0, j1
 
-    def __call__(self, lattice: Lattice) -> None:
+    def __call__(self, lattice: LatticeLayout) -> None:
         xp, yp, vx, vy, angle, rate = self.motion.state(lattice.t)
         f = lattice.populations()
         self.area, gx, gy = _blend_rigid_body(
@@ -342,6 +344,8 @@ class _PenalizedFoil:
             self.dist, self.d_x0, self.d_y0, self.d_h, xp, yp, vx, vy, angle, rate, lattice.dx,
             lattice.feq_coef, lattice.cx, lattice.cy)
         self.momentum_given += (gx * lattice.dx**2, gy * lattice.dx**2)
+        if lattice.scalar is None:
+            return
         # odor just behind the moving trailing edge
         r = self.arm + self.offset
         xe, ye = xp - r * math.cos(angle), yp - r * math.sin(angle)
@@ -356,7 +360,7 @@ class _PenalizedFoil:
 
 
 def _foil_metadata(motion: FoilMotion, body: _PenalizedFoil, thickness: float,
-                   store_stride: int, odor_rate: float) -> dict[str, Any]:
+                   store_stride: int, odor_rate: float | None) -> dict[str, Any]:
     pivot = motion.pivot
     edges = np.array([motion.trailing_edge(float(t)) for t in
                       np.arange(64 * motion.cycle_periods) * motion.cycle
@@ -375,8 +379,9 @@ def _foil_metadata(motion: FoilMotion, body: _PenalizedFoil, thickness: float,
         "strouhal": motion.frequency * motion.amplitude,
         "strouhal_definition": "f A / U",
         "store_stride": store_stride,
-        "odor_source": {"kind": "gaussian release behind the moving trailing edge",
-                        "offset": body.offset, "width": body.width, "rate": odor_rate},
+        **({} if odor_rate is None else {"odor_source": {
+            "kind": "gaussian release behind the moving trailing edge", "offset": body.offset,
+            "width": body.width, "rate": odor_rate}}),
     }
 
 
@@ -397,7 +402,8 @@ def simulate_foil(options: WakeOptions = DEFAULT_OPTIONS, motion: FoilMotion | N
     pylbm cannot move a body: after every lattice step the D2Q9 distributions around the foil
     are blended toward the equilibrium at the rigid-body velocity, ``f = (1 - chi) f + chi
     feq(rho, rho u_body)``, with the smoothed solid fraction ``chi = clip(0.5 - d / dx, 0, 1)``
-    of the moving section (``d`` its signed distance). The odor is released at
+    of the moving section (``d`` its signed distance); XLB's lattice (``options.solver``) is
+    penalized the same way, in place, and carries no odor. The odor is released at
     ``options.odor_rate`` in a Gaussian (width 0.05 L, at least one cell) centred 0.05 L behind
     the moving trailing edge. Frames span ``options.cycles`` whole cycles of the forcing; the
     period measured at a wake probe is recorded. ``options.transient`` defaults to ``10 + 1.2
@@ -407,15 +413,17 @@ def simulate_foil(options: WakeOptions = DEFAULT_OPTIONS, motion: FoilMotion | N
     processes but the first under MPI (:mod:`flows.cfd.lattice`).
     """
     t_wall = time.perf_counter()
-    if options.solver != "pylbm":
-        raise ParameterError(f"the foil runs on pylbm only (its moving body is pylbm's "
-                             f"penalized blend); leave out solver {options.solver!r}")
-    require_pylbm()
     motion = motion or FoilMotion()
     if int(store_stride) != store_stride or store_stride < 1:
         raise ParameterError(f"store_stride must be a whole number >= 1 (got {store_stride})")
     transient = options.default_transient(10.0, 1.2)
-    lat = Lattice(options)
+    if options.solver == "xlb":
+        lat = XlbLattice(options, solid=lambda x, y: np.zeros(x.shape, bool),
+                         init=lambda x, y: (np.ones(x.shape), np.ones(x.shape),
+                                            np.zeros(x.shape)))
+    else:
+        require_pylbm()
+        lat = Lattice(options)
     body = _PenalizedFoil(lat, motion, thickness, options.odor_rate)
     lat.hooks.append(body)
     body(lat)  # the body at t = 0
@@ -430,7 +438,8 @@ def simulate_foil(options: WakeOptions = DEFAULT_OPTIONS, motion: FoilMotion | N
     if sampled is None:  # a process other than the first, under MPI
         return None
     x, y, period, frame_dt, out, diag = sampled
-    specific = _foil_metadata(motion, body, thickness, store_stride, options.odor_rate)
+    specific = _foil_metadata(motion, body, thickness, store_stride,
+                              None if lat.scalar is None else options.odor_rate)
     return wake_frames(x, y, period, frame_dt, out, lat, diag, t_wall, periods=periods,
                        frames_per_period=options.frames_per_period, reynolds=options.reynolds,
                        peclet=options.odor_peclet, trailing_edge=[motion.pivot - 1.0, 0.0],

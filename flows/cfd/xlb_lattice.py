@@ -32,7 +32,7 @@ import sys
 import tempfile
 import time
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -47,19 +47,27 @@ COLLISION = "KBC"
 ``omega`` 1.97 is marginal)."""
 
 
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """XLB and Warp print to stdout (Warp's deprecation notices and device warnings, XLB each
+    boundary condition's id) and XLB's import warns of a JAX deprecation: keep them out of
+    the user's output."""
+    with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        yield
+
+
 def require_xlb():
-    """XLB and Warp, or a one-line error saying how to install them. Quiet: XLB's import
-    prints Warp's deprecation notices and warns of JAX's, and Warp prints a line per compiled
-    module."""
+    """XLB and Warp, or a one-line error saying how to install them (Warp set quiet: no
+    line per compiled module)."""
     try:
         import warp
-        with contextlib.redirect_stdout(io.StringIO()), warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)  # its jax.experimental import
+        warp.config.quiet = True
+        with _quiet():
             import xlb
     except ImportError:  # pragma: no cover - depends on the environment
         raise ParameterError(
             "the xlb solver needs XLB: pip install 'trailtrack[xlb]'") from None
-    warp.config.quiet = True
     return xlb, warp
 
 
@@ -72,10 +80,21 @@ def _equilibrium(c: np.ndarray, w: np.ndarray, rho: np.ndarray, ux: np.ndarray,
     return w[:, None, None] * rho * (1.0 + 3.0 * cu + 4.5 * cu**2 - 1.5 * usq)
 
 
+def _quadratic_coefficients(c: np.ndarray, w: np.ndarray, la: float) -> np.ndarray:
+    """The equilibrium as :func:`flows.cfd.lattice.feq9` takes it, a polynomial in ``rho, qx,
+    qy, qx^2, qy^2, qx qy`` (``q = rho u`` in ``U``): XLB's ``w rho (1 + 3 c.u + 4.5 (c.u)^2 -
+    1.5 u^2)`` with ``rho = 1`` in its second-order terms. The density and momentum are exact;
+    the second moments differ by ``(1 / rho - 1) q^2``, about 1e-3 of a term of order Mach^2."""
+    ex, ey = c[0] / la, c[1] / la
+    return np.array([w, 3 * w * ex, 3 * w * ey, w * (4.5 * ex**2 - 1.5 / la**2),
+                     w * (4.5 * ey**2 - 1.5 / la**2), 9 * w * ex * ey])
+
+
 class XlbLattice(LatticeLayout):
     """An XLB simulation of the flow in the mirrored frame (see the module's docstring).
 
-    ``solid(x, y)`` says which cells the body holds and ``init(x, y)`` gives the initial
+    ``solid(x, y)`` says which cells a fixed body holds (halfway bounce-back; a moving body is
+    a hook that penalizes the populations instead) and ``init(x, y)`` gives the initial
     density and velocity ``(rho, ux, uy)`` (in ``U``), both of the mirrored frame's cell
     centres ``(nx, ny)``; after each step the ``hooks`` run on the lattice.
     """
@@ -83,17 +102,7 @@ class XlbLattice(LatticeLayout):
     def __init__(self, options: WakeOptions, *, solid: Callable[[np.ndarray, np.ndarray],
                  np.ndarray], init: Callable[[np.ndarray, np.ndarray],
                  tuple[np.ndarray, np.ndarray, np.ndarray]]):
-        xlb, wp = require_xlb()
         from mpi4py import MPI
-        from xlb.compute_backend import ComputeBackend
-        from xlb.grid import grid_factory
-        from xlb.operator.boundary_condition import (
-            EquilibriumBC,
-            HalfwayBounceBackBC,
-            RegularizedBC,
-        )
-        from xlb.operator.stepper import IncompressibleNavierStokesStepper
-        from xlb.precision_policy import PrecisionPolicy
 
         t0 = time.perf_counter()
         self.comm = MPI.COMM_SELF
@@ -109,6 +118,26 @@ class XlbLattice(LatticeLayout):
         xx, yy = np.meshgrid(self.xl, self.yl, indexing="ij")
         self.solid = np.asarray(solid(xx, yy), dtype=bool)
         self._lay_out()
+        self.omega = 1.0 / (0.5 + 3.0 * self.nu / (self.la * dx))
+        with _quiet():
+            self._build(init(xx, yy))
+        self._steps = 0
+        self._view: np.ndarray | None = None
+        self.build_s = time.perf_counter() - t0
+
+    def _build(self, start: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+        """XLB's grid, boundary conditions and stepper, and the populations at the
+        equilibrium of ``start`` (``rho, ux, uy`` at the cells)."""
+        xlb, wp = require_xlb()
+        from xlb.compute_backend import ComputeBackend
+        from xlb.grid import grid_factory
+        from xlb.operator.boundary_condition import (
+            EquilibriumBC,
+            HalfwayBounceBackBC,
+            RegularizedBC,
+        )
+        from xlb.operator.stepper import IncompressibleNavierStokesStepper
+        from xlb.precision_policy import PrecisionPolicy
 
         # Warp keys its compiled kernels by a hash that misses what XLB bakes into them (the
         # boundary conditions' ids and values): a changed set silently reuses a stale stepper,
@@ -123,46 +152,42 @@ class XlbLattice(LatticeLayout):
         xlb.init(velocity_set=velocities, default_backend=backend,
                  default_precision_policy=precision)
         c = np.asarray(velocities._c, dtype=np.float64)  # (2, q); ``c`` is Warp's matrix
+        weights = np.asarray(velocities._w, dtype=np.float64)
         self.cx, self.cy = c[0] * self.la, c[1] * self.la
+        self.feq_coef = _quadratic_coefficients(c, weights, self.la)
+        """The equilibrium's coefficients, for a penalized body (:mod:`flows.cfd.foil`)."""
         u_lattice = 1.0 / self.la  # the free stream, in lattice units
-        self.omega = 1.0 / (0.5 + 3.0 * self.nu / (self.la * dx))
 
+        nx, ny = self.xl.size, self.yl.size
         grid = grid_factory((nx, ny), compute_backend=backend)
         edges = grid.bounding_box_indices()
         inner = grid.bounding_box_indices(remove_edges=True)  # the columns without corners
         sides = np.unique(np.array([edges["bottom"][i] + edges["top"][i] for i in range(2)]),
                           axis=-1).tolist()
         body = np.nonzero(self.solid)
-        with contextlib.redirect_stdout(io.StringIO()):  # XLB prints each condition's id
-            conditions = [
-                EquilibriumBC(rho=1.0, u=(u_lattice, 0.0), indices=sides),
-                RegularizedBC("velocity", prescribed_value=(u_lattice, 0.0),
-                              indices=inner["left"]),
-                RegularizedBC("pressure", prescribed_value=(1.0,), indices=inner["right"]),
-            ]
-            if body[0].size:
-                conditions.append(HalfwayBounceBackBC(indices=[tuple(body[0]),
-                                                               tuple(body[1])]))
-            self._stepper = IncompressibleNavierStokesStepper(
-                grid=grid, boundary_conditions=conditions, collision_type=COLLISION)
-        rho, ux, uy = init(xx, yy)
-        start = _equilibrium(c, np.asarray(velocities._w, dtype=np.float64), rho,
-                             ux * u_lattice, uy * u_lattice)
+        conditions = [
+            EquilibriumBC(rho=1.0, u=(u_lattice, 0.0), indices=sides),
+            RegularizedBC("velocity", prescribed_value=(u_lattice, 0.0), indices=inner["left"]),
+            RegularizedBC("pressure", prescribed_value=(1.0,), indices=inner["right"]),
+        ]
+        if body[0].size:
+            conditions.append(HalfwayBounceBackBC(indices=[tuple(body[0]), tuple(body[1])]))
+        self._stepper = IncompressibleNavierStokesStepper(
+            grid=grid, boundary_conditions=conditions, collision_type=COLLISION)
+        rho, ux, uy = start
+        populations = _equilibrium(c, weights, rho, ux * u_lattice, uy * u_lattice)
 
         def initial(grid, velocity_set, precision_policy, compute_backend):
             # through prepare_fields, which then stores the boundary conditions' own data in
             # the second buffer (the outflow's density, the inflow's velocity)
             f = grid.create_field(cardinality=velocity_set.q,
                                   dtype=precision_policy.store_precision)
-            f.numpy()[..., 0] = start
+            f.numpy()[..., 0] = populations
             return f
 
         self._f0, self._f1, self._bc_mask, self._missing = self._stepper.prepare_fields(
             initializer=initial)
         self._wp = wp
-        self._steps = 0
-        self._view: np.ndarray | None = None
-        self.build_s = time.perf_counter() - t0
 
     @property
     def steps(self) -> int:

@@ -1,6 +1,6 @@
 """The second solver (flows/cfd/xlb_lattice.py) against what must hold: the momentum balance of
-its lattice (the same force in any control volume around the body) and a coarse cylinder that
-sheds and drags as pylbm's does on the same cells."""
+its lattice (the penalized foil's force is the momentum its blend gives the fluid) and a coarse
+cylinder that sheds and drags as pylbm's does on the same cells."""
 
 from __future__ import annotations
 
@@ -13,30 +13,36 @@ import pytest
 if importlib.util.find_spec("xlb") is None or importlib.util.find_spec("pylbm") is None:
     pytest.skip("needs XLB and pylbm (the xlb extra)", allow_module_level=True)
 
-from trailtrack.flows.cfd.cylinder import _xlb_lattice, simulate_cylinder
+from trailtrack.flows.cfd.cylinder import simulate_cylinder
+from trailtrack.flows.cfd.foil import FoilMotion, _PenalizedFoil
 from trailtrack.flows.cfd.forces import ForceRecorder
 from trailtrack.flows.cfd.options import WakeOptions
+from trailtrack.flows.cfd.xlb_lattice import XlbLattice
 
 COARSE = WakeOptions(reynolds=200.0, cells_per_length=10, box=(-8.0, 3.0, -5.0, 5.0), mach=0.1,
                      transient=30.0, frames_per_period=4)
 
 
-def test_xlbs_cylinder_feels_the_same_force_in_any_control_volume_around_it():
-    options = WakeOptions(reynolds=100.0, cells_per_length=10, box=(-4.0, 2.0, -2.0, 2.0),
+def test_xlbs_penalized_foil_feels_the_momentum_its_blend_gives_the_fluid():
+    options = WakeOptions(reynolds=500.0, cells_per_length=20, box=(-4.0, 2.0, -2.0, 2.0),
                           mach=0.1, sponge=(0.5, 1.0, 0.5), solver="xlb")
-    lat = _xlb_lattice(options, kick=0.0)
-    tight = ForceRecorder(lat, (-0.2, 1.2, -0.7, 0.7))
-    wide = ForceRecorder(lat, (-3.0, 1.8, -1.8, 1.8))
-    lat.hooks += [tight, wide]
-    for _ in range(40 * tight.every):
+    lat = XlbLattice(options, solid=lambda x, y: np.zeros(x.shape, bool),
+                     init=lambda x, y: (np.ones(x.shape), np.ones(x.shape), np.zeros(x.shape)))
+    body = _PenalizedFoil(lat, FoilMotion(frequency=1.25, amplitude=0.2), 0.12, 0.0)
+    lat.hooks.append(body)
+    body(lat)
+    recorder = ForceRecorder(lat, body.force_box)
+    lat.hooks.append(recorder)
+    given = body.momentum_given.copy()
+    for _ in range(30 * recorder.every):
         lat.step()
-    a, b = tight.series(lat), wide.series(lat)
-    assert a.shape == (40, 3)
-    # the start from the potential flow: a drag that settles, no lift without circulation
-    assert a[-1, 1] > 0.0 and np.abs(a[:, 2]).max() < 1e-3 * np.abs(a[:, 1]).max()
-    # the collision conserves momentum and the body's bounce-back is the only source: the
-    # same force in both boxes, to single-precision rounding
-    np.testing.assert_allclose(a, b, rtol=0, atol=1e-3 * np.abs(a[:, 1:]).max())
+    series = recorder.series(lat)
+    impulse_on_body = series[:, 1:].sum(axis=0) * recorder.every * lat.dt
+    blend = body.momentum_given - given  # given to the fluid, lattice frame
+    # the collision conserves momentum to single-precision rounding
+    np.testing.assert_allclose(impulse_on_body, -blend, rtol=1e-4,
+                               atol=1e-4 * np.abs(blend).max())
+    assert np.abs(blend).max() > 1e-3  # a real exchange, not two zeros
 
 
 def test_xlb_and_pylbm_shed_alike_from_a_coarse_cylinder():
