@@ -124,14 +124,51 @@ def _difference(first: Callable, second: Callable, names: tuple[str, str],
     return measure
 
 
+TABLE3 = (  # catalogue name, published excitatory and inhibitory success (table III)
+    ("foil-re5000-st0.25", 0.88, 1.00), ("foil-re500-st0.25", 0.88, 1.00),
+    ("foil-re5000-st0.1", 1.00, 1.00), ("foil-re500-st0.1", 1.00, 1.00),
+    ("foil-re1000-intermittent", 1.00, 0.55), ("foil-re1000-curved", 0.91, 0.05),
+    ("default", 0.99, 0.99), ("cylinder-re300", 0.80, 0.80),
+    ("cylinder-re400", 0.85, 0.84), ("cylinder-re500", 1.00, 1.00),
+)
+"""Table III as published: the speed rules at the tail sensor in each CFD wake."""
+
+SIDE_CUES = {"vorticity": "signed vorticity", "cross-stream-velocity": "cross-stream velocity"}
+"""The cues whose sign flips from one side of a street to the other, which give excitatory =
+inhibitory as every published cylinder row has it: table III's drag wakes are measured with
+them too (their own rows, beside the speed's)."""
+
+
+def _table3_side_cues() -> list[Finding]:
+    """Table III's drag wakes (the cylinders, the Re 500 foils) read with the cues whose sign
+    flips with the side, beside the published speed rates: which cue the published rows look
+    like."""
+    findings = []
+    for name, ex, inh in TABLE3:
+        if not (name == "default" or name.startswith("cylinder") or "re500-" in name):
+            continue
+        label = "cylinder-re200" if name == "default" else name
+        for cue, words in SIDE_CUES.items():
+            for strategy, published in (("excitatory", ex), ("inhibitory", inh)):
+                findings.append(Finding(
+                    key=f"table3-{label}-{cue}-{strategy[:2]}", group="table3",
+                    statement=f"table III read with the {words}: {strategy} rule, transverse "
+                              f"{words} at l = -0.25 lambda, in the {label} wake (the study's "
+                              "rows are the speed's)",
+                    published=published,
+                    measure=_rule(name, cue, "transverse", strategy, offset=-0.25,
+                                  offset_units="lambda"),
+                    agrees=_rate_close,
+                    reason=f"a control, not a published row: the published speed rate set "
+                           f"beside the {words}'s, whose excitatory and inhibitory rules "
+                           "mirror each other across the street, to show which cue the "
+                           "published rows (excitatory = inhibitory in every cylinder) look "
+                           "like",
+                    field=name))
+    return findings
+
+
 def _table3() -> list[Finding]:
-    wakes = [  # catalogue name, published excitatory and inhibitory success (table III)
-        ("foil-re5000-st0.25", 0.88, 1.00), ("foil-re500-st0.25", 0.88, 1.00),
-        ("foil-re5000-st0.1", 1.00, 1.00), ("foil-re500-st0.1", 1.00, 1.00),
-        ("foil-re1000-intermittent", 1.00, 0.55), ("foil-re1000-curved", 0.91, 0.05),
-        ("default", 0.99, 0.99), ("cylinder-re300", 0.80, 0.80),
-        ("cylinder-re400", 0.85, 0.84), ("cylinder-re500", 1.00, 1.00),
-    ]
     balanced = ("trailtrack's foil wake at Re 500, St 0.25 is a drag wake on its centre line "
                 "(mean downstream speed 0.99 U at 2 L, 0.62 U at 8 L; the study's table calls it "
                 "balanced) with a mean drag on the foil (C_D 0.20, docs/validation.md; a second "
@@ -178,7 +215,7 @@ def _table3() -> list[Finding]:
             "study's cylinder CFD is not published, and its wakes would settle it",
     }
     findings = []
-    for name, ex, inh in wakes:
+    for name, ex, inh in TABLE3:
         label = "cylinder-re200" if name == "default" else name
         for strategy, published in (("excitatory", ex), ("inhibitory", inh)):
             kind = "cylinder" if label.startswith("cylinder") else label
@@ -494,4 +531,5 @@ def _text() -> list[Finding]:
 
 def findings() -> list[Finding]:
     """Every finding of the study trailtrack measures, in report order."""
-    return [*_table3(), *_table2(), *_robust(), *_temporal(), *_vorticity(), *_text()]
+    return [*_table3(), *_table3_side_cues(), *_table2(), *_robust(), *_temporal(),
+            *_vorticity(), *_text()]

@@ -19,10 +19,13 @@ import numpy as np
 
 from trailtrack.core.validation import ParameterError, finite, finite_array
 
-QUANTITIES: tuple[str, ...] = ("speed", "pressure", "vorticity", "odor", "vorticity-magnitude")
+QUANTITIES: tuple[str, ...] = ("speed", "pressure", "vorticity", "odor", "vorticity-magnitude",
+                               "cross-stream-velocity")
 """Sensed scalars (docs/science.md section 3.2): flow speed ``|u|``, pressure ``p``, signed
 vorticity ``omega = dv/dx - du/dy`` (as the study's methods define it and its code reads it),
-odor concentration ``c``, and the vorticity magnitude ``|omega|``."""
+odor concentration ``c``, the vorticity magnitude ``|omega|``, and the cross-stream velocity
+``v`` (the flow's component along ``y``, across the free stream: like the signed vorticity, a
+cue whose sign flips from one side of a street to the other)."""
 
 QUANTITY_ID: dict[str, int] = {name: i for i, name in enumerate(QUANTITIES)}
 

@@ -59,7 +59,7 @@ MAX_FILE_BYTES = 4 * 10**9
 GB); a file declaring more is refused before anything inflates."""
 FIELDS = ("u", "v", "p", "vorticity", "odor")
 _STORED_AS = {"speed": "u", "pressure": "p", "vorticity": "vorticity", "odor": "odor",
-              "vorticity-magnitude": "vorticity"}
+              "vorticity-magnitude": "vorticity", "cross-stream-velocity": "v"}
 """Each sensed quantity and the stored field it is computed from."""
 REQUIRED_METADATA = ("period", "cycle", "wavelength", "trailing_edge")
 
@@ -136,7 +136,9 @@ def _sample(params, data, x, y, t, q):
     # quantity.
     grid = data[0]
     cell = _cell(params, x, y, t)
-    first = np.int64(params[9 if q == 0 else (12 if q == 2 or q == 4 else (11 if q == 1 else 13))])
+    # the field read first: u (speed), p, vorticity (either sign), odor, v (cross-stream)
+    first = np.int64(params[9 if q == 0 else (12 if q == 2 or q == 4 else (
+        11 if q == 1 else (10 if q == 5 else 13)))])
     a, ax, ay = _interpolate(grid, cell, first)
     vv, vx, vy = _interpolate(grid, cell, np.int64(params[10]))
     speed = math.sqrt(a * a + vv * vv)  # q == 0: |u|, its gradient 0 where the flow stops

@@ -57,8 +57,23 @@ def test_a_bilinear_field_is_reproduced_exactly():
     np.testing.assert_allclose(vorticity, 0.0, atol=1e-12)
 
 
+def test_the_cross_stream_velocity_is_the_velocitys_y_component_and_its_gradient():
+    x, y, t = np.linspace(-2, 2, 9), np.linspace(-1, 1, 5), np.arange(4) * 0.25
+    _, Y, X = np.meshgrid(t, y, x, indexing="ij")
+    v = 0.25 - 0.5 * X + 0.75 * Y + 0.1 * X * Y  # bilinear: reproduced exactly
+    wake = GriddedWake.from_arrays(x, y, t, -np.ones_like(v), v, wavelength=1.0)
+    points = np.random.default_rng(1).uniform([-2, -1], [2, 1], (200, 2))
+    sample = wake.sample("cross-stream-velocity", points, 0.6)
+    px, py = points.T
+    np.testing.assert_allclose(sample.value, wake.velocity(points, 0.6)[0][:, 1], atol=1e-12)
+    np.testing.assert_allclose(sample.value, 0.25 - 0.5 * px + 0.75 * py + 0.1 * px * py,
+                               atol=1e-12)
+    np.testing.assert_allclose(sample.gradient[:, 0], -0.5 + 0.1 * py, atol=1e-12)
+    np.testing.assert_allclose(sample.gradient[:, 1], 0.75 + 0.1 * px, atol=1e-12)
+
+
 @pytest.mark.parametrize("quantity", ["speed", "pressure", "vorticity", "odor",
-                                      "vorticity-magnitude"])
+                                      "vorticity-magnitude", "cross-stream-velocity"])
 def test_gradients_are_the_derivatives_of_the_interpolated_values(wave_wake, quantity):
     rng = np.random.default_rng(1)
     points = rng.uniform([-10, -3], [0, 3], (300, 2))

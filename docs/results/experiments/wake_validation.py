@@ -35,6 +35,9 @@ SETTINGS = {
     "coarse": {"cells_per_length": 40},  # the foil at 40 cells per chord instead of 50
     "xlb": {"solver": "xlb"},  # the second solver (flows/cfd/xlb_lattice.py)
     "xlb-fine": {"solver": "xlb", "cells_per_length": 30},
+    # the near wake only (12 x 8 L): the foil on both solvers, in an affordable box
+    "near": {"box": (-8.0, 4.0, -4.0, 4.0)},
+    "xlb-near": {"solver": "xlb", "box": (-8.0, 4.0, -4.0, 4.0)},
 }
 """What a variant changes in its recipe."""
 
