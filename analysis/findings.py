@@ -204,10 +204,14 @@ def _table3() -> list[Finding]:
             "2.4 %); also at 40 cells per diameter, with thicker sponges and at half the Mach "
             "number (docs/results.md section 11.1): not the numerics of this solver; the Re "
             "300-500 wakes lie within 1.0-1.3 % of the published 2D Strouhal numbers and "
-            "0.1-4.1 % of the 2D drag (Williamson and Brown 1998; Henderson 1995); open: the "
-            "Re 200 mean centreline deficit at 9-16 D, 0.23-0.25 in every variant, is below the "
-            "0.38 of Qu et al.'s abstract (the definition unconfirmed), and no second solver "
-            "has computed these wakes yet",
+            "0.1-4.1 % of the 2D drag (Williamson and Brown 1998; Henderson 1995); a second, "
+            "independent solver (XLB: KBC collision, a staircase body, regularized edges, single "
+            "precision) gives the Re 200 wake St 0.193 (-1.3 %), lift amplitude +5.3 % and drag "
+            "+11 % (its staircase body), the same mean flow (recirculation 0.90 D, centreline "
+            "deficit 0.235 against pylbm's 0.231), and the inhibitory rule fails in it too "
+            "(0.4 % text, 2.2 % study; docs/validation.md): not the numerics of either solver; "
+            "open: the deficit of both solvers lies below the 0.38 of Qu et al.'s abstract, "
+            "whose definition is unconfirmed",
         ("cylinder", "excitatory"):
             "open: the excitatory speed rule succeeds in 96-100 % of trials in every trailtrack "
             "cylinder wake, Re 200-500, under either protocol; the published 80-85 % at Re "

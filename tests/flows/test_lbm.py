@@ -153,10 +153,12 @@ def test_a_catalogued_wake_generated_on_two_processes_records_them(tmp_path, mon
 
     monkeypatch.setattr(mpi, "free_cores", lambda: 2.0)  # the other test worker's core too
 
-    wake = CATALOGUE["cylinder-re200"].generate(progress=False, processes=2, cells_per_length=6)
+    wake = CATALOGUE["cylinder-re200"].generate(progress=False, processes=2, cells_per_length=6,
+                                                 transient=30.0, frames_per_period=8)
     assert wake.metadata["processes"] == 2 and wake.metadata["lattice_cells"] == [216, 114]
     assert wake.metadata["command"] == ("trailtrack wake generate cylinder-re200 "
-                                        "--cells-per-length 6")
+                                        "--cells-per-length 6 --frames-per-period 8 "
+                                        "--transient 30.0")
     assert np.isfinite(wake.fields["u"]).all() and 0.1 < wake.metadata["strouhal"] < 0.3
 
 
