@@ -21,7 +21,15 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from trailtrack.analysis.findings import GROUPS, TOLERANCE, TRAINING, Finding, Run, findings
+from trailtrack.analysis.findings import (
+    GROUPS,
+    SIDE_CUES,
+    TOLERANCE,
+    TRAINING,
+    Finding,
+    Run,
+    findings,
+)
 from trailtrack.core.pool import check_ray
 from trailtrack.core.records import read_record, write_json
 from trailtrack.core.validation import ParameterError
@@ -207,7 +215,8 @@ def markdown_report(report: dict) -> str:
 
 
 def _plot_table3(report: dict, path: Path) -> None:
-    """Published and measured success of the table III rows, side by side."""
+    """Published and measured success of the table III rows, side by side: the published
+    speed rows above, the side cues' control rows (beside the published speed rates) below."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -217,22 +226,30 @@ def _plot_table3(report: dict, path: Path) -> None:
     rows = [r for r in report["rows"] if r["group"] == "table3" and r["published"] is not None]
     if not rows:
         return
-    labels = [r["key"].removeprefix("table3-") for r in rows]
-    x = np.arange(len(rows))
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(rows)), 4.0))
-    for shift, name in ((-0.27, "published"), (0.0, "text"), (0.27, "study")):
-        heights = np.array([100 * (r["published"] if name == "published" else
-                                   (r["measured"][name] or {"value": np.nan})["value"])
-                            for r in rows])
-        ax.bar(x + shift, heights, 0.27, label=name)
-        for i in np.flatnonzero(np.isnan(heights)):  # not measured: say so, not a zero bar
-            ax.text(x[i] + shift, 2.0, "not run", rotation=90, fontsize=6, color="0.5",
-                    ha="center", va="bottom")
-    ax.set_xticks(x, labels, rotation=60, ha="right", fontsize=8)
-    ax.set_ylabel("success (%)")
-    ax.set_ylim(0, 105)
-    ax.set_title(f"Table III: transverse speed rules ({report['mode']})")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))  # beside the bars, not over them
+    side = [r for r in rows if any(f"-{cue}-" in r["key"] for cue in SIDE_CUES)]
+    panels = [(f"Table III: the transverse speed rules ({report['mode']})",
+               [r for r in rows if r not in side]),
+              ("read with the cues whose sign flips with the side (controls, beside the "
+               "published speed rates)", side)]
+    panels = [(title, chosen) for title, chosen in panels if chosen]
+    width = max(6.0, 0.6 * max(len(chosen) for _, chosen in panels))
+    fig, axes = plt.subplots(len(panels), 1, figsize=(width, 4.0 * len(panels)), squeeze=False)
+    for ax, (title, chosen) in zip(axes[:, 0], panels, strict=True):
+        x = np.arange(len(chosen))
+        for shift, name in ((-0.27, "published"), (0.0, "text"), (0.27, "study")):
+            heights = np.array([100 * (r["published"] if name == "published" else
+                                       (r["measured"][name] or {"value": np.nan})["value"])
+                                for r in chosen])
+            ax.bar(x + shift, heights, 0.27, label=name)
+            for i in np.flatnonzero(np.isnan(heights)):  # not measured: say so, not a zero bar
+                ax.text(x[i] + shift, 2.0, "not run", rotation=90, fontsize=6, color="0.5",
+                        ha="center", va="bottom")
+        ax.set_xticks(x, [r["key"].removeprefix("table3-") for r in chosen], rotation=60,
+                      ha="right", fontsize=8)
+        ax.set_ylabel("success (%)")
+        ax.set_ylim(0, 105)
+        ax.set_title(title)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0))  # beside the bars, not over them
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
