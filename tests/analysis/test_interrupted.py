@@ -122,7 +122,8 @@ def _fish_design(folder: Path) -> None:
 def _reproduce(folder: Path) -> None:
     from trailtrack.analysis.reproduce import reproduce
 
-    reproduce(folder, quick=True, trials=60, only=("table3-cylinder-re200",), progress=False)
+    reproduce(folder, quick=True, trials=60,
+              only=("table3-cylinder-re200-ex", "table3-cylinder-re200-in"), progress=False)
 
 
 STUDIES = {"sweep": _sweep, "temporal": _temporal, "robustness": _robustness,

@@ -72,11 +72,11 @@ def test_an_unknown_group_is_refused_before_any_work_and_a_key_start_chooses_fin
 
     with pytest.raises(ParameterError, match="choose from: table3, table2, robust"):
         reproduce(tmp_path, only=("table9",))
-    report = reproduce(tmp_path, quick=True, trials=60, only=("table3-cylinder-re200",),
+    report = reproduce(tmp_path, quick=True, trials=60, only=("table3-cylinder-re200-vort",),
                        progress=False)
     measured = {r["key"] for r in report["rows"] if r["verdict"] not in ("not run", "open")}
-    assert {k for k in measured if k.startswith("table3")} == {"table3-cylinder-re200-ex",
-                                                                "table3-cylinder-re200-in"}
+    assert {k for k in measured if k.startswith("table3")} == {
+        "table3-cylinder-re200-vorticity-ex", "table3-cylinder-re200-vorticity-in"}
 
 
 def test_quick_trains_nothing_and_says_how_table_two_is_measured(tmp_path):
