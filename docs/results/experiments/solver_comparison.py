@@ -15,11 +15,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from trailtrack.flows.catalogue import open_wake  # noqa: E402
-from trailtrack.flows.cfd.validate import centreline_speed  # noqa: E402
+from trailtrack.flows.catalogue import open_wake
+from trailtrack.flows.cfd.validate import centreline_speed
 
 SPAN = 15.0
 """How much of the force record's end is drawn (L/U)."""
