@@ -52,7 +52,8 @@ def test_imported_frames_match_the_source_field(tmp_path):
     np.testing.assert_allclose(wake.fields["v"][k], v, atol=0.03)
     np.testing.assert_allclose(wake.fields["p"][k], p, atol=0.05)
     assert wake.metadata["cycle"] == 1.0 and wake.wavelength == 3.0
-    assert set(wake.quantities) == {"speed", "pressure", "vorticity", "vorticity-magnitude"}
+    assert set(wake.quantities) == {"speed", "pressure", "vorticity", "vorticity-magnitude",
+                                    "cross-stream-velocity"}
 
 
 def test_import_errors_are_clear(tmp_path):
