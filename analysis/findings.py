@@ -171,8 +171,9 @@ def _table3_side_cues() -> list[Finding]:
 def _table3() -> list[Finding]:
     balanced = ("trailtrack's foil wake at Re 500, St 0.25 is a drag wake on its centre line "
                 "(mean downstream speed 0.99 U at 2 L, 0.62 U at 8 L; the study's table calls it "
-                "balanced) with a mean drag on the foil (C_D 0.20, docs/validation.md; a second "
-                "solver's coarse trial also gave a drag), where the training wake is a jet "
+                "balanced) with a mean drag on the foil (C_D 0.20, docs/validation.md; the "
+                "second solver, XLB, gives the same drag and deficit in the near-wake box: C_T "
+                "-0.206 against pylbm's -0.204 there), where the training wake is a jet "
                 "(1.4-1.5 U)")
     reasons = {
         ("foil-re500-st0.25", "excitatory"): f"open: {balanced}; the excitatory rule gains 12 "
