@@ -385,6 +385,17 @@ def _foil_metadata(motion: FoilMotion, body: _PenalizedFoil, thickness: float,
     }
 
 
+def free_stream_lattice(options: WakeOptions) -> LatticeLayout:
+    """The lattice of ``options.solver`` with no fixed body, started from the free stream: the
+    penalized foil moves in it."""
+    if options.solver == "xlb":
+        return XlbLattice(options, solid=lambda x, y: np.zeros(x.shape, bool),
+                          init=lambda x, y: (np.ones(x.shape), np.ones(x.shape),
+                                             np.zeros(x.shape)))
+    require_pylbm()
+    return Lattice(options)
+
+
 def simulate_foil(options: WakeOptions = DEFAULT_OPTIONS, motion: FoilMotion | None = None,
                   *, thickness: float = 0.12, store_stride: int = 1,
                   progress: bool = True) -> WakeFrames:
@@ -417,13 +428,7 @@ def simulate_foil(options: WakeOptions = DEFAULT_OPTIONS, motion: FoilMotion | N
     if int(store_stride) != store_stride or store_stride < 1:
         raise ParameterError(f"store_stride must be a whole number >= 1 (got {store_stride})")
     transient = options.default_transient(10.0, 1.2)
-    if options.solver == "xlb":
-        lat = XlbLattice(options, solid=lambda x, y: np.zeros(x.shape, bool),
-                         init=lambda x, y: (np.ones(x.shape), np.ones(x.shape),
-                                            np.zeros(x.shape)))
-    else:
-        require_pylbm()
-        lat = Lattice(options)
+    lat = free_stream_lattice(options)
     body = _PenalizedFoil(lat, motion, thickness, options.odor_rate)
     lat.hooks.append(body)
     body(lat)  # the body at t = 0

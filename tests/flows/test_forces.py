@@ -14,7 +14,7 @@ if importlib.util.find_spec("pylbm") is None:
     pytest.skip("needs pylbm (the cfd extra)", allow_module_level=True)
 
 from trailtrack.flows.cfd.cylinder import CENTRE, RADIUS, simulate_cylinder
-from trailtrack.flows.cfd.foil import FoilMotion, _PenalizedFoil
+from trailtrack.flows.cfd.foil import FoilMotion, _PenalizedFoil, free_stream_lattice
 from trailtrack.flows.cfd.forces import ForceRecorder, force_statistics
 from trailtrack.flows.cfd.lattice import Lattice, require_pylbm
 from trailtrack.flows.cfd.options import WakeOptions
@@ -57,8 +57,13 @@ def test_the_cylinders_force_is_the_same_in_any_control_volume_around_it():
     np.testing.assert_allclose(a, b, rtol=0, atol=1e-9 * np.abs(a[:, 1:]).max())
 
 
-def test_the_penalized_foils_force_is_the_momentum_its_blend_gives_the_fluid():
-    lat = Lattice(replace(SMALL, reynolds=500.0, cells_per_length=20))
+@pytest.mark.parametrize("solver, rtol", [
+    ("pylbm", 1e-9),
+    pytest.param("xlb", 1e-4, marks=pytest.mark.skipif(  # single precision
+        importlib.util.find_spec("xlb") is None, reason="needs XLB (the xlb extra)"))])
+def test_the_penalized_foils_force_is_the_momentum_its_blend_gives_the_fluid(solver, rtol):
+    lat = free_stream_lattice(replace(SMALL, reynolds=500.0, cells_per_length=20,
+                                      solver=solver))
     body = _PenalizedFoil(lat, FoilMotion(frequency=1.25, amplitude=0.2), 0.12, 0.0)
     lat.hooks.append(body)
     body(lat)
@@ -70,7 +75,9 @@ def test_the_penalized_foils_force_is_the_momentum_its_blend_gives_the_fluid():
     interval = recorder.every * lat.dt
     impulse_on_body = series[:, 1:].sum(axis=0) * interval  # lattice frame: x along +x_l
     blend = body.momentum_given - given  # given to the fluid, lattice frame
-    np.testing.assert_allclose(impulse_on_body, -blend, rtol=1e-9, atol=1e-12)
+    # the collision conserves momentum (to the lattice's precision)
+    atol = 1e-12 if solver == "pylbm" else 1e-4 * np.abs(blend).max()
+    np.testing.assert_allclose(impulse_on_body, -blend, rtol=rtol, atol=atol)
     assert np.abs(blend).max() > 1e-3  # a real exchange, not two zeros
 
 
