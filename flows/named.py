@@ -18,6 +18,9 @@ ANALYTIC_FIELDS = ("traveling-wave", "laminar-plume", "turbulent-plume",
                    "turbulent-plume-plumetracknets", "uniform")
 """The analytic fields' names."""
 
+SEEDED_FIELDS = ("turbulent-plume", "turbulent-plume-plumetracknets")
+"""The fields whose realisation is drawn from a seed (:func:`build_field`'s ``seed``)."""
+
 FIELD_NAMES: tuple[str, ...] = (*ANALYTIC_FIELDS, "default", *CATALOGUE, *VOLUME_FIELDS)
 """Every named field, as :func:`build_field` (and :func:`flows.volume.open_volume`) spell them:
 the command line's spelling."""

@@ -78,6 +78,9 @@ class BatchedTrailEnv(VecEnv):
         self.reads, self.episodes = np.zeros(n, np.int64), np.full(n, -1, np.int64)
         self.distance, self.returns = np.zeros(n), np.zeros(n)
         self._actions, self._blank = np.zeros(n), np.zeros(n, bool)
+        self.rewards = np.zeros(n)
+        """The last step's rewards in double precision (``step`` gives them as float32, as
+        stable-baselines3 stores them)."""
         super().__init__(n, observation_space, action_space)
 
     # --- episodes ------------------------------------------------------------------------------
@@ -165,6 +168,7 @@ class BatchedTrailEnv(VecEnv):
         self.x, self.y, self.theta = x, y, theta
         self.steps += 1
         self.returns += reward
+        self.rewards = reward
         truncated = self.steps >= self.step_limit
         done = truncated | (status != RUNNING)
         observation = self._observe(np.arange(n))

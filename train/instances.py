@@ -11,6 +11,7 @@ import numpy as np
 from trailtrack.core.records import read_json, read_record, write_json
 from trailtrack.core.validation import ParameterError, choice
 from trailtrack.swimmer.agent import AGENTS
+from trailtrack.train.population_run import train_population
 from trailtrack.train.ppo import LIVE, PPO_PRESETS, TrainConfig, train_instance
 
 __all__ = ["N_ENVS", "train_instances", "train_run"]
@@ -18,24 +19,28 @@ __all__ = ["N_ENVS", "train_instances", "train_run"]
 
 def train_instances(config: TrainConfig, instances: int, out: str | Path,
                     workers: int | None = None, progress: bool = True,
-                    restart: bool = False, ray: str | None = None) -> list[dict]:
+                    restart: bool = False, ray: str | None = None,
+                    device: str = "cpu") -> list[dict]:
     """Train ``instances`` independent instances (seeds ``config.seed + i``) into
     ``out/instance-NN`` in parallel worker processes (default: one per core), or as Ray tasks
     given a Ray address ``ray`` (:func:`core.pool.worker_pool`; ``out`` must then be a folder
     every worker sees); finished instances are kept, interrupted ones resume (``restart``: an
     earlier run's ``run.json`` and instance folders are deleted first, and every instance
-    starts over)."""
+    starts over). With the study's trainer the instances are split into one population per
+    worker (:func:`train.population_run.train_population`, on torch's ``device``), which
+    gives each instance what it would learn alone."""
     import shutil
     from concurrent.futures import FIRST_COMPLETED, wait
     from dataclasses import replace
 
     from tqdm.auto import tqdm
 
-    from trailtrack.core.pool import check_ray, worker_pool
+    from trailtrack.core.pool import check_ray, parallel_slots, worker_pool
 
     check_ray(ray, workers)
     if instances < 1:
         raise ParameterError(f"instances must be at least 1 (got {instances})")
+    check_device(device, config)
     out = Path(out)
     jobs = {i: replace(config, seed=config.seed + i) for i in range(instances)}
     folders = {i: out / f"instance-{i:02d}" for i in jobs}
@@ -54,15 +59,52 @@ def train_instances(config: TrainConfig, instances: int, out: str | Path,
     with worker_pool(workers, ray, tasks=instances) as pool, \
             tqdm(total=instances * config.episodes, desc="train", unit="episode",
                  disable=not progress) as bar:
-        futures = {pool.submit(train_instance, jobs[i], folders[i]): i for i in jobs}
+        if config.ppo.trainer == "study":
+            futures = {pool.submit(train_population, [jobs[i] for i in group],
+                                   [folders[i] for i in group], device): group
+                       for group in populations(config, instances, parallel_slots(pool))}
+        else:
+            futures = {pool.submit(train_instance, jobs[i], folders[i]): [i] for i in jobs}
         waiting = set(futures)
         while waiting:
             finished, waiting = wait(waiting, timeout=2.0, return_when=FIRST_COMPLETED)
             for future in finished:
-                states[futures[future]] = future.result()
+                result = future.result()
+                states.update(zip(futures[future], result if isinstance(result, list)
+                                  else [result], strict=True))
             if progress:
                 _show(bar, [states.get(i) or _live(folders[i]) for i in jobs])
     return [states[i] for i in sorted(states)]
+
+
+def populations(config: TrainConfig, instances: int, slots: int) -> list[list[int]]:
+    """The instances' split into populations, one per worker (``slots`` at once), in
+    consecutive runs of seeds; one instance each in a field drawn from its seed."""
+    from trailtrack.flows.named import SEEDED_FIELDS
+
+    if config.flow in SEEDED_FIELDS:
+        return [[i] for i in range(instances)]
+    return [group.tolist() for group in np.array_split(np.arange(instances),
+                                                       min(slots, instances))]
+
+
+def check_device(device: str, config: TrainConfig) -> None:
+    """A one-line error, before any worker starts, for a torch device the run cannot use."""
+    import torch
+
+    if device == "cpu":
+        return
+    if config.ppo.trainer != "study":
+        raise ParameterError(f"--device {device}: stable-baselines3's trainer runs on the "
+                             "cpu here; the study's trainer (--ppo-preset study) takes a device")
+    try:
+        kind = torch.device(device).type
+    except RuntimeError as error:
+        raise ParameterError(f"--device: {error} (cpu, cuda or cuda:N)") from None
+    if kind != "cuda" or not torch.cuda.is_available():
+        raise ParameterError(f"--device {device}: no such torch device here (torch "
+                             f"{torch.__version__}, CUDA available: "
+                             f"{torch.cuda.is_available()}); use cpu")
 
 
 def _live(folder: Path) -> dict:
@@ -98,14 +140,16 @@ def train_run(out: str | Path, *, instances: int = 20, workers: int | None = Non
               quantity: str | None = None, reading: str | None = None,
               n_envs: int | None = None, ppo_preset: str = "trailtrack", ppo: dict | None = None,
               protocol: str = "text", time_limit: float | None = None,
-              restart: bool = False, ray: str | None = None, **config) -> list[dict]:
+              omega: float | None = None, observation: str | None = None,
+              restart: bool = False, ray: str | None = None, device: str = "cpu",
+              **config) -> list[dict]:
     """``trailtrack train``: :func:`train_instances` of the :class:`TrainConfig` of these
     options (the rest of its fields in ``config``; ``ppo`` the :class:`PPOSettings` that differ
     from the preset ``ppo_preset`` of :data:`PPO_PRESETS`; the sensed quantity and reading
-    default as in the task suite, ``n_envs`` as the preset, else :data:`N_ENVS`; the decision
-    step and, unless given, the episode ``time_limit`` (periods T) the ``protocol``'s). An
-    unknown field is refused before any worker starts; ``restart`` and ``ray`` as
-    :func:`train_instances`."""
+    default as in the task suite, ``n_envs``, the turn rate ``omega`` trained at and the
+    ``observation`` as the preset; the decision step and, unless given, the episode
+    ``time_limit`` (periods T) the ``protocol``'s). An unknown field is refused before any
+    worker starts; ``restart``, ``ray`` and ``device`` as :func:`train_instances`."""
     from dataclasses import replace
 
     from trailtrack.dynamics.protocol import named_protocol
@@ -118,13 +162,18 @@ def train_run(out: str | Path, *, instances: int = 20, workers: int | None = Non
     if agent == "fish" and rules.name != "text":
         raise ParameterError("the fish trains under the text protocol only (the suite's fish "
                              "task draws its own starts); drop --protocol")
+    preset = PPO_PRESETS[ppo_preset]
+    settings = replace(preset.ppo, **ppo or {})
+    if agent == "fish" and settings.trainer == "study":
+        raise ParameterError("the study's trainer trains the unicycle only (the batched "
+                             "environment); train the fish with --ppo trainer=stable-baselines3")
     field_ = build_field(flow)  # a clear error for an unknown field, before any worker starts
-    preset, preset_envs = PPO_PRESETS[ppo_preset]
     timing = {} if rules.name == "text" else {"dt": rules.dt_periods(field_)}
-    settings = TrainConfig(agent=agent, flow=flow, quantity=quantity or default_quantity(flow),
-                           reading=reading or default_reading(flow),
-                           n_envs=n_envs or preset_envs or N_ENVS[agent],
-                           ppo=replace(preset, **ppo or {}), protocol=protocol,
-                           time_limit=rules.episode_periods(field_) if time_limit is None
-                           else time_limit, **timing, **config)
-    return train_instances(settings, instances, out, workers, progress, restart, ray)
+    config = TrainConfig(agent=agent, flow=flow, quantity=quantity or default_quantity(flow),
+                         reading=reading or default_reading(flow),
+                         n_envs=n_envs or preset.n_envs or N_ENVS[agent], ppo=settings,
+                         protocol=protocol, omega=preset.omega if omega is None else omega,
+                         observation=observation or preset.observation,
+                         time_limit=rules.episode_periods(field_) if time_limit is None
+                         else time_limit, **timing, **config)
+    return train_instances(config, instances, out, workers, progress, restart, ray, device)

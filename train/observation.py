@@ -20,6 +20,11 @@ class CompressedReadings(VecEnvWrapper):
     def reset(self) -> np.ndarray:
         return compress_observation(self.venv.reset(), self.scale, self.readings)
 
+    def start(self, index: np.ndarray, seeds: list[int]) -> np.ndarray:
+        """The wrapped environment's seeded starts (:meth:`train.batched_env.BatchedTrailEnv.
+        start`), their first observations compressed."""
+        return compress_observation(self.venv.start(index, seeds), self.scale, self.readings)
+
     def step_wait(self):
         observations, rewards, dones, infos = self.venv.step_wait()
         for info in infos:

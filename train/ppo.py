@@ -95,8 +95,12 @@ class PPOSettings:
     episode budget to that value (None: constant): PPO at a constant rate can learn a rule and
     lose it again. ``max_grad_norm`` None: no clipping. ``fixed_std``: hold the action's
     standard deviation out of the optimisation and anneal it (:class:`AnnealedStd`) instead of
-    learning its logarithm from ``log_std_init``."""
+    learning its logarithm from ``log_std_init``. ``trainer``: stable-baselines3's PPO on
+    rollouts of ``n_steps`` per agent, or ``"study"``, the study's own update
+    (:mod:`train.population`: whole episodes until a batch passes ``batch_size`` samples, all
+    of them in each of the ``n_epochs``; its instances trained as one population)."""
 
+    trainer: str = "stable-baselines3"
     learning_rate: float = 3e-4
     final_learning_rate: float | None = None
     n_steps: int = 64
@@ -122,12 +126,29 @@ class PPOSettings:
             positive("max_grad_norm", self.max_grad_norm)
         in_range("gamma", self.gamma, 0.0, 1.0)
         in_range("gae_lambda", self.gae_lambda, 0.0, 1.0)
+        choice("trainer", self.trainer, TRAINERS)
+        if self.trainer == "study":
+            for name, value, why in (
+                    ("gae_lambda", 1.0, "its returns are Monte-Carlo, over whole episodes"),
+                    ("max_grad_norm", None, "it clips no gradient"),
+                    ("final_learning_rate", None, "its learning rate is constant")):
+                if getattr(self, name) != value:
+                    raise ParameterError(f"the study's trainer takes {name}={value} ({why}; "
+                                         f"got {getattr(self, name)}); use "
+                                         "trainer=stable-baselines3 for other values")
+            if self.fixed_std is None:
+                raise ParameterError("the study's trainer needs a fixed, annealed action "
+                                     "deviation (fixed_std); use trainer=stable-baselines3 to "
+                                     "learn it")
         for name, (low, high, why) in PPO_BOUNDS.items():
             value = getattr(self, name)
             if value is not None and not low <= finite(name, value) <= high:
                 raise ParameterError(f"{name} must be in [{low:g}, {high:g}], {why} (got "
                                      f"{value:g})")
 
+
+TRAINERS = ("stable-baselines3", "study")
+"""The PPO implementations :class:`PPOSettings` names."""
 
 PPO_BOUNDS = {
     "learning_rate": (0.0, 1.0, "Adam's step per unit gradient (trailtrack's: 3e-4)"),
@@ -142,20 +163,38 @@ networks compute in float32, where a learning rate, a loss weight or an action d
 near 1e38 turns the losses and then the actions into NaN (``log_std_init=1e308`` did)."""
 
 
-STUDY_PPO = PPOSettings(learning_rate=3e-4, n_steps=250, batch_size=4000, n_epochs=80,
-                        gamma=0.999, gae_lambda=1.0, clip_range=0.2, ent_coef=0.01, vf_coef=0.5,
-                        max_grad_norm=None, fixed_std=AnnealedStd())
-"""The study's PPO, read from its training scripts (docs/notes/training.md, "The study's PPO"):
-Adam at 3e-4, an update every 4,000 samples (with 16 agents, 250 steps each) on all of them at
-once for 80 epochs, clip 0.2, value weight 0.5, entropy weight 0.01 (which a fixed deviation
-makes idle), discount 0.999 with undiscounted-by-lambda returns, no gradient clipping, and a
-fixed action deviation from 0.4 annealed on the episodes' returns."""
+STUDY_PPO = PPOSettings(trainer="study", learning_rate=3e-4, n_steps=250, batch_size=4000,
+                        n_epochs=80, gamma=0.999, gae_lambda=1.0, clip_range=0.2, ent_coef=0.01,
+                        vf_coef=0.5, max_grad_norm=None, fixed_std=AnnealedStd())
+"""The study's PPO, read from its training scripts (docs/notes/training.md, "The study's PPO"),
+on its own trainer: Adam at 3e-4, an update after the episode that takes the batch past 4,000
+samples, on all of them at once for 80 epochs, clip 0.2, value weight 0.5, entropy weight
+0.01 (which a fixed deviation makes idle), discount 0.999 with Monte-Carlo returns, no
+gradient clipping, and a fixed action deviation from 0.4 annealed on the episodes' returns.
+``replace(STUDY_PPO, trainer="stable-baselines3")`` runs the same numbers through
+stable-baselines3 (rollouts of 16 agents x 250 steps)."""
 
-PPO_PRESETS: dict[str, tuple[PPOSettings, int | None]] = {
-    "trailtrack": (PPOSettings(), None),
-    "study": (STUDY_PPO, 16),
+STUDY_OMEGA = 5.0
+"""The turn rate the study trains at (``MAX_ANGULARVELOCITY`` in its ``flowtaxis.py``); its
+tests run at 3."""
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named training setup: the PPO settings, the agents per instance (None:
+    :data:`train.instances.N_ENVS`), the turn rate trained at and what the networks see."""
+
+    ppo: PPOSettings
+    n_envs: int | None = None
+    omega: float = OMEGA
+    observation: str = "asinh"
+
+
+PPO_PRESETS: dict[str, Preset] = {
+    "trailtrack": Preset(PPOSettings()),
+    "study": Preset(STUDY_PPO, n_envs=16, omega=STUDY_OMEGA, observation="raw"),
 }
-"""Named PPO settings and the agents per instance they are meant for (None: :data:`N_ENVS`)."""
+"""The named presets: trailtrack's, and the study's (its trainer, turn rate and raw readings)."""
 
 
 SIGNALS = 2
@@ -400,7 +439,7 @@ def tensorboard_folder(folder: Path) -> str | None:
     return str(folder / "tensorboard") if importlib.util.find_spec("tensorboard") else None
 
 
-def _read_rows(path: Path, keep: int) -> list[list]:
+def read_rows(path: Path, keep: int) -> list[list]:
     """The first ``keep`` episodes of ``progress.csv``; a damaged row is a one-line error."""
     if not path.exists():
         return []
@@ -412,7 +451,7 @@ def _read_rows(path: Path, keep: int) -> list[list]:
         raise ParameterError(f"{path} is damaged ({error}); {DAMAGED}") from None
 
 
-def _write_rows(path: Path, rows: list[list]) -> None:
+def write_rows(path: Path, rows: list[list]) -> None:
     with atomic_path(path, suffix=".csv") as tmp, tmp.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(COLUMNS)
@@ -464,6 +503,10 @@ def _resume(model, env, folder: Path, state: dict) -> tuple[bool, dict]:
 def train_instance(config: TrainConfig, folder: str | Path, progress: bool = False) -> dict:
     """Train (or resume, or skip if finished) one instance into ``folder``; returns its
     state: episodes, timesteps, done, and the success rate of its last 1000 episodes."""
+    if config.ppo.trainer == "study":
+        from trailtrack.train.population_run import train_population
+
+        return train_population([config], [folder])[0]
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.utils import ConstantSchedule
 
@@ -492,7 +535,7 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
     checkpoint, resume_path = folder / "checkpoint.zip", folder / "resume.npz"
     model = new_model(config, env, tensorboard_folder(folder))
     resumed, state = _resume(model, env, folder, state)
-    rows = _read_rows(folder / "progress.csv", state["episodes"])
+    rows = read_rows(folder / "progress.csv", state["episodes"])
     annealed = config.ppo.fixed_std
     if annealed is not None:
         state.setdefault("action_std", annealed.start)
@@ -500,7 +543,7 @@ def train_instance(config: TrainConfig, folder: str | Path, progress: bool = Fal
         hold_std(model, state["action_std"])
 
     def save_checkpoint(done: bool) -> None:
-        _write_rows(folder / "progress.csv", rows)
+        write_rows(folder / "progress.csv", rows)
         recent = float(np.mean([r[3] for r in rows[-1000:]])) if rows else 0.0
         targets = ["model" if done else "checkpoint"]
         if rows and "best_success" in state and (state["best_success"] is None

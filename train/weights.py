@@ -10,7 +10,9 @@ and that is the file trailtrack reads:
   so ``policy.load_state_dict`` of an SB3 ``MlpPolicy`` of the same shape takes them back;
 - ``metadata``, a JSON string: ``format`` (``"trailtrack-policy"``), ``version``, the
   ``activation`` (``"tanh"``), the ``observation`` size and ``scale`` (the readings'
-  ``s0``, None for raw readings) and the ``action`` bounds.
+  ``s0``, None for raw readings), the ``action`` bounds and (version 2) the
+  ``action_activation`` after the action layer (None; ``"tanh"`` for the study's actor, whose
+  mean action is squashed into ``[-1, 1]``). Version 1 files have none.
 
 Files are read with ``allow_pickle=False`` after their declared sizes are checked, so a
 file cannot run code or exhaust memory; every defect is a one-line :class:`ParameterError`.
@@ -35,7 +37,9 @@ from trailtrack.core.records import parse_json, regular_file
 from trailtrack.core.validation import ParameterError
 
 FORMAT = "trailtrack-policy"
-VERSION = 1
+VERSION = 2
+READS = (1, 2)
+"""The versions this trailtrack reads."""
 MAX_BYTES = 64 * 2**20
 """The most a policy file may hold once inflated (trailtrack's networks take about 40 kB)."""
 
@@ -53,6 +57,7 @@ class PolicyWeights:
     observation_scale: float | None
     action_low: np.ndarray
     action_high: np.ndarray
+    action_activation: str | None = None
 
     @functools.cached_property
     def actor(self) -> list[tuple[np.ndarray, np.ndarray]]:
@@ -72,13 +77,15 @@ class PolicyWeights:
             h = h @ weight + bias
             if k < len(self.actor) - 1:
                 h = activation(h)
-        return h
+        return h if self.action_activation is None else \
+            ACTIVATIONS[self.action_activation](h)
 
     def metadata(self) -> dict:
         return {"format": FORMAT, "version": VERSION, "activation": self.activation,
                 "observation": {"size": self.observation_size,
                                 "scale": self.observation_scale},
-                "action": {"low": self.action_low.tolist(), "high": self.action_high.tolist()}}
+                "action": {"low": self.action_low.tolist(), "high": self.action_high.tolist()},
+                "action_activation": self.action_activation}
 
     def save(self, path: str | Path) -> None:
         """Write the policy to ``path`` (``.npz``), atomically."""
@@ -184,7 +191,8 @@ def load(path: str | Path) -> PolicyWeights:
         observation, action = metadata["observation"], metadata["action"]
         weights = PolicyWeights(arrays, metadata["activation"], observation["size"],
                                 observation["scale"], np.asarray(action["low"], np.float64),
-                                np.asarray(action["high"], np.float64))
+                                np.asarray(action["high"], np.float64),
+                                metadata.get("action_activation"))
     except (KeyError, TypeError, ValueError) as error:
         raise ParameterError(f"{path}: its metadata lacks or garbles {error}") from None
     _check(weights, path)
@@ -200,19 +208,22 @@ def _metadata(entry: np.ndarray | None, path: Path) -> dict:
         raise ParameterError(f"{path}: its metadata is not JSON ({error})") from None
     if not isinstance(metadata, dict) or metadata.get("format") != FORMAT:
         raise ParameterError(f"{path} is not a trailtrack policy (format is not {FORMAT!r})")
-    if metadata.get("version") != VERSION:
+    if metadata.get("version") not in READS:
         raise ParameterError(f"{path} is a trailtrack policy of version "
-                             f"{metadata.get('version')!r}; this trailtrack reads version "
-                             f"{VERSION}: upgrade trailtrack, or convert the run again")
+                             f"{metadata.get('version')!r}; this trailtrack reads versions "
+                             f"{', '.join(map(str, READS))}: upgrade trailtrack, or convert the "
+                             "run again")
     return metadata
 
 
 def _check(weights: PolicyWeights, path: Path) -> None:
     """The tensors are finite floats and the actor's layers chain from the observation to the
     action bounds."""
-    if weights.activation not in ACTIVATIONS:
-        raise ParameterError(f"{path}: unknown activation {weights.activation!r}; this "
-                             f"trailtrack evaluates {', '.join(ACTIVATIONS)}")
+    for kind in ("activation", "action_activation"):
+        name = getattr(weights, kind)
+        if name not in ACTIVATIONS and not (kind == "action_activation" and name is None):
+            raise ParameterError(f"{path}: unknown {kind} {name!r}; this trailtrack "
+                                 f"evaluates {', '.join(ACTIVATIONS)}")
     for name, tensor in weights.tensors.items():
         if tensor.dtype.kind != "f" or not np.all(np.isfinite(tensor)):
             raise ParameterError(f"{path}: tensor {name} is not finite floats")

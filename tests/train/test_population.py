@@ -5,21 +5,22 @@ distributions, and instances that learn together exactly as each would alone."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 import torch
 
 from trailtrack.train.population import (
-    ENTROPY_WEIGHT,
-    GAMMA,
-    VALUE_WEIGHT,
     Batch,
     Population,
     log_prob,
     normalised_returns,
     update,
 )
+from trailtrack.train.ppo import STUDY_PPO
+
+GAMMA, VALUE_WEIGHT, ENTROPY_WEIGHT = STUDY_PPO.gamma, STUDY_PPO.vf_coef, STUDY_PPO.ent_coef
 
 CAPACITY = 48
 
@@ -156,9 +157,9 @@ def _collected(seeds: list[int], slots: int, rounds: int = 2, window: int = 3):
     learners = [Learner(seed, 0.3, anneal.threshold) for seed in seeds]
     env, batches = _env(len(seeds), slots), []
     for _ in range(rounds):
-        batch, std = collect(env, population, learners, slots, anneal, update_samples=300)
-        batches.append((batch, std))
-        update(population, batch, std, epochs=1)
+        round_ = collect(env, population, learners, slots, anneal, update_samples=300)
+        batches.append((round_.batch, round_.std))
+        update(population, round_.batch, round_.std, replace(STUDY_PPO, n_epochs=1))
     return batches, learners
 
 
@@ -182,3 +183,55 @@ def test_an_instances_batches_are_its_own_whatever_runs_beside_it():
         assert std_a[0] == std_b[0] == std_c[1]
     assert learner[0].episodes == learners[1].episodes > 3  # more than one window
     assert learner[0].std != 0.3 and learner[0].std == learners[1].std  # annealed alike
+
+
+def test_an_update_moves_each_instance_as_torchs_adam_moves_the_studys_network():
+    """Three epochs of the update against the study's own: its network as ``nn.Linear``
+    layers, its loss with ``MultivariateNormal`` and ``MSELoss``, ``torch.optim.Adam``
+    (lr 3e-4, betas (0.9, 0.999)), on that instance's samples alone."""
+    population = Population([3, 4])
+    std = torch.tensor([[0.4], [0.25]])
+    batch = _batch(population, [40, 29], seed=2, std=std)
+    returns = normalised_returns(batch.rewards, batch.ends, batch.mask)
+    studies = []
+    for i, n in enumerate((40, 29)):
+        actor, critic = _study_network(population, i, "actor"), _study_network(
+            population, i, "critic")
+        optimizer = torch.optim.Adam([*actor.parameters(), *critic.parameters()], lr=3e-4,
+                                     betas=(0.9, 0.999))
+        states, actions = batch.states[i, :n], batch.actions[i, :n, None]
+        for _ in range(3):
+            normal = torch.distributions.MultivariateNormal(actor(states),
+                                                            torch.diag(std[i] ** 2))
+            r = torch.exp(normal.log_prob(actions) - batch.log_probs[i, :n])
+            v = critic(states)[:, 0]
+            a = returns[i, :n] - v.detach()
+            loss = (-torch.min(r * a, torch.clamp(r, 0.8, 1.2) * a)
+                    + 0.5 * torch.nn.MSELoss()(v, returns[i, :n]) - 0.01 * normal.entropy())
+            optimizer.zero_grad()
+            loss.mean().backward()
+            optimizer.step()
+        studies.append((actor, critic))
+    update(population, batch, std, replace(STUDY_PPO, n_epochs=3))
+    for i, (actor, critic) in enumerate(studies):
+        for name, net in (("actor", actor), ("critic", critic)):
+            linears = [m for m in net if isinstance(m, torch.nn.Linear)]
+            for (w, b), linear in zip(getattr(population, name).layers(i), linears, strict=True):
+                np.testing.assert_allclose(w, linear.weight.detach().numpy(), rtol=0, atol=2e-6)
+                np.testing.assert_allclose(b, linear.bias.detach().numpy(), rtol=0, atol=2e-6)
+    start = Population([3, 4])  # and they moved: three steps of about lr each
+    moved = (population.actor.weights[0] - start.actor.weights[0]).abs().max().detach()
+    assert 3e-4 < float(moved) <= 3 * 3e-4 * 1.01
+
+
+def test_an_instance_with_an_empty_batch_keeps_its_weights_and_its_optimisers_state():
+    population = Population([3, 4])
+    std = torch.tensor([[0.4], [0.25]])
+    update(population, _batch(population, [40, 29], seed=3, std=std), std,
+           replace(STUDY_PPO, n_epochs=2))
+    before = population.instance_state(1)
+    update(population, _batch(population, [40, 0], seed=4, std=std), std,
+           replace(STUDY_PPO, n_epochs=2))
+    after = population.instance_state(1)
+    assert all(np.array_equal(before[k], after[k]) for k in before) and after["adam/steps"] == 2
+    assert population.instance_state(0)["adam/steps"] == 4

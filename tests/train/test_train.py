@@ -27,7 +27,8 @@ def _rows(folder):
 
 
 def _study_tiny() -> TrainConfig:
-    """TINY under the study's protocol and PPO: its annealed deviation and blank-reading rule."""
+    """TINY under the study's protocol and PPO on its own trainer (:mod:`train.population_run`):
+    its annealed deviation and blank-reading rule."""
     from dataclasses import replace
 
     from trailtrack.train.ppo import STUDY_PPO, AnnealedStd
@@ -378,8 +379,10 @@ def test_training_logs_to_tensorboard_when_it_is_installed(tmp_path):
 
 
 @pytest.mark.parametrize(("setting", "message"), [
-    ("foo=1", "KEY one of learning_rate"), ("n_steps=abc", "n_steps takes an integer"),
-    ("n_steps=0", "n_steps must be > 0"), ("gamma=1.5", "gamma must be in [0, 1]")])
+    ("foo=1", "KEY one of trainer, learning_rate"), ("n_steps=abc", "n_steps takes an integer"),
+    ("n_steps=0", "n_steps must be > 0"), ("gamma=1.5", "gamma must be in [0, 1]"),
+    ("trainer=sb4", "unknown trainer 'sb4'"),
+    ("trainer=study", "the study's trainer needs a fixed, annealed action deviation")])
 def test_bad_ppo_settings_are_refused_before_training(setting, message, tmp_path):
     from click.testing import CliRunner
 
@@ -412,7 +415,8 @@ def test_the_study_rule_lowers_the_deviation_after_good_windows_and_resets_it_af
     assert rule.next(0.2, 20.0, [-1.0] * 100) == (0.4, 20.0)  # losing: back to the start
 
 
-def test_the_study_preset_holds_the_deviation_out_of_the_optimisation_and_anneals_it(tmp_path):
+def test_stable_baselines3_holds_the_studys_deviation_out_of_the_optimisation_and_anneals_it(
+        tmp_path):
     from dataclasses import replace
 
     from stable_baselines3 import PPO
@@ -421,8 +425,8 @@ def test_the_study_preset_holds_the_deviation_out_of_the_optimisation_and_anneal
 
     # a threshold every window passes unless its returns sum below zero
     rule = AnnealedStd(window=20, threshold=-100.0)
-    study = replace(TINY, ppo=replace(STUDY_PPO, n_steps=32, batch_size=512, n_epochs=2,
-                                      fixed_std=rule))
+    study = replace(TINY, ppo=replace(STUDY_PPO, trainer="stable-baselines3", n_steps=32,
+                                      batch_size=512, n_epochs=2, fixed_std=rule))
     state = train_instance(study, tmp_path / "study")
     returns = [float(r["return"]) for r in _rows(tmp_path / "study")]
     std, threshold = rule.start, rule.threshold

@@ -20,6 +20,7 @@ from trailtrack.core.constants import DT, FISH_CONTROL_TIMESTEP, OMEGA, SPEED, T
 from trailtrack.core.pool import check_ray
 from trailtrack.core.validation import (
     ParameterError,
+    choice,
     output_file,
     output_folder,
     swimming_speed,
@@ -373,7 +374,7 @@ def _ppo_settings(ctx, param, values: tuple[str, ...]) -> dict:
     """``KEY=VALUE`` pairs naming fields of :class:`train.ppo.PPOSettings`."""
     from dataclasses import fields
 
-    from trailtrack.train.ppo import PPOSettings
+    from trailtrack.train.ppo import TRAINERS, PPOSettings
 
     types = {f.name: f.type for f in fields(PPOSettings) if f.name != "fixed_std"}
     settings = {}
@@ -382,13 +383,17 @@ def _ppo_settings(ctx, param, values: tuple[str, ...]) -> dict:
         if key not in types or not text:
             raise click.BadParameter(f"expected KEY=VALUE with KEY one of {', '.join(types)} "
                                      f"(got {item!r})")
+        if types[key] == "str":
+            settings[key] = text
+            continue
         try:
             settings[key] = int(text) if types[key] == "int" else float(text)
         except ValueError:
             kind = "an integer" if types[key] == "int" else "a number"
             raise click.BadParameter(f"{key} takes {kind} (got {text!r})") from None
-    try:
-        PPOSettings(**settings)  # each setting's range, as the command line is read
+    try:  # each setting's range, as the command line is read (the trainer's needs: later)
+        choice("trainer", settings.get("trainer", TRAINERS[0]), TRAINERS)
+        PPOSettings(**{k: v for k, v in settings.items() if k != "trainer"})
     except ParameterError as error:
         raise click.BadParameter(str(error)) from None
     return settings

@@ -14,6 +14,7 @@ from trailtrack.cli.options import (
     compose,
     field_option,
     json_option,
+    omega_option,
     out_option,
     progress_option,
     protocol_option,
@@ -47,21 +48,29 @@ _train_options = compose(
                       help="Episode time limit, in periods T. [default: the protocol's: 100 T "
                            "(text; in the foil wake at Re 5000, T = 0.8, twice the straight "
                            "swim from the farthest start), 95 L/U (study)]"),
-    click.option("--observation", type=click.Choice(["asinh", "raw"]), default="asinh",
+    click.option("--observation", type=click.Choice(["asinh", "raw"]), default=None,
                  help="What the networks see: the readings compressed as asinh(s / s0), s0 a "
                       "tenth of the median reading over the start region, or the raw "
-                      "readings."),
+                      "readings. [default: asinh; raw with --ppo-preset study]"),
+    omega_option(default=None, help="Maximum turn rate Omega trained at, in U/L (policies "
+                                    "are evaluated at evaluate's --omega). [default: 3; 5 "
+                                    "with --ppo-preset study, as its training script]"),
     click.option("--ppo-preset", type=click.Choice(["trailtrack", "study"]), default="trailtrack",
                  show_default=True,
-                 help="PPO settings: trailtrack's, or the study's training script's (a fixed "
-                      "action deviation annealed on the returns, 4,000 samples per update for "
-                      "80 epochs, 16 agents; docs/notes/training.md). --ppo changes either."),
+                 help="PPO settings: trailtrack's (stable-baselines3), or the study's training "
+                      "script's on its own trainer (whole episodes, 4,000 samples per update "
+                      "for 80 epochs, a fixed action deviation annealed on the returns, raw "
+                      "readings, Omega 5; the instances trained as populations of stacked "
+                      "networks; docs/notes/training.md). --ppo changes either."),
     click.option("--ppo", "ppo_settings", multiple=True, callback=_ppo_settings,
                  metavar="KEY=VALUE",
-                 help="A PPO hyperparameter (repeat for several): learning_rate, "
-                      "final_learning_rate (anneal linearly over the episodes to it), n_steps, "
-                      "batch_size, n_epochs, gamma, gae_lambda, clip_range, ent_coef, vf_coef, "
-                      "max_grad_norm, log_std_init. [defaults: the preset's]"),
+                 help="A PPO hyperparameter (repeat for several): trainer (stable-baselines3 "
+                      "or study), learning_rate, final_learning_rate (anneal linearly over the "
+                      "episodes to it), n_steps, batch_size (the study's trainer: the samples "
+                      "an update waits for), n_epochs, gamma, gae_lambda, clip_range, ent_coef, "
+                      "vf_coef, max_grad_norm, log_std_init. [defaults: the preset's]"),
+    click.option("--device", default="cpu", show_default=True,
+                 help="torch's device for the study's trainer: cpu, cuda or cuda:N."),
     seed_option(help="Seed of instance 0 (instance i: seed + i)."),
     workers_option(),
     ray_option("instances (--out then on a file system every worker sees)"),
@@ -73,8 +82,8 @@ _train_options = compose(
 
 @_train_options
 def train(agent, field, quantity, reading, instances, episodes, n_envs, protocol, time_limit,
-          observation, ppo_preset, ppo_settings, seed, workers, ray, out, restart,
-          progress) -> None:
+          observation, omega, ppo_preset, ppo_settings, device, seed, workers, ray, out,
+          restart, progress) -> None:
     """Train PPO policies (actor and critic 64 x 32) on the unicycle or the fish task; a killed run
     resumes from its checkpoints (the unicycle's to the same episodes and policies as an
     uninterrupted run), finished instances are kept."""
@@ -85,7 +94,7 @@ def train(agent, field, quantity, reading, instances, episodes, n_envs, protocol
                        n_envs=n_envs, ppo_preset=ppo_preset, ppo=ppo_settings,
                        protocol=protocol, episodes=episodes,
                        time_limit=time_limit, seed=seed, observation=observation,
-                       restart=restart, ray=ray)
+                       omega=omega, restart=restart, ray=ray, device=device)
     success = [s["recent_success"] for s in states]
     click.echo(f"trained {len(states)} instances into {out}: success over each one's last "
                f"(up to) 1000 episodes {min(success):.0%} to {max(success):.0%}")

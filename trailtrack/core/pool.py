@@ -103,6 +103,14 @@ def worker_pool(workers: int | None, ray: str | None = None,
         pool.close()
 
 
+def parallel_slots(pool: Pool) -> int:
+    """How many calls ``pool`` (of :func:`worker_pool`) runs at once: its processes, or the
+    Ray cluster's CPUs."""
+    if isinstance(pool, _RayPool):
+        return pool.cpus
+    return pool._max_workers  # the executor keeps no public count
+
+
 class _RayPool:
     """Calls as Ray tasks of one CPU, each retried if its worker dies."""
 
@@ -122,6 +130,11 @@ class _RayPool:
                 reason = (str(error).strip().splitlines() or [type(error).__name__])[0]
                 raise ParameterError(f"could not start or join the Ray cluster at {address}: "
                                      f"{reason}") from None
+
+    @property
+    def cpus(self) -> int:
+        """The cluster's CPUs."""
+        return max(1, int(self._ray.cluster_resources().get("CPU", 1)))
 
     def submit(self, function: Callable[..., Any], /, *args: Any) -> Future:
         task = self._tasks.get(function)
