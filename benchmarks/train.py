@@ -13,6 +13,16 @@ minutes on 2 cores).
 
 The issue's figures: ``--flow traveling-wave`` (target: 80 % within 5 minutes) and ``--flow
 foil-re5000-st0.25`` (the training wake).
+
+    python benchmarks/train.py --population [--field foil-re5000-st0.25] [--instances 20]
+        [--episodes 10]
+
+``--population`` times the study preset instead, on the same work both ways: ``--instances``
+instances of ``--episodes`` episodes each under the study protocol, trained as populations
+(``trailtrack train --ppo-preset study``, one population per core) against the same settings
+on stable-baselines3 (``--ppo trainer=stable-baselines3``, one instance per core, 16 agents
+each, on two instances: its rate does not depend on how many wait), in training samples
+per second of the whole machine.
 """
 
 from __future__ import annotations
@@ -134,6 +144,33 @@ def stock_time_to_success(flow_task: str, trials: int, every: int, target: float
                            target, budget, f"stock SB3 PPO, {env_id}")
 
 
+def population_rate(flow: str, instances: int, episodes: int, trainer: str) -> dict:
+    """Train ``instances`` instances of the study preset (on ``trainer``) for ``episodes``
+    each into a temporary folder: samples, wall time and samples per second."""
+    import tempfile
+
+    from trailtrack.train.instances import train_run
+
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        states = train_run(out, instances=instances, flow=flow, protocol="study",
+                           ppo_preset="study", ppo={"trainer": trainer}, episodes=episodes,
+                           progress=False)
+        wall = time.perf_counter() - start
+    samples = sum(s["timesteps"] for s in states)
+    return {"trainer": trainer, "instances": instances, "episodes": episodes,
+            "samples": samples, "wall_s": wall, "samples_per_s": samples / wall}
+
+
+def population_benchmark(flow: str, instances: int, episodes: int) -> None:
+    baseline = population_rate(flow, 2, episodes, "stable-baselines3")
+    population = population_rate(flow, instances, episodes, "study")
+    print(json.dumps({"case": "study preset, samples per second", "flow": flow,
+                      "stable_baselines3": baseline, "population": population,
+                      "ratio": population["samples_per_s"] / baseline["samples_per_s"],
+                      "machine": machine()}), flush=True)
+
+
 def main() -> None:
     from trailtrack.train.ppo import TrainConfig
 
@@ -147,7 +184,15 @@ def main() -> None:
     parser.add_argument("--stock", action="store_true",
                         help="also train stock SB3 PPO on the registered Gymnasium id (one "
                              "environment, SB3's defaults), checked every 10,000 steps")
+    parser.add_argument("--population", action="store_true",
+                        help="time the study preset's populations against stable-baselines3")
+    parser.add_argument("--instances", type=int, default=20, help="--population: instances")
+    parser.add_argument("--episodes", type=int, default=10,
+                        help="--population: episodes per instance")
     args = parser.parse_args()
+    if args.population:
+        population_benchmark(args.flow, args.instances, args.episodes)
+        return
     config = TrainConfig(flow=args.flow, n_envs=args.agents, seed=args.seed)
     from trailtrack.flows.named import suite_spelling
 

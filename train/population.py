@@ -41,6 +41,9 @@ ADAM_EPSILON = 1e-8
 RETURN_EPSILON = 1e-5
 """Added to the returns' standard deviation when they are normalised."""
 
+CHUNK = 256
+"""A batch's capacity is the longest batch rounded up to a multiple of this."""
+
 
 class StackedMLP(torch.nn.Module):
     """``n`` independent MLPs of the same sizes, their weights stacked: ``(n, B, in)`` inputs
@@ -399,13 +402,14 @@ def collect(env, population: Population, learners: list[Learner], slots: int | l
             if closed[i] and (idle[i] or finished[i] or running[owner == i].any()):
                 running[owner == i] = False  # episodes past the batch: dropped
                 idle[i], finished[i] = [], {}
-    batch = _batch([b if f else [] for b, f in zip(batches, full, strict=True)],
-                   update_samples + steps_max, inputs)
+    batch = _batch([b if f else [] for b, f in zip(batches, full, strict=True)], inputs)
     return Round(batch, torch.tensor(update_std[:, None], dtype=torch.float32), kept)
 
 
-def _batch(batches: list[list[Episode]], capacity: int, inputs: int) -> Batch:
+def _batch(batches: list[list[Episode]], inputs: int) -> Batch:
     n = len(batches)
+    longest = max(sum(e.length for e in episodes) for episodes in batches)
+    capacity = -(-max(longest, 1) // CHUNK) * CHUNK
     states = np.zeros((n, capacity, inputs), np.float32)
     actions, log_probs = np.zeros((n, capacity), np.float32), np.zeros((n, capacity), np.float32)
     rewards, ends = np.zeros((n, capacity)), np.zeros((n, capacity), bool)

@@ -235,3 +235,27 @@ def test_an_instance_with_an_empty_batch_keeps_its_weights_and_its_optimisers_st
     after = population.instance_state(1)
     assert all(np.array_equal(before[k], after[k]) for k in before) and after["adam/steps"] == 2
     assert population.instance_state(0)["adam/steps"] == 4
+
+
+def _padded(batch: Batch, extra: int) -> Batch:
+    def pad(a):
+        if isinstance(a, torch.Tensor):
+            return torch.cat([a, torch.zeros((a.shape[0], extra, *a.shape[2:]), dtype=a.dtype)],
+                             dim=1)
+        return np.concatenate([a, np.zeros((a.shape[0], extra, *a.shape[2:]), a.dtype)], axis=1)
+
+    return Batch(*(pad(getattr(batch, name)) for name in
+                   ("states", "actions", "log_probs", "rewards", "ends", "mask")))
+
+
+@pytest.mark.parametrize("extra", [1, 256, 2000])
+def test_an_update_does_not_depend_on_the_empty_places_after_the_batches(extra):
+    """A batch's capacity is the round's longest batch (rounded up): an instance's update must
+    be the same to the last bit whatever empty places follow its samples."""
+    std = torch.tensor([[0.4], [0.3]])
+    short, long_ = Population([21, 22]), Population([21, 22])
+    batch = _batch(short, [48, 17], seed=5, std=std)
+    update(short, batch, std, replace(STUDY_PPO, n_epochs=3))
+    update(long_, _padded(batch, extra), std, replace(STUDY_PPO, n_epochs=3))
+    for a, b in zip(short.parameters(), long_.parameters(), strict=True):
+        assert torch.equal(a, b)
