@@ -13,6 +13,7 @@ from trailtrack.core.constants import RENDER_FORMATS
 from trailtrack.core.records import read_record
 from trailtrack.core.validation import ParameterError, output_file, positive
 from trailtrack.swimmer import Sensor, Swimmer
+from trailtrack.swimmer.network import actor_means, pack
 from trailtrack.tasks.observation import compress, compress_observation
 from trailtrack.train import weights
 from trailtrack.train.ppo import DAMAGED, TrainConfig, saved_scale
@@ -22,18 +23,24 @@ from trailtrack.train.weights import PolicyWeights
 class PolicyController:
     """Readings ``(N, n_inputs)`` to turn rates ``(N,)``: the policy's mean action times
     Omega (the network acts in ``[-1, 1]``) on the readings compressed as in training (the
-    weights' observation scale, see :mod:`tasks.observation`; None: raw). The actor is
-    evaluated with numpy, which for tens of thousands of agents a step is several times
-    faster than torch."""
+    weights' observation scale, see :mod:`tasks.observation`; None: raw). A one-action actor
+    runs compiled, in single precision as torch runs it (:func:`swimmer.network.
+    actor_means`); others with numpy."""
 
     def __init__(self, weights: PolicyWeights, omega: float):
         self.weights, self.omega = weights, float(omega)
         self.n_inputs, self.scale = weights.observation_size, weights.observation_scale
+        self._compiled = pack(weights.actor) if weights.action_low.size == 1 else None
 
     def mean_action(self, readings: np.ndarray) -> np.ndarray:
         """The actor's mean action, ``(N, 1)``, in the network's units."""
-        return self.weights.mean_action(compress(np.asarray(readings, dtype=np.float32),
-                                                 self.scale))
+        readings = np.asarray(readings, dtype=np.float32)
+        if self._compiled is None:
+            return self.weights.mean_action(compress(readings, self.scale))
+        flat, sizes = self._compiled
+        return actor_means(np.ascontiguousarray(readings.reshape(len(readings), -1)), flat,
+                           sizes, self.scale or 0.0,
+                           self.weights.action_activation == "tanh")[:, None].astype(np.float64)
 
     def __call__(self, readings: np.ndarray) -> np.ndarray:
         return self.omega * np.clip(self.mean_action(readings).reshape(-1), -1.0, 1.0)

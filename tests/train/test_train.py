@@ -319,6 +319,39 @@ def test_a_short_training_run_learns_to_follow_the_wave(tmp_path):
     before, after = (evaluate(wave, swimmer, trials, time_limit=50.0, compiled=False,
                               progress=False).success_rate for swimmer in (untrained, trained))
     assert after >= 0.8 and after > before + 0.3, (before, after)
+    # the compiled actor's outcomes are torch's, but for float rounding at a decision's edge
+    many = protocol_trials(wave).subset(2000, seed=4)
+    compiled, reference = (evaluate(wave, swimmer, many, time_limit=50.0, compiled=False,
+                                    progress=False).outcome
+                           for swimmer in (trained, _torch_swimmer(trained)))
+    assert np.mean(compiled == reference) >= 0.999
+
+
+def _torch_swimmer(swimmer):
+    """``swimmer`` with its policy's actor run by torch (float32), as it was trained."""
+    import torch
+
+    from trailtrack.swimmer.agent import Swimmer
+
+    policy = swimmer.controller
+    layers = []
+    for weight, bias in policy.weights.actor:
+        linear = torch.nn.Linear(*weight.shape)
+        linear.weight.data = torch.tensor(weight.T, dtype=torch.float32)
+        linear.bias.data = torch.tensor(bias, dtype=torch.float32)
+        layers += [linear, torch.nn.Tanh()]
+    actor = torch.nn.Sequential(*layers[:-1])
+
+    class TorchPolicy:
+        n_inputs, omega = policy.n_inputs, policy.omega
+
+        def __call__(self, readings):
+            inputs = np.arcsinh(np.asarray(readings, np.float32) / np.float32(policy.scale))
+            with torch.no_grad():
+                mean = actor(torch.from_numpy(inputs.astype(np.float32)))[:, 0].numpy()
+            return self.omega * np.clip(mean.astype(np.float64), -1.0, 1.0)
+
+    return Swimmer(TorchPolicy(), swimmer.sensors, swimmer.speed)
 
 
 def test_fish_training_runs_end_to_end_and_render_plays_its_policy(tmp_path):
