@@ -173,6 +173,7 @@ def train_run(out: str | Path, *, instances: int = 20, workers: int | None = Non
                          reading=reading or default_reading(flow),
                          n_envs=n_envs or preset.n_envs or N_ENVS[agent], ppo=settings,
                          protocol=protocol, omega=preset.omega if omega is None else omega,
+                         test_omega=preset.test_omega,
                          observation=observation or preset.observation,
                          time_limit=rules.episode_periods(field_) if time_limit is None
                          else time_limit, **timing, **config)

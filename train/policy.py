@@ -131,7 +131,7 @@ def load_controller(policy: str | Path, trust_pickle: bool = False
         raise ParameterError(f"{policy}: its network takes {learned.observation_size} inputs "
                              f"and gives {learned.action_low.size} actions, not the "
                              f"{len(config.offsets)} readings and one turn rate of its config")
-    return config, PolicyController(learned, config.omega)
+    return config, PolicyController(learned, config.policy_omega)
 
 
 def fish_actor(policy: str | Path, trust_pickle: bool = False):
@@ -196,7 +196,7 @@ def policy_actor(policy: str | Path, agent: str, trust_pickle: bool = False
         kwargs = {}
     else:
         config, learned = policy_swimmer(policy, trust_pickle)
-        kwargs = {"omega": config.omega, "speed": config.speed, "dt": config.dt}
+        kwargs = {"omega": config.policy_omega, "speed": config.speed, "dt": config.dt}
     kwargs.update(quantity=config.quantity, reading=config.reading, offsets=config.offsets,
                   offset_units="L")
     return config, learned, kwargs

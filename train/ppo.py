@@ -182,17 +182,20 @@ tests run at 3."""
 @dataclass(frozen=True)
 class Preset:
     """A named training setup: the PPO settings, the agents per instance (None:
-    :data:`train.instances.N_ENVS`), the turn rate trained at and what the networks see."""
+    :data:`train.instances.N_ENVS`), the turn rates trained and tested at (None: the same) and
+    what the networks see."""
 
     ppo: PPOSettings
     n_envs: int | None = None
     omega: float = OMEGA
+    test_omega: float | None = None
     observation: str = "asinh"
 
 
 PPO_PRESETS: dict[str, Preset] = {
     "trailtrack": Preset(PPOSettings()),
-    "study": Preset(STUDY_PPO, n_envs=16, omega=STUDY_OMEGA, observation="raw"),
+    "study": Preset(STUDY_PPO, n_envs=16, omega=STUDY_OMEGA, test_omega=OMEGA,
+                    observation="raw"),
 }
 """The named presets: trailtrack's, and the study's (its trainer, turn rate and raw readings)."""
 
@@ -230,12 +233,22 @@ class TrainConfig:
     episode length)."""
     signals: int = SIGNALS
     """The definitions of the sensed quantities the run was made with (:data:`SIGNALS`)."""
+    test_omega: float | None = None
+    """The turn rate the run's policies act at when evaluated, rendered or classified (None:
+    ``omega``, the one they trained at): the study trains at 5 and tests at 3."""
+
+    @property
+    def policy_omega(self) -> float:
+        """The turn rate the run's policies act at (:attr:`test_omega`, else :attr:`omega`)."""
+        return self.omega if self.test_omega is None else self.test_omega
 
     def __post_init__(self) -> None:
         from trailtrack.dynamics.rules import check_timing
 
         check_timing(self.dt, self.time_limit)
         turn_rate(self.omega)
+        if self.test_omega is not None:
+            turn_rate(self.test_omega)
         swimming_speed(self.speed)
         check_seed(self.seed)
         for name in ("episodes", "n_envs", "checkpoint_episodes"):

@@ -136,7 +136,7 @@ def test_the_run_splits_its_instances_into_one_population_per_worker():
     assert populations(replace(SMALL, flow="turbulent-plume"), 3, 2) == [[0], [1], [2]]
 
 
-def test_the_study_preset_trains_at_its_turn_rate_on_raw_readings(tmp_path):
+def test_the_study_preset_trains_at_its_turn_rate_on_raw_readings_and_tests_at_3(tmp_path):
     from click.testing import CliRunner
 
     from trailtrack.cli import main
@@ -152,6 +152,10 @@ def test_the_study_preset_trains_at_its_turn_rate_on_raw_readings(tmp_path):
     assert (config.omega, config.observation, config.ppo.trainer, config.seed) == (
         5.0, "raw", "study", 1)
     assert weights.load(out / "instance-01" / "model.npz").action_activation == "tanh"
+    from trailtrack.train.policy import policy_swimmer
+
+    # and tests at 3, as the study's test scripts do
+    assert config.policy_omega == policy_swimmer(out / "instance-01")[1].controller.omega == 3.0
     result = CliRunner().invoke(main, ["train", "--device", "cuda:0", "--out",
                                        str(tmp_path / "gpu")])
     assert result.exit_code != 0 and "stable-baselines3's trainer runs on the cpu" in \
