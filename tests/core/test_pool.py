@@ -55,6 +55,26 @@ def test_two_training_instances_as_ray_tasks_equal_local_ones(tmp_path):
                     assert za.read(entry) == zb.read(entry), (name, entry)
 
 
+def test_three_instances_of_the_studys_trainer_as_two_ray_populations_equal_one_local(tmp_path):
+    from dataclasses import replace
+
+    from trailtrack.train.instances import train_instances
+    from trailtrack.train.ppo import STUDY_PPO, AnnealedStd, TrainConfig
+
+    config = TrainConfig(episodes=12, checkpoint_episodes=6, n_envs=3, time_limit=5.0,
+                         omega=5.0, observation="raw", ppo=replace(
+                             STUDY_PPO, batch_size=200, n_epochs=2,
+                             fixed_std=AnnealedStd(window=6)))
+    train_instances(config, 3, tmp_path / "local", workers=1, progress=False)
+    train_instances(config, 3, tmp_path / "ray", workers=2, progress=False, ray="local")
+    files = sorted(p.relative_to(tmp_path / "local") for p in (tmp_path / "local").rglob("*")
+                   if p.is_file())
+    assert len(files) == 1 + 3 * 6  # run.json, and each instance's six files
+    for name in files:
+        assert (tmp_path / "local" / name).read_bytes() == (tmp_path / "ray" / name) \
+            .read_bytes(), name
+
+
 def test_a_survey_robustness_and_stability_map_as_ray_tasks_write_the_bytes_one_process_writes(
         tmp_path):
     import ray
