@@ -36,8 +36,10 @@ from pathlib import Path
 import numpy as np
 from machine import machine
 
-# this script's own name would shadow the ``train`` package: drop its folder from the path
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent.resolve()]
+# this script's own name would shadow the ``train`` package: its folder goes last on the path
+# (kept there for ``machine``, which the spawned training workers import again)
+_HERE = Path(__file__).parent.resolve()
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE] + [str(_HERE)]
 
 
 def gym_rate(flow_task: str, steps: int) -> float:
