@@ -12,7 +12,8 @@ from trailtrack.core.records import read_json, read_record, write_json
 from trailtrack.core.validation import ParameterError, choice
 from trailtrack.swimmer.agent import AGENTS
 from trailtrack.train.population_run import train_population
-from trailtrack.train.ppo import LIVE, PPO_PRESETS, TrainConfig, train_instance
+from trailtrack.train.ppo import LIVE, TrainConfig, train_instance
+from trailtrack.train.settings import PPO_PRESETS
 
 __all__ = ["N_ENVS", "train_instances", "train_run"]
 

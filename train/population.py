@@ -6,12 +6,12 @@ docs/notes/training.md, "The study's PPO on stacked weights").
 What one instance does is the study's ``PPO_continuous.py``: an actor ``2 -> 64 -> 32 -> 1``
 with ``tanh`` after every layer (its mean action in ``[-1, 1]``), a critic ``2 -> 64 -> 32 ->
 1`` with ``tanh`` between its layers, a fixed action deviation (annealed between updates,
-:class:`train.ppo.AnnealedStd`), and its update: Monte-Carlo returns over whole episodes
+:class:`train.settings.AnnealedStd`), and its update: Monte-Carlo returns over whole episodes
 (restarted at every episode's end, never bootstrapped), normalised over the batch, the
 advantage the normalised return minus the critic's value, ``n_epochs`` epochs on the whole
 batch of the clipped surrogate plus ``vf_coef`` times the value's mean squared error minus
 ``ent_coef`` times the entropy, Adam with betas (0.9, 0.999), no gradient clipping (the
-settings: :data:`train.ppo.STUDY_PPO`).
+settings: :data:`train.settings.STUDY_PPO`).
 
 Instances update together, each on its own batch: a batch is stored at a fixed capacity with a
 mask of its samples, and Adam keeps a step count per instance, so that what an instance
@@ -29,7 +29,7 @@ import numpy as np
 import torch
 
 from trailtrack.core.validation import ParameterError
-from trailtrack.train.ppo import STUDY_PPO, AnnealedStd, PPOSettings
+from trailtrack.train.settings import STUDY_PPO, AnnealedStd, PPOSettings
 
 HIDDEN = (64, 32)
 """The hidden layers of the study's actor and of its critic."""

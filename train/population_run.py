@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from trailtrack.core.archives import open_arrays, write_arrays
-from trailtrack.core.records import parse_json, read_record, write_json
+from trailtrack.core.records import parse_json, write_json
 from trailtrack.core.validation import ParameterError
 from trailtrack.train.population import Learner, Population, Round, collect, update
 from trailtrack.train.ppo import (
@@ -34,6 +34,7 @@ from trailtrack.train.ppo import (
     TrainConfig,
     make_env,
     observation_record,
+    open_instance,
     read_rows,
     saved_scale,
     use_one_core,
@@ -56,7 +57,8 @@ def train_population(configs: list[TrainConfig], folders: list[str | Path],
     _check(configs)
     use_one_core()  # populations run side by side
     folders = [Path(f) for f in folders]
-    states = [_open(config, folder) for config, folder in zip(configs, folders, strict=True)]
+    states = [open_instance(config, folder)
+              for config, folder in zip(configs, folders, strict=True)]
     live = [i for i, state in enumerate(states) if not state["done"]]
     if not live:
         return states
@@ -118,21 +120,6 @@ def _check(configs: list[TrainConfig]) -> None:
     if first.flow in SEEDED_FIELDS and len(configs) > 1:
         raise ParameterError(f"{first.flow} is drawn from each instance's seed: train its "
                              "instances one per population")
-
-
-def _open(config: TrainConfig, folder: Path) -> dict:
-    """The instance's state, its configuration written or checked."""
-    folder.mkdir(parents=True, exist_ok=True)
-    config_path, state_path = folder / "config.json", folder / "state.json"
-    if config_path.exists():
-        if TrainConfig.from_json(read_record(config_path, DAMAGED)) != config:
-            raise ParameterError(f"{folder} holds a run with other parameters; choose another "
-                                 "--out or delete it")
-    else:
-        write_json(config_path, config.to_json())
-    if state_path.exists():
-        return read_record(state_path, DAMAGED)
-    return {"episodes": 0, "timesteps": 0, "done": False, "best_success": None}
 
 
 def _resume(population: Population, i: int, config: TrainConfig, folder: Path,

@@ -59,7 +59,8 @@ def test_three_instances_of_the_studys_trainer_as_two_ray_populations_equal_one_
     from dataclasses import replace
 
     from trailtrack.train.instances import train_instances
-    from trailtrack.train.ppo import STUDY_PPO, AnnealedStd, TrainConfig
+    from trailtrack.train.ppo import TrainConfig
+    from trailtrack.train.settings import STUDY_PPO, AnnealedStd
 
     config = TrainConfig(episodes=12, checkpoint_episodes=6, n_envs=3, time_limit=5.0,
                          omega=5.0, observation="raw", ppo=replace(

@@ -105,7 +105,7 @@ def test_under_the_study_protocol_episodes_start_in_its_region_and_blank_agents_
 
 
 def test_the_study_protocol_sets_the_training_step_and_episode_length(tmp_path, monkeypatch):
-    from trailtrack.train import instances, ppo
+    from trailtrack.train import instances, ppo, settings
 
     seen = {}
     monkeypatch.setattr(instances, "train_instances",
@@ -113,7 +113,7 @@ def test_the_study_protocol_sets_the_training_step_and_episode_length(tmp_path, 
     instances.train_run(tmp_path, instances=1, flow="laminar-plume", protocol="study",
                   ppo_preset="study")
     config = seen["config"]
-    assert (config.protocol, config.n_envs, config.ppo) == ("study", 16, ppo.STUDY_PPO)
+    assert (config.protocol, config.n_envs, config.ppo) == ("study", 16, settings.STUDY_PPO)
     assert config.dt == pytest.approx(0.05) and config.time_limit == pytest.approx(95.0)
     with pytest.raises(ppo.ParameterError, match="fish trains under the text protocol"):
         instances.train_run(tmp_path, agent="fish", protocol="study")

@@ -18,7 +18,7 @@ from trailtrack.train.population import (
     normalised_returns,
     update,
 )
-from trailtrack.train.ppo import STUDY_PPO
+from trailtrack.train.settings import STUDY_PPO
 
 GAMMA, VALUE_WEIGHT, ENTROPY_WEIGHT = STUDY_PPO.gamma, STUDY_PPO.vf_coef, STUDY_PPO.ent_coef
 
@@ -150,7 +150,7 @@ def _collected(seeds: list[int], slots: int, rounds: int = 2, window: int = 3):
     epoch), the deviation annealed every ``window`` episodes, from 0.3 (the annealing's start,
     to which a window of negative returns sets it back, is 0.4: the first window moves it)."""
     from trailtrack.train.population import Learner, collect
-    from trailtrack.train.ppo import AnnealedStd
+    from trailtrack.train.settings import AnnealedStd
 
     anneal = AnnealedStd(threshold=-1e9, threshold_step=0.0, step=0.05, window=window)
     population = Population(seeds)

@@ -17,7 +17,8 @@ import torch
 from trailtrack.core.validation import ParameterError
 from trailtrack.train import weights
 from trailtrack.train.population_run import train_population
-from trailtrack.train.ppo import STUDY_OMEGA, STUDY_PPO, AnnealedStd, TrainConfig
+from trailtrack.train.ppo import TrainConfig
+from trailtrack.train.settings import STUDY_OMEGA, STUDY_PPO, AnnealedStd
 
 SMALL = TrainConfig(episodes=24, checkpoint_episodes=8, n_envs=3, time_limit=5.0,
                     omega=STUDY_OMEGA, observation="raw",

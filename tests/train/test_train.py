@@ -16,7 +16,8 @@ import pytest
 from trailtrack.core.validation import ParameterError
 from trailtrack.train import weights
 from trailtrack.train.policy import policy_label
-from trailtrack.train.ppo import PPOSettings, TrainConfig, train_instance
+from trailtrack.train.ppo import TrainConfig, train_instance
+from trailtrack.train.settings import PPOSettings
 
 TINY = TrainConfig(episodes=60, checkpoint_episodes=20, n_envs=16, time_limit=20.0)
 
@@ -31,7 +32,7 @@ def _study_tiny() -> TrainConfig:
     its annealed deviation and blank-reading rule."""
     from dataclasses import replace
 
-    from trailtrack.train.ppo import STUDY_PPO, AnnealedStd
+    from trailtrack.train.settings import STUDY_PPO, AnnealedStd
 
     return replace(TINY, protocol="study", ppo=replace(
         STUDY_PPO, n_steps=32, batch_size=512, n_epochs=2,
@@ -102,7 +103,7 @@ def test_the_learning_rate_anneals_over_the_episode_budget(tmp_path):
 
     from stable_baselines3 import PPO
 
-    from trailtrack.train.ppo import PPOSettings
+    from trailtrack.train.settings import PPOSettings
 
     def last_rate(config, name):
         train_instance(config, tmp_path / name)
@@ -415,7 +416,7 @@ def test_training_logs_to_tensorboard_when_it_is_installed(tmp_path):
     ("foo=1", "KEY one of trainer, learning_rate"), ("n_steps=abc", "n_steps takes an integer"),
     ("n_steps=0", "n_steps must be > 0"), ("gamma=1.5", "gamma must be in [0, 1]"),
     ("trainer=sb4", "unknown trainer 'sb4'"),
-    ("trainer=study", "the study's trainer needs a fixed, annealed action deviation")])
+    ("trainer=study", "the study's trainer takes gae_lambda=1.0")])
 def test_bad_ppo_settings_are_refused_before_training(setting, message, tmp_path):
     from click.testing import CliRunner
 
@@ -439,7 +440,7 @@ def test_a_run_from_before_signed_vorticity_keeps_sensing_the_magnitude():
 
 
 def test_the_study_rule_lowers_the_deviation_after_good_windows_and_resets_it_after_losing_ones():
-    from trailtrack.train.ppo import AnnealedStd
+    from trailtrack.train.settings import AnnealedStd
 
     rule = AnnealedStd()
     assert rule.next(0.4, 20.0, [25.0] * 100) == pytest.approx((0.39, 20.5))
@@ -454,7 +455,7 @@ def test_stable_baselines3_holds_the_studys_deviation_out_of_the_optimisation_an
 
     from stable_baselines3 import PPO
 
-    from trailtrack.train.ppo import STUDY_PPO, AnnealedStd
+    from trailtrack.train.settings import STUDY_PPO, AnnealedStd
 
     # a threshold every window passes unless its returns sum below zero
     rule = AnnealedStd(window=20, threshold=-100.0)

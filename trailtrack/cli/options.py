@@ -371,10 +371,10 @@ def policy_option(help: str, multiple: bool = False) -> Decorator:
 # ---------------------------------------------------------------------------- callbacks
 
 def _ppo_settings(ctx, param, values: tuple[str, ...]) -> dict:
-    """``KEY=VALUE`` pairs naming fields of :class:`train.ppo.PPOSettings`."""
+    """``KEY=VALUE`` pairs naming fields of :class:`train.settings.PPOSettings`."""
     from dataclasses import fields
 
-    from trailtrack.train.ppo import TRAINERS, PPOSettings
+    from trailtrack.train.settings import TRAINERS, PPOSettings
 
     types = {f.name: f.type for f in fields(PPOSettings) if f.name != "fixed_std"}
     settings = {}
