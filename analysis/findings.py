@@ -13,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from trailtrack.train.settings import STUDY_PPO
+
 TOLERANCE = 0.10
 """A success rate agrees with the published one within this many (absolute), 10 points: the
 published rates are given to the percent, and a seeded subset of 5,000 trials has a sampling
@@ -26,6 +28,10 @@ TRAINING_WAKE = "foil-re5000-st0.25"
 
 TRAINING = (20, 30_000)
 """Table II's training budget: instances per cue, episodes per instance (the study's)."""
+
+TRAINER = STUDY_PPO.trainer
+"""The trainer table II's runs use (the study preset's, :data:`train.settings.STUDY_PPO`):
+it names their folders and cached cells, so that runs of another trainer are never mixed in."""
 
 STUDY_ODOR_PECLET = 100.0
 """The odor's Peclet number in the data the study's code loads (diffusivity 0.01 U L)."""
@@ -312,7 +318,7 @@ def _trained(cue: str, quantity: str, peclet: float | None) -> Callable[[Run], d
         from trailtrack.train.report import report
 
         flow = TRAINING_WAKE if peclet is None else odor_wake(run.folder, peclet)
-        folder = run.folder / "train" / f"{run.protocol}-e{run.episodes}" / cue
+        folder = run.folder / "train" / f"{run.protocol}-{TRAINER}-e{run.episodes}" / cue
         train_run(folder, instances=run.instances, workers=run.workers, ray=run.ray,
                   progress=False,
                   flow=flow, quantity=quantity,

@@ -25,6 +25,7 @@ from trailtrack.analysis.findings import (
     GROUPS,
     SIDE_CUES,
     TOLERANCE,
+    TRAINER,
     TRAINING,
     Finding,
     Run,
@@ -45,8 +46,10 @@ def _available(field: str | None) -> bool:
 
 
 def _cell(out: Path, mode: str, finding: Finding, run: Run) -> Path:
-    """The cache file of ``finding`` under ``run`` (a training's names its budget)."""
-    budget = f"-{run.instances}x{run.episodes}" if finding.trains else ""
+    """The cache file of ``finding`` under ``run`` (a training's names its trainer and
+    budget: cells of the preset's earlier stable-baselines3 form, named by budget alone, are
+    never read as the study trainer's)."""
+    budget = f"-{TRAINER}-{run.instances}x{run.episodes}" if finding.trains else ""
     return out / "cells" / mode / f"{finding.key}-{run.protocol}{budget}.json"
 
 
@@ -61,7 +64,8 @@ def _reported(out: Path, mode: str, finding: Finding, run: Run) -> dict | None:
             instances, episodes = cached.stem.rsplit("-", 1)[1].split("x")
             return int(episodes), int(instances)
 
-        cached = sorted(path.parent.glob(f"{finding.key}-{run.protocol}-*x*.json"), key=budget)
+        cached = sorted(path.parent.glob(f"{finding.key}-{run.protocol}-{TRAINER}-*x*.json"),
+                        key=budget)
         path = cached[-1] if cached else path
     return read_record(path, "delete it to run that finding again") if path.exists() else None
 

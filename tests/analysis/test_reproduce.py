@@ -105,9 +105,11 @@ def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, mon
     # converged: success over the last (up to) 1000 episodes at least 80 %
     assert final["converged"] == float(final["recent_success"][0] >= 0.8)
     assert (final["classes"][0] == "unconverged") == (final["converged"] == 0.0)
-    models = sorted((tmp_path / "train").rglob("model.zip"))
+    models = sorted((tmp_path / "train").rglob("model.npz"))  # the study's trainer's
     stamps = [m.stat().st_mtime_ns for m in models]
+    assert len(models) == 1
     (cell,) = (tmp_path / "cells").rglob("table2-speed-converged-*.json")
+    assert cell.name == "table2-speed-converged-study-study-1x1.json"  # protocol, trainer
     cell.unlink()  # measured again: the finished instance is reported, not retrained
     again = reproduce(tmp_path, only=("table2",), protocols=("study",), training=(1, 1),
                       workers=1, progress=False)
