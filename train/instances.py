@@ -15,7 +15,7 @@ from trailtrack.train.population_run import train_population
 from trailtrack.train.ppo import LIVE, TrainConfig, train_instance
 from trailtrack.train.settings import PPO_PRESETS
 
-__all__ = ["N_ENVS", "train_instances", "train_run"]
+__all__ = ["N_ENVS", "train_instances", "train_one", "train_run"]
 
 
 def train_instances(config: TrainConfig, instances: int, out: str | Path,
@@ -76,6 +76,14 @@ def train_instances(config: TrainConfig, instances: int, out: str | Path,
             if progress:
                 _show(bar, [states.get(i) or _live(folders[i]) for i in jobs])
     return [states[i] for i in sorted(states)]
+
+
+def train_one(config: TrainConfig, folder: str | Path) -> dict:
+    """Train (or resume, or skip if finished) one instance into ``folder`` on its trainer:
+    :func:`train.ppo.train_instance`, or the study's as a population of one."""
+    if config.ppo.trainer == "study":
+        return train_population([config], [folder])[0]
+    return train_instance(config, folder)
 
 
 def populations(config: TrainConfig, instances: int, slots: int) -> list[list[int]]:

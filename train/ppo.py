@@ -9,7 +9,8 @@ terminal bonus (:mod:`tasks.trail`). For speed the unicycles live in the batched
 (``agent="fish"``) trains on the suite's fish task through its Gymnasium adapter, observing its
 joint angles and velocities too and acting on the joint targets. Settings naming the study's own
 trainer (:data:`train.settings.STUDY_PPO`) train as a population instead
-(:mod:`train.population_run`), into the same files.
+(:mod:`train.population_run`), into the same files; :func:`train.instances.train_one` trains one
+instance on either.
 
 One instance writes into its own folder: ``config.json`` (every parameter),
 ``observation.json`` (the readings' scale ``s0``), ``progress.csv`` (one row per finished
@@ -384,10 +385,9 @@ def open_instance(config: TrainConfig, folder: Path) -> dict:
 def train_instance(config: TrainConfig, folder: str | Path, progress: bool = False) -> dict:
     """Train (or resume, or skip if finished) one instance into ``folder``; returns its
     state: episodes, timesteps, done, and the success rate of its last 1000 episodes."""
-    if config.ppo.trainer == "study":
-        from trailtrack.train.population_run import train_population
-
-        return train_population([config], [folder])[0]
+    if config.ppo.trainer != "stable-baselines3":
+        raise ParameterError(f"train_instance runs stable-baselines3; the {config.ppo.trainer} "
+                             "trainer's instances train with train.instances.train_one")
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.utils import ConstantSchedule
 

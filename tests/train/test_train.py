@@ -49,11 +49,13 @@ def _killed_mid_run(config: TrainConfig, folder: Path, kill_at: float) -> dict:
     """Train into ``folder`` in a spawned process and SIGKILL it ``kill_at`` seconds after its
     first checkpoint; returns the bookkeeping it had committed. Where the run ends before the
     kill (a fast machine), it starts over from scratch with a quarter of the delay."""
+    from trailtrack.train.instances import train_one
+
     context = multiprocessing.get_context("spawn")
     resume = folder / "resume.npz"
     for _ in range(4):
         shutil.rmtree(folder, ignore_errors=True)
-        worker = context.Process(target=train_instance, args=(config, folder))
+        worker = context.Process(target=train_one, args=(config, folder))
         worker.start()
         deadline = time.monotonic() + 240
         while not resume.exists():  # the first checkpoint, then a moment after it
@@ -77,11 +79,13 @@ def _killed_mid_run(config: TrainConfig, folder: Path, kill_at: float) -> dict:
                                                  ("study", 0.3), ("fish", 0.2)])
 def test_an_instance_killed_at_any_moment_resumes_to_the_uninterrupted_run_bit_for_bit(
         tmp_path, preset, kill_at):
+    from trailtrack.train.instances import train_one
+
     config = {"default": TINY, "fish": FISH}.get(preset) or _study_tiny()
     whole, killed = tmp_path / "whole", tmp_path / "killed"
-    uninterrupted = train_instance(config, whole)
+    uninterrupted = train_one(config, whole)
     state = _killed_mid_run(config, killed, kill_at)
-    final = train_instance(config, killed)
+    final = train_one(config, killed)
     assert final == uninterrupted and final["done"] and final["episodes"] == config.episodes
     for name in ("progress.csv", "state.json", "config.json", "observation.json", "model.npz",
                  "best.npz"):
@@ -95,7 +99,7 @@ def test_an_instance_killed_at_any_moment_resumes_to_the_uninterrupted_run_bit_f
     success = np.array([int(r["success"]) for r in _rows(killed)])
     k = final["best_episode"]
     assert final["best_success"] == pytest.approx(success[max(0, k - 1000):k].mean())
-    assert train_instance(config, killed) == final  # a finished instance is not trained again
+    assert train_one(config, killed) == final  # a finished instance is not trained again
 
 
 def test_the_learning_rate_anneals_over_the_episode_budget(tmp_path):
