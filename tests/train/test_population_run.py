@@ -48,6 +48,12 @@ def test_an_instance_trained_in_a_population_writes_the_files_it_writes_trained_
         (tmp_path / "alone" / "model.npz").read_bytes()
     for leftover in ("checkpoint.npz", "resume.npz", ".live.json"):
         assert not (tmp_path / "alone" / leftover).exists()
+    from trailtrack.train.instances import train_one
+    from trailtrack.train.ppo import train_instance
+
+    assert train_one(_configs([5])[0], tmp_path / "alone") == states[0]  # finished: kept
+    with pytest.raises(ParameterError, match=r"train\.instances\.train_one"):
+        train_instance(_configs([5])[0], tmp_path / "alone")
 
 
 def _killed(configs: list[TrainConfig], folders: list[Path]) -> None:

@@ -27,18 +27,6 @@ def _rows(folder):
         return list(csv.DictReader(handle))
 
 
-def _study_tiny() -> TrainConfig:
-    """TINY under the study's protocol and PPO on its own trainer (:mod:`train.population_run`):
-    its annealed deviation and blank-reading rule."""
-    from dataclasses import replace
-
-    from trailtrack.train.settings import STUDY_PPO, AnnealedStd
-
-    return replace(TINY, protocol="study", ppo=replace(
-        STUDY_PPO, n_steps=32, batch_size=512, n_epochs=2,
-        fixed_std=AnnealedStd(window=20, threshold=-100.0)))
-
-
 FISH = TrainConfig(agent="fish", episodes=8, checkpoint_episodes=2, n_envs=2, time_limit=3.0,
                    ppo=PPOSettings(n_steps=32))
 """A fish run of a few rollouts: MuJoCo's state, the task's and the adapter's go in its
@@ -76,12 +64,12 @@ def _killed_mid_run(config: TrainConfig, folder: Path, kill_at: float) -> dict:
 
 
 @pytest.mark.parametrize(("preset", "kill_at"), [("default", 0.0), ("default", 0.6),
-                                                 ("study", 0.3), ("fish", 0.2)])
+                                                 ("fish", 0.2)])
 def test_an_instance_killed_at_any_moment_resumes_to_the_uninterrupted_run_bit_for_bit(
         tmp_path, preset, kill_at):
     from trailtrack.train.instances import train_one
 
-    config = {"default": TINY, "fish": FISH}.get(preset) or _study_tiny()
+    config = {"default": TINY, "fish": FISH}[preset]  # the study's: test_population_run.py
     whole, killed = tmp_path / "whole", tmp_path / "killed"
     uninterrupted = train_one(config, whole)
     state = _killed_mid_run(config, killed, kill_at)
