@@ -337,7 +337,6 @@ def collect(env, population: Population, learners: list[Learner], slots: int | l
     idle = [[i * width + j for j in range(slots[i])] for i in range(n)]
     finished: list[dict[int, Episode]] = [{} for _ in range(n)]
     next_episode = [learner.episodes for learner in learners]
-    batches: list[list[Episode]] = [[] for _ in range(n)]
     kept: list[list[Episode]] = [[] for _ in range(n)]
     stop = math.inf if budget is None else budget
     counts, full = [0] * n, [False] * n
@@ -385,7 +384,6 @@ def collect(env, population: Population, learners: list[Learner], slots: int | l
         for i, learner in enumerate(learners):
             while not closed[i] and learner.episodes in finished[i]:
                 episode = finished[i].pop(learner.episodes)
-                batches[i].append(episode)
                 kept[i].append(episode)
                 counts[i] += episode.length
                 learner.episodes += 1
@@ -402,7 +400,7 @@ def collect(env, population: Population, learners: list[Learner], slots: int | l
             if closed[i] and (idle[i] or finished[i] or running[owner == i].any()):
                 running[owner == i] = False  # episodes past the batch: dropped
                 idle[i], finished[i] = [], {}
-    batch = _batch([b if f else [] for b, f in zip(batches, full, strict=True)], inputs)
+    batch = _batch([b if f else [] for b, f in zip(kept, full, strict=True)], inputs)
     return Round(batch, torch.tensor(update_std[:, None], dtype=torch.float32), kept)
 
 

@@ -16,17 +16,15 @@ bit, whichever instances share its population then.
 
 from __future__ import annotations
 
-import json
 import math
-import zipfile
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
-from trailtrack.core.archives import open_arrays, write_arrays
-from trailtrack.core.records import parse_json, write_json
+from trailtrack.core.records import write_json
 from trailtrack.core.validation import ParameterError
+from trailtrack.train import resume
 from trailtrack.train.population import Learner, Population, Round, collect, update
 from trailtrack.train.ppo import (
     DAMAGED,
@@ -133,18 +131,13 @@ def _resume(population: Population, i: int, config: TrainConfig, folder: Path,
                      std_threshold=anneal.threshold)
         return Learner(config.seed, anneal.start, anneal.threshold), state
     try:
-        with open_arrays(path, MAX_BYTES, "resume", ValueError) as archive:
-            arrays = {name: archive[name] for name in archive.files}
-        header = parse_json(str(arrays.pop("header")))
-        if (header.get("format"), header.get("version")) != (FORMAT, VERSION):
-            raise ValueError(f"it is not a {FORMAT} file of version {VERSION}")
+        header, arrays = resume.read_file(path, (FORMAT, VERSION), MAX_BYTES)
         population.load_instance_state(i, arrays)
         learner = Learner(**header["learner"])
         if learner.seed != config.seed:
             raise ValueError(f"it is the resume of seed {learner.seed}, not {config.seed}")
         return learner, header["state"]
-    except (OSError, ValueError, KeyError, TypeError, RuntimeError, EOFError,
-            zipfile.BadZipFile) as error:
+    except resume.READ_ERRORS as error:
         raise ParameterError(f"{path} is damaged ({error}); {DAMAGED}") from None
 
 
@@ -195,10 +188,10 @@ def _checkpoint(population: Population, i: int, learner: Learner, rows: list[lis
         for leftover in ("checkpoint.npz", "resume.npz", LIVE):
             (folder / leftover).unlink(missing_ok=True)
         return
-    header = {"format": FORMAT, "version": VERSION, "state": state,
+    header = {"state": state,
               "learner": {"seed": learner.seed, "std": learner.std,
                           "threshold": learner.threshold, "episodes": learner.episodes,
                           "window": learner.window}}
-    write_arrays(folder / "resume.npz", {"header": np.array(json.dumps(header)),
-                                         **population.instance_state(i)})
+    resume.write_file(folder / "resume.npz", (FORMAT, VERSION), header,
+                      population.instance_state(i))
     write_json(folder / "state.json", state)

@@ -34,6 +34,32 @@ MAX_BYTES = 512 * 2**20
 few thousand agents need well under a megabyte."""
 
 
+READ_ERRORS = (OSError, ValueError, KeyError, TypeError, RuntimeError, EOFError,
+               zipfile.BadZipFile)
+"""What reading a damaged resume file raises (its caller makes it one line)."""
+
+
+def write_file(path: str | Path, kind: tuple[str, int], header: dict,
+               arrays: dict[str, np.ndarray]) -> None:
+    """Write a resume file of ``kind`` (format, version): ``header`` as JSON beside
+    ``arrays``, atomically."""
+    header = {"format": kind[0], "version": kind[1], **header}
+    write_arrays(path, {"header": np.array(json.dumps(header)), **arrays})
+
+
+def read_file(path: str | Path, kind: tuple[str, int], limit: int
+              ) -> tuple[dict, dict[str, np.ndarray]]:
+    """The header and arrays of the resume file of ``kind`` at ``path`` (at most ``limit``
+    bytes, read without pickles); one of :data:`READ_ERRORS` if it is damaged or another
+    kind."""
+    with open_arrays(path, limit, "resume", ValueError) as archive:
+        arrays = {name: archive[name] for name in archive.files}
+    header = parse_json(str(arrays.pop("header")))
+    if (header.get("format"), header.get("version")) != kind:
+        raise ValueError(f"it is not a {kind[0]} file of version {kind[1]}")
+    return header, arrays
+
+
 def base_env(env):
     """The environment under ``env``'s ``VecEnvWrapper`` layers."""
     while hasattr(env, "venv"):
@@ -59,12 +85,12 @@ def save(path: str | Path, model, env, state: dict) -> None:
                    "random/python": np.array(python[1], np.int64),
                    "last_obs": np.asarray(model._last_obs),
                    "last_episode_starts": np.asarray(model._last_episode_starts)})
-    header = {"format": FORMAT, "version": VERSION, "state": state,
+    header = {"state": state,
               "timesteps": int(model.num_timesteps), "updates": int(model._n_updates),
               "optimizer_groups": optimiser["param_groups"],
               "numpy_random": [int(position), int(has_gauss), float(cached)],
               "python_random": [python[0], python[2]]}
-    write_arrays(path, {"header": np.array(json.dumps(header)), **arrays})
+    write_file(path, (FORMAT, VERSION), header, arrays)
 
 
 def load(path: str | Path, model, env, recovery: str) -> dict:
@@ -75,11 +101,7 @@ def load(path: str | Path, model, env, recovery: str) -> dict:
 
     path = Path(path)
     try:
-        with open_arrays(path, MAX_BYTES, "resume", ValueError) as archive:
-            arrays = {name: archive[name] for name in archive.files}
-        header = parse_json(str(arrays.pop("header")))
-        if (header.get("format"), header.get("version")) != (FORMAT, VERSION):
-            raise ValueError(f"it is not a {FORMAT} file of version {VERSION}")
+        header, arrays = read_file(path, (FORMAT, VERSION), MAX_BYTES)
         policy = {k.removeprefix("policy/"): torch.from_numpy(v) for k, v in arrays.items()
                   if k.startswith("policy/")}
         model.policy.load_state_dict(policy)
@@ -102,6 +124,5 @@ def load(path: str | Path, model, env, recovery: str) -> dict:
         model._last_episode_starts = arrays["last_episode_starts"]
         model.num_timesteps, model._n_updates = header["timesteps"], header["updates"]
         return header["state"]
-    except (OSError, ValueError, KeyError, TypeError, RuntimeError, EOFError,
-            zipfile.BadZipFile) as error:
+    except READ_ERRORS as error:
         raise ParameterError(f"{path} is damaged ({error}); {recovery}") from None

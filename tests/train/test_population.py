@@ -67,6 +67,21 @@ def _study_network(population: Population, i: int, name: str) -> torch.nn.Sequen
     return torch.nn.Sequential(*layers)
 
 
+def _study_loss(actor, critic, batch: Batch, returns: torch.Tensor, std: torch.Tensor, i: int,
+                n: int) -> torch.Tensor:
+    """Instance ``i``'s loss on its ``n`` samples as the study writes it: ``MultivariateNormal``
+    of the actor's mean, ``-min(ratio A, clip(ratio, 0.8, 1.2) A) + 0.5 MSE(V, R) - 0.01 H``,
+    averaged, ``A = R - V`` (V detached)."""
+    states, actions = batch.states[i, :n], batch.actions[i, :n, None]
+    normal = torch.distributions.MultivariateNormal(actor(states), torch.diag(std[i] ** 2))
+    r = torch.exp(normal.log_prob(actions) - batch.log_probs[i, :n])
+    v = critic(states)[:, 0]
+    a = returns[i, :n] - v.detach()
+    loss = (-torch.min(r * a, torch.clamp(r, 0.8, 1.2) * a)
+            + 0.5 * torch.nn.MSELoss()(v, returns[i, :n]) - 0.01 * normal.entropy())
+    return loss.mean()
+
+
 def test_the_stacked_loss_has_the_gradient_of_the_studys_loss_for_each_instance():
     """The study's loss for one instance, written with ``nn.Linear``, ``MultivariateNormal``
     and ``MSELoss`` on its samples alone: ``-min(ratio A, clip(ratio) A) + 0.5 MSE(V, R) -
@@ -88,15 +103,7 @@ def test_the_stacked_loss_has_the_gradient_of_the_studys_loss_for_each_instance(
     for i, n in enumerate((40, 29)):
         actor, critic = _study_network(population, i, "actor"), _study_network(
             population, i, "critic")
-        states, actions = batch.states[i, :n], batch.actions[i, :n, None]
-        normal = torch.distributions.MultivariateNormal(actor(states),
-                                                        torch.diag(std[i] ** 2))
-        r = torch.exp(normal.log_prob(actions) - batch.log_probs[i, :n])
-        v = critic(states)[:, 0]
-        a = returns[i, :n] - v.detach()
-        loss = (-torch.min(r * a, torch.clamp(r, 0.8, 1.2) * a)
-                + 0.5 * torch.nn.MSELoss()(v, returns[i, :n]) - 0.01 * normal.entropy())
-        loss.mean().backward()
+        _study_loss(actor, critic, batch, returns, std, i, n).backward()
         for name, net in (("actor", actor), ("critic", critic)):
             stacked = getattr(population, name)
             linears = [m for m in net if isinstance(m, torch.nn.Linear)]
@@ -199,17 +206,9 @@ def test_an_update_moves_each_instance_as_torchs_adam_moves_the_studys_network()
             population, i, "critic")
         optimizer = torch.optim.Adam([*actor.parameters(), *critic.parameters()], lr=3e-4,
                                      betas=(0.9, 0.999))
-        states, actions = batch.states[i, :n], batch.actions[i, :n, None]
         for _ in range(3):
-            normal = torch.distributions.MultivariateNormal(actor(states),
-                                                            torch.diag(std[i] ** 2))
-            r = torch.exp(normal.log_prob(actions) - batch.log_probs[i, :n])
-            v = critic(states)[:, 0]
-            a = returns[i, :n] - v.detach()
-            loss = (-torch.min(r * a, torch.clamp(r, 0.8, 1.2) * a)
-                    + 0.5 * torch.nn.MSELoss()(v, returns[i, :n]) - 0.01 * normal.entropy())
             optimizer.zero_grad()
-            loss.mean().backward()
+            _study_loss(actor, critic, batch, returns, std, i, n).backward()
             optimizer.step()
         studies.append((actor, critic))
     update(population, batch, std, replace(STUDY_PPO, n_epochs=3))
