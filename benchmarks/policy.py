@@ -1,13 +1,15 @@
-"""Benchmark: a trained policy over protocol trials, its actor compiled (single precision, the
-rational tanh: :mod:`swimmer.network`) against the same actor in numpy's float64 (what
-``evaluate --policy`` ran before), in one run, on the same trials and field.
+"""Benchmark: a trained policy over protocol trials, in the compiled rollout (its actor in the
+evaluator's lanes: :mod:`swimmer.network`), stepped from Python with the same compiled actor,
+and stepped with the actor in numpy's float64 (what ``evaluate --policy`` ran first), in one
+run, on the same trials and field.
 
     python benchmarks/policy.py [--field foil-re5000-st0.25] [--trials 5000] [--seed 0]
 
 The policy is the study's actor (2 -> 64 -> 32 -> 1, tanh, squashed) initialised from
 ``--seed``: the cost of a decision does not depend on what the network learned, and an
-untrained one swims to the time limit, the longest episodes. Prints agent-steps per second of
-both, their ratio, the share of equal outcomes, and the machine.
+untrained one swims to the time limit, the longest episodes. ``--trials 0`` runs the whole
+protocol in the rollout (the stepped runs take the first 5,000). Prints agent-steps per second
+of each, the rollout's ratio to each, the shares of equal outcomes, and the machine.
 """
 
 from __future__ import annotations
@@ -18,6 +20,9 @@ import time
 
 import numpy as np
 from machine import machine
+
+STEPPED = 5000
+"""Trials the stepped runs take when the rollout runs the whole protocol."""
 
 
 class NumpyPolicy:
@@ -48,28 +53,36 @@ def main() -> None:
     args = parser.parse_args()
     rules = named_protocol("study")
     field = rules.field(build_field(args.field))
-    trials = rules.trials(field).subset(args.trials, args.seed)
-    compiled = PolicyController(policy_weights(Population([args.seed]), 0, None, 0.1), 3.0)
+    every = rules.trials(field)
+    trials = every.subset(args.trials, args.seed) if args.trials else every
+    stepped = trials if args.trials else every.subset(STEPPED, args.seed)
+    controller = PolicyController(policy_weights(Population([args.seed]), 0, None, 0.1), 3.0)
     sensors = (Sensor("speed", "transverse", 0.25), Sensor("speed", "transverse", -0.25))
-    results = {}
-    for name, controller in (("compiled", compiled), ("numpy", NumpyPolicy(compiled))):
-        swimmer = Swimmer(controller, sensors)
-        evaluate(field, swimmer, trials.subset(64, 1), dt=rules.dt_periods(field),
-                 time_limit=rules.time_limit_periods(field), progress=False)  # compile, warm
+    options = {"dt": rules.dt_periods(field), "time_limit": rules.time_limit_periods(field),
+               "progress": False, "hold_when_blank": rules.hold_when_blank}
+    runs = {"rollout": (controller, trials, None), "stepped": (controller, stepped, False),
+            "numpy": (NumpyPolicy(controller), stepped, False)}
+    results, outcomes = {}, {}
+    for name, (policy, batch, compiled) in runs.items():
+        swimmer = Swimmer(policy, sensors)
+        evaluate(field, swimmer, batch.subset(64, 1), compiled=compiled,
+                 **options)  # compile, warm
         start = time.perf_counter()
-        result = evaluate(field, swimmer, trials, dt=rules.dt_periods(field),
-                          time_limit=rules.time_limit_periods(field), progress=False,
-                          hold_when_blank=rules.hold_when_blank)
+        result = evaluate(field, swimmer, batch, compiled=compiled, **options)
         wall = time.perf_counter() - start
-        results[name] = {"wall_s": wall, "agent_steps": result.agent_steps,
-                         "agent_steps_per_s": result.agent_steps / wall,
-                         "outcome": result.outcome}
-    same = float(np.mean(results["compiled"].pop("outcome") == results["numpy"].pop("outcome")))
-    print(json.dumps({"case": "policy over protocol trials", "field": args.field,
-                      "trials": args.trials, **results,
-                      "ratio": results["compiled"]["agent_steps_per_s"]
-                      / results["numpy"]["agent_steps_per_s"],
-                      "equal_outcomes": same, "machine": machine()}))
+        results[name] = {"trials": len(batch), "wall_s": wall, "agent_steps": result.agent_steps,
+                         "agent_steps_per_s": result.agent_steps / wall}
+        outcomes[name] = result.outcome
+    order = np.argsort(trials.trial_id)  # the stepped trials among the rollout's
+    first = outcomes["rollout"][order[np.searchsorted(trials.trial_id, stepped.trial_id,
+                                                      sorter=order)]]
+    speed = {name: r["agent_steps_per_s"] for name, r in results.items()}
+    print(json.dumps({"case": "policy over protocol trials", "field": args.field, **results,
+                      "ratio_to_stepped": speed["rollout"] / speed["stepped"],
+                      "ratio_to_numpy": speed["rollout"] / speed["numpy"],
+                      "equal_outcomes_stepped": float(np.mean(first == outcomes["stepped"])),
+                      "equal_outcomes_numpy": float(np.mean(first == outcomes["numpy"])),
+                      "machine": machine()}))
 
 
 if __name__ == "__main__":

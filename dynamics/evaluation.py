@@ -3,9 +3,10 @@
 One decision step of one agent is: read the sensors at the current state and time, let the
 controller choose a turn rate (clipped to ``[-Omega, Omega]``), move along the exact arc for
 ``dt``, then stop if the agent left the flow domain (failure) or crossed the source's trailing edge
-streamwise (success). Rules with a compiled form run entirely inside one numba kernel, each agent's
-whole trajectory in registers; any other controller (a trained policy) runs from Python once per
-step over all active agents. Both paths call the same compiled sensing and stepping functions.
+streamwise (success). Controllers with a compiled form (the rules, and a trained actor) run
+entirely inside one numba kernel, each agent's whole trajectory in registers; any other runs from
+Python once per step over all active agents. Both paths call the same compiled sensing,
+deciding and stepping functions.
 
 Along successful trajectories the flow agreement ``1/((t_f - t_0) Omega^2) int a omega dt`` and
 the thrust parameter ``1/((t_f - t_0) V^2) int (dy/dt - v)^2 dt`` (docs/science.md section 5) are
@@ -41,7 +42,8 @@ from trailtrack.dynamics.rules import (
 )
 from trailtrack.flows.base import Field
 from trailtrack.swimmer.agent import Swimmer
-from trailtrack.swimmer.controllers import CompiledRule
+from trailtrack.swimmer.controllers import POLICY
+from trailtrack.swimmer.network import HOLD, MAX_INPUTS
 from trailtrack.swimmer.sensors import (
     SensorTable,
     check_delays,
@@ -228,18 +230,18 @@ def evaluate(
         time_limit: time limit of each trial in periods T (default 200).
         seed: seed of the sensors' noise.
         progress: show a progress bar.
-        compiled: run the rule inside the compiled kernel (default: whenever it has a compiled
-            form and no paths are recorded); ``False`` steps it from Python, as a trained policy
-            is.
+        compiled: run the controller inside the compiled kernel (default: whenever it has a
+            compiled form, ``code`` and ``params``, and no paths are recorded); ``False`` steps
+            it from Python.
         record_paths: keep every agent's position at every step (memory grows as steps x N).
         flow_parameters: integrate the flow agreement and thrust parameters (fields with a
             velocity field only); studies that need only the outcomes turn it off, which
             saves sampling the velocity at every step.
         hold_when_blank: a swimmer whose every reading is exactly zero does not turn, whatever
             its controller asks (the study's code; :class:`dynamics.protocol.Protocol`). The
-            compiled rules give no turn there anyway, so only the stepwise rollout applies it.
+            compiled rules give no turn there anyway; a compiled actor is held in the kernel.
         device: ``cpu``, or ``cuda`` to run the compiled rollout on an NVIDIA GPU
-            (:mod:`dynamics.rollout_cuda`; compiled rules only).
+            (:mod:`dynamics.rollout_cuda`; the compiled rules only).
         precision: how the field's arrays are held on the GPU, ``float64`` or ``float32``
             (half the memory; the arithmetic stays float64). The CPU reads them as stored.
     """
@@ -252,7 +254,7 @@ def evaluate(
     def run(batch: Trials, n_steps: int, show: bool, record: list | None = None):
         if compiled:
             return _run_compiled(field, swimmer, batch, table, step, n_steps, seed, show,
-                                 with_velocity, device, precision)
+                                 with_velocity, hold_when_blank, device, precision)
         return _run_stepwise(field, swimmer, batch, table, step, n_steps, seed, show, record,
                              with_velocity, hold_when_blank)
 
@@ -304,17 +306,19 @@ def evaluate(
 
 def _kernel_choice(swimmer: Swimmer, compiled: bool | None, record_paths: bool, device: str,
                    precision: str) -> bool:
-    """Whether the rule runs in the compiled kernel, refusing what cannot run as asked."""
+    """Whether the controller runs in the compiled kernel, refusing what cannot run as
+    asked."""
     choice("precision", precision, PRECISIONS)
-    rule = isinstance(swimmer.controller, CompiledRule)
+    code = compiled_code(swimmer)
+    form, rule = code is not None, code is not None and code != POLICY
     if device == "cuda" and (compiled is False or not rule or record_paths):
         raise ParameterError("device cuda runs compiled rules only, without recorded paths; "
                              "evaluate trained policies, other Python controllers and paths "
                              "on device cpu")
     check_device(device)
     if compiled is None:
-        compiled = rule and not record_paths
-    if compiled and not rule:
+        compiled = form and not record_paths
+    if compiled and not form:
         raise ParameterError(
             f"controller {type(swimmer.controller).__name__} has no compiled form; "
             "use compiled=False"
@@ -322,6 +326,13 @@ def _kernel_choice(swimmer: Swimmer, compiled: bool | None, record_paths: bool, 
     if compiled and record_paths:
         raise ParameterError("paths are recorded by the stepwise rollout; use compiled=False")
     return compiled
+
+
+def compiled_code(swimmer: Swimmer) -> int | None:
+    """The code of the swimmer's compiled controller (``swimmer.controllers``), None if it has
+    no compiled form or reads more than the kernel's lanes hold."""
+    code = getattr(swimmer.controller, "code", None)
+    return code if code is not None and len(swimmer.sensors) <= MAX_INPUTS else None
 
 
 def describe_swimmer(swimmer: Swimmer) -> dict:
@@ -363,9 +374,13 @@ def _check_invalid(field, swimmer, trials, outcome, x_end, y_end, elapsed) -> No
 
 
 def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress, with_velocity,
-                  device="cpu", precision="float64"):
+                  hold_when_blank=False, device="cpu", precision="float64"):
     k = field.kernel
     controller = swimmer.controller
+    code, params = controller.code, controller.params
+    if code == POLICY and hold_when_blank:
+        params = params.copy()
+        params[HOLD] = 1.0
     if device == "cuda":  # one launch: the slowest trial sets the time, so chunks would add up
         with tqdm(total=len(trials), unit="trial", desc="evaluate (cuda)",
                   disable=not progress) as bar:
@@ -373,7 +388,7 @@ def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress
                 _bound(k.sample, k.velocity).run_trial, field, with_velocity,
                 (trials.x, trials.y, trials.heading, trials.phase, trials.trial_id),
                 (table.offset, table.quantity, table.reading, table.threshold, table.noise,
-                 table.delay_steps), (controller.code, controller.params), swimmer.speed,
+                 table.delay_steps), (code, params), swimmer.speed,
                 swimmer.omega, step, max_steps, field_geometry(field), seed, precision)
             bar.update(len(trials))
         return columns
@@ -388,7 +403,7 @@ def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress
                 with_velocity, k.params, k.data,
                 part.x, part.y, part.heading, part.phase, part.trial_id,
                 table.offset, table.quantity, table.reading, table.threshold, table.noise,
-                table.delay_steps, controller.code, controller.params, swimmer.speed,
+                table.delay_steps, code, params, swimmer.speed,
                 swimmer.omega, step, max_steps, *field_geometry(field), seed,
             ))  # fmt: skip
             bar.update(len(part))

@@ -17,6 +17,7 @@ import numba as nb
 import numpy as np
 
 from trailtrack.core.atomic import fetch_add
+from trailtrack.core.selection import clamp
 from trailtrack.core.stack import reserve
 from trailtrack.dynamics.delay import delayed
 from trailtrack.dynamics.rules import (
@@ -33,7 +34,8 @@ from trailtrack.dynamics.rules import (
 )
 from trailtrack.flows.uniform import _sample as sample
 from trailtrack.flows.uniform import _velocity as velocity
-from trailtrack.swimmer.controllers import control, turn_levels
+from trailtrack.swimmer.controllers import POLICY, control, turn_levels
+from trailtrack.swimmer.network import BLOCK, MAX_INPUTS, block_means, compressed, policy_parts
 from trailtrack.swimmer.sensors import detected, impair, noisy, reading_of, sensor_position
 from trailtrack.swimmer.unicycle import arc_chord, arc_move, wrap_angle
 
@@ -114,7 +116,8 @@ def rollout_per_trial(
 ):  # fmt: skip
     """Every trial's whole trajectory, one trial at a time on each core (:func:`run_trial`):
     per trial its outcome, decision steps, elapsed time, final (or crossing) point, and the
-    flow terms' integrals. :func:`rollout` returns the same, several trials at once."""
+    flow terms' integrals. :func:`rollout` returns the same, several trials at once; a
+    trained actor (code ``POLICY``) runs there only."""
     n, channels = x0.size, s_offset.size
     depth = s_delay.max() + 1
     outcome = np.full(n, TIMEOUT, np.int8)
@@ -145,7 +148,7 @@ _ROWS = 14
  _VALID) = (row * LANES for row in range(_ROWS))
 """The lanes' state: one row of LANES values each, all in one array, so that the compiler sees
 the rows at fixed distances apart and vectorises the loops over lanes without runtime checks."""
-_STATE, _READINGS = _ROWS * LANES, 2 * LANES
+_STATE, _READINGS = _ROWS * LANES, MAX_INPUTS * LANES
 
 
 @nb.njit(cache=True, parallel=True, error_model="numpy")
@@ -156,7 +159,9 @@ def rollout(
 ):  # fmt: skip
     """What :func:`rollout_per_trial` returns, trial for trial the same numbers, computed
     :data:`LANES` trials at a time on each core: every step of every lane is the same
-    arithmetic, in loops over lanes that the compiler turns into vector instructions."""
+    arithmetic, in loops over lanes that the compiler turns into vector instructions. A
+    trained actor (``code`` ``POLICY``, :func:`swimmer.network.policy_params`) decides for
+    all lanes at once, as :func:`swimmer.network.actor_means` decides for a batch."""
     n = x0.size
     outcome = np.full(n, TIMEOUT, np.int8)
     steps = np.zeros(n, np.int64)
@@ -229,6 +234,10 @@ def _lanes(
     readings = nb.carray(reserve(_READINGS, np.float64), (_READINGS,))
     lanes[:] = 0.0
     readings[:] = 0.0  # row c: channel c (compiled rules read two at most; the second 0 if unused)
+    policy = code == POLICY
+    p_omega, hold, scale, squash, sizes, flat = policy_parts(code, control_params)
+    inputs = np.zeros((channels if policy else 1, BLOCK), np.float32)
+    means = np.zeros(BLOCK, np.float32)
     history = np.zeros((LANES, depth, channels))
     slot = np.zeros(LANES, np.int64)
     trial = np.full(LANES, -1, np.int64)
@@ -288,9 +297,22 @@ def _lanes(
                     readings[c * LANES + j] = delayed(history[j], slot[j], k, c,
                                                       readings[c * LANES + j], s_delay[c])
                 slot[j] = slot[j] + 1 if slot[j] + 1 < depth else 0
-        for j in range(LANES):
-            lanes[_TURN + j] = clip_turn(control(code, control_params, readings[j],
-                                                 readings[LANES + j]), omega)
+        if policy:  # the actor's mean action times its Omega (0 where all reads 0 and it holds)
+            for lo_block in range(0, LANES, BLOCK):
+                for c in range(channels):
+                    for j in range(BLOCK):
+                        inputs[c, j] = compressed(readings[c * LANES + lo_block + j], scale)
+                block_means(inputs, flat, sizes, squash, means)
+                for j in range(BLOCK):
+                    blank = hold
+                    for c in range(channels):
+                        blank = blank and readings[c * LANES + lo_block + j] == 0.0
+                    turn = p_omega * clamp(np.float64(means[j]), -1.0, 1.0)
+                    lanes[_TURN + lo_block + j] = 0.0 if blank else clip_turn(turn, omega)
+        else:
+            for j in range(LANES):
+                lanes[_TURN + j] = clip_turn(control(code, control_params, readings[j],
+                                                     readings[LANES + j]), omega)
         if has_velocity:
             for j in range(LANES):
                 _, v, vorticity = velocity(params, data, lanes[_X + j], lanes[_Y + j],

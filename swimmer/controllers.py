@@ -2,8 +2,9 @@
 
 A controller is any callable that takes the readings of its sensors, an ``(N, n_inputs)`` array,
 and returns ``N`` turn rates in ``[-omega, omega]``. The rules here also carry a compiled form
-(``code``, ``params``) that the batched evaluator runs inside its kernel; a controller without one
-(a trained policy, say) is called from Python once per decision step instead.
+(``code``, ``params``) that the batched evaluator runs inside its kernel, as does a trained
+actor (:data:`POLICY`); a controller without one is called from Python once per decision step
+instead.
 
 Controllers are memoryless: the temporal-difference rule compares the same sensor read now and
 ``tau`` ago, which are two sensor channels, the second delayed (see :mod:`swimmer.sensors`).
@@ -20,7 +21,9 @@ import numpy as np
 from trailtrack.core.selection import clamp
 from trailtrack.core.validation import ParameterError, choice, turn_rate
 
-BRAITENBERG, TEMPORAL_DIFFERENCE, PROPORTIONAL = 0, 1, 2
+BRAITENBERG, TEMPORAL_DIFFERENCE, PROPORTIONAL, POLICY = 0, 1, 2, 3
+"""The compiled forms' codes: the three rules of :func:`control`, and a trained actor, which the
+evaluator's lanes run on all their readings at once (:func:`swimmer.network.policy_params`)."""
 
 
 @runtime_checkable

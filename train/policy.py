@@ -13,7 +13,8 @@ from trailtrack.core.constants import RENDER_FORMATS
 from trailtrack.core.records import read_record
 from trailtrack.core.validation import ParameterError, output_file, positive
 from trailtrack.swimmer import Sensor, Swimmer
-from trailtrack.swimmer.network import actor_means, pack
+from trailtrack.swimmer.controllers import POLICY
+from trailtrack.swimmer.network import actor_means, compilable, pack, policy_params
 from trailtrack.tasks.observation import compress, compress_observation
 from trailtrack.train import weights
 from trailtrack.train.ppo import DAMAGED, TrainConfig, saved_scale
@@ -25,12 +26,19 @@ class PolicyController:
     Omega (the network acts in ``[-1, 1]``) on the readings compressed as in training (the
     weights' observation scale, see :mod:`tasks.observation`; None: raw). A one-action actor
     runs compiled, in single precision as torch runs it (:func:`swimmer.network.
-    actor_means`); others with numpy."""
+    actor_means`), and has a compiled form (``code``, ``params``) that the evaluator runs in
+    its kernel, deciding as this does; others run with numpy."""
 
     def __init__(self, weights: PolicyWeights, omega: float):
         self.weights, self.omega = weights, float(omega)
         self.n_inputs, self.scale = weights.observation_size, weights.observation_scale
-        self._compiled = pack(weights.actor) if weights.action_low.size == 1 else None
+        packed = pack(weights.actor)
+        self._compiled = packed if compilable(packed[1]) else None
+        self.code: int | None = None
+        if self._compiled is not None:
+            self.code = POLICY
+            self.params = policy_params(self.omega, *self._compiled, self.scale or 0.0,
+                                        weights.action_activation == "tanh")
 
     def mean_action(self, readings: np.ndarray) -> np.ndarray:
         """The actor's mean action, ``(N, 1)``, in the network's units."""

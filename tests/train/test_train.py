@@ -312,12 +312,14 @@ def test_a_short_training_run_learns_to_follow_the_wave(tmp_path):
     before, after = (evaluate(wave, swimmer, trials, time_limit=50.0, compiled=False,
                               progress=False).success_rate for swimmer in (untrained, trained))
     assert after >= 0.8 and after > before + 0.3, (before, after)
-    # the compiled actor's outcomes are torch's, but for float rounding at a decision's edge
+    # the actor in the compiled rollout decides as torch does, but for float rounding at a
+    # decision's edge
     many = protocol_trials(wave).subset(2000, seed=4)
-    compiled, reference = (evaluate(wave, swimmer, many, time_limit=50.0, compiled=False,
-                                    progress=False).outcome
+    compiled, reference = (evaluate(wave, swimmer, many, time_limit=50.0, progress=False)
                            for swimmer in (trained, _torch_swimmer(trained)))
-    assert np.mean(compiled == reference) >= 0.999
+    assert (compiled.parameters["kernel"], reference.parameters["kernel"]) == (
+        "compiled", "stepwise")
+    assert np.mean(compiled.outcome == reference.outcome) >= 0.999
 
 
 def _torch_swimmer(swimmer):
