@@ -143,9 +143,9 @@ one (an atomic count), so a slower or busier core takes fewer; no barrier betwee
 TAKERS = 256
 """Iterations of :func:`rollout`'s parallel loop, at least the threads numba may run: each
 takes shares until none is left (the first on each thread does the work)."""
-_ROWS = 14
+_ROWS = 18
 (_X, _Y, _THETA, _COS, _SIN, _T, _X_PREV, _Y_PREV, _STATUS, _STEP, _AGREE, _PUSH, _TURN,
- _VALID) = (row * LANES for row in range(_ROWS))
+ _VALID, _ARC_TURN, _ARC_CHORD, _ARC_COS, _ARC_SIN) = (row * LANES for row in range(_ROWS))
 """The lanes' state: one row of LANES values each, all in one array, so that the compiler sees
 the rows at fixed distances apart and vectorises the loops over lanes without runtime checks."""
 _STATE, _READINGS = _ROWS * LANES, MAX_INPUTS * LANES
@@ -243,6 +243,7 @@ def _lanes(
     trial = np.full(LANES, -1, np.int64)
     for j in range(LANES):
         lanes[_STATUS + j] = TIMEOUT  # empty: not running
+        lanes[_ARC_TURN + j] = np.nan  # no arc yet
     # the three turn rates of a three-level rule and their arcs, as run_trial computes them
     a_low = clip_turn(control(code, control_params, -1.0, 0.0), omega)
     a_mid = clip_turn(control(code, control_params, 0.0, 0.0), omega)
@@ -330,11 +331,16 @@ def _lanes(
                       cos_high if high else (cos_low if low else cos_mid),
                       sin_high if high else (sin_low if low else sin_mid),
                       dt, max_steps, goal_x, xmin, xmax, ymin, ymax)
-        else:
+        else:  # each lane keeps its last arc, computed anew when its turn rate changes
             for j in range(LANES):
-                chord, cos_half, sin_half = arc_chord(lanes[_TURN + j], speed, dt)
-                _move(lanes, j, chord, cos_half, sin_half, dt, max_steps, goal_x, xmin, xmax,
-                      ymin, ymax)
+                a = lanes[_TURN + j]
+                if a != lanes[_ARC_TURN + j]:
+                    lanes[_ARC_CHORD + j], lanes[_ARC_COS + j], lanes[_ARC_SIN + j] = \
+                        arc_chord(a, speed, dt)
+                    lanes[_ARC_TURN + j] = a
+            for j in range(LANES):
+                _move(lanes, j, lanes[_ARC_CHORD + j], lanes[_ARC_COS + j],
+                      lanes[_ARC_SIN + j], dt, max_steps, goal_x, xmin, xmax, ymin, ymax)
         ended = 0
         for j in range(LANES):
             ended += lanes[_STATUS + j] != RUNNING and trial[j] >= 0

@@ -36,8 +36,10 @@ def tanh32(x):
     b0, b2, b4, b6 = _BETA
     c = min(max(x, -_CLAMP), _CLAMP)
     x2 = c * c
-    p = ((((((a13 * x2 + a11) * x2 + a9) * x2 + a7) * x2 + a5) * x2 + a3) * x2 + a1) * c
-    q = ((b6 * x2 + b4) * x2 + b2) * x2 + b0
+    x4 = x2 * x2
+    x8 = x4 * x4  # Estrin's scheme: short chains of dependent operations, which overlap
+    p = ((a1 + a3 * x2) + x4 * (a5 + a7 * x2) + x8 * ((a9 + a11 * x2) + x4 * a13)) * c
+    q = (b0 + b2 * x2) + x4 * (b4 + b6 * x2)
     return x if abs(x) < _TINY else p / q
 
 
