@@ -82,6 +82,7 @@ def block_means(inputs, flat, sizes, squash, out):
     for layer in range(depth):
         fan_in, fan_out = sizes[layer], sizes[layer + 1]
         bias = at + fan_in * fan_out
+        squashed = layer < depth - 1 or squash
         o = 0
         while o + 4 <= fan_out:
             for j in range(BLOCK):
@@ -96,8 +97,13 @@ def block_means(inputs, flat, sizes, squash, out):
                     a1[j] += x * w1
                     a2[j] += x * w2
                     a3[j] += x * w3
-            for j in range(BLOCK):
-                z[o, j], z[o + 1, j], z[o + 2, j], z[o + 3, j] = a0[j], a1[j], a2[j], a3[j]
+            if squashed:  # four outputs' activations together: chains that overlap
+                for j in range(BLOCK):
+                    z[o, j], z[o + 1, j] = tanh32(a0[j]), tanh32(a1[j])
+                    z[o + 2, j], z[o + 3, j] = tanh32(a2[j]), tanh32(a3[j])
+            else:
+                for j in range(BLOCK):
+                    z[o, j], z[o + 1, j], z[o + 2, j], z[o + 3, j] = a0[j], a1[j], a2[j], a3[j]
             o += 4
         while o < fan_out:
             for j in range(BLOCK):
@@ -107,14 +113,10 @@ def block_means(inputs, flat, sizes, squash, out):
                 for j in range(BLOCK):
                     a0[j] += h[i, j] * w0
             for j in range(BLOCK):
-                z[o, j] = a0[j]
+                z[o, j] = tanh32(a0[j]) if squashed else a0[j]
             o += 1
-        if layer < depth - 1 or squash:
-            for k in range(fan_out * BLOCK):
-                h_flat[k] = tanh32(z_flat[k])
-        else:
-            for k in range(fan_out * BLOCK):
-                h_flat[k] = z_flat[k]
+        for k in range(fan_out * BLOCK):
+            h_flat[k] = z_flat[k]
         at = bias + fan_out
     for j in range(BLOCK):
         out[j] = h[0, j]
