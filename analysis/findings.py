@@ -76,7 +76,8 @@ class Finding:
     ``measure(run)`` (a :class:`Run`) returns the measured value (None where there is none,
     e.g. the classes when no instance converged) and the details that explain it; ``unit``
     says what the value is (``rate``: a success rate or a share; ``points``: a difference of
-    success rates; ``L``: a distance); ``agrees(published, measured)`` is the verdict;
+    success rates; ``L``: a distance; ``T``: a time in the field's periods);
+    ``agrees(published, measured)`` is the verdict;
     ``reason`` says, for a difference, what explains it and where the evidence is, or
     ``explain(measured)`` does from the measurements (protocol -> record, None where not
     measured) where they are the evidence; ``field`` is the wake it needs (None: an analytic
@@ -337,7 +338,7 @@ def _trained(cue: str, quantity: str, peclet: float | None) -> Callable[[Run], d
 
         final = summary("final")
         return {"final": final, "best": summary("best"), "instances": len(final["classes"]),
-                "episodes": run.episodes, "flow": flow}
+                "episodes": run.episodes, "flow": flow, "folder": str(folder)}
 
     return measure
 
@@ -370,6 +371,79 @@ def _table2() -> list[Finding]:
     return findings
 
 
+POLICY_SUCCESS = {"excitatory": 0.87, "inhibitory": 0.91}
+"""The converged speed policies' success on the 76,500 trials of the training wake, by class
+(the study's text beside table II)."""
+
+
+@cache
+def _policies(run: Run) -> dict:
+    """Table II's converged speed policies (their final ones, as classified) on the run's
+    trials in the training wake, each beside the rule of its class (the tail sensor at
+    -0.25 L) on the same trials: success and median arrival time (periods T) of each."""
+    from trailtrack.analysis.evaluate import evaluate_named
+    from trailtrack.train.report import report
+
+    trained = _trained("speed", "speed", None)(run)
+    options = {"protocol": run.protocol, "trials": run.trials, "progress": False}
+
+    def measured(record: dict) -> dict:
+        return {"success": record["success_rate"],
+                "arrival_median": record["summary"]["arrival_time_periods"]["median"]}
+
+    policies = [{"name": i["name"], "class": i["class"],
+                 **measured(evaluate_named(TRAINING_WAKE, policy=i["policy"], **options))}
+                for i in report(trained["folder"], model="final")["instances"]
+                if i["class"] in POLICY_SUCCESS]
+    rules = {strategy: measured(evaluate_named(
+        TRAINING_WAKE, quantity="speed", reading="transverse", strategy=strategy, offset=-0.25,
+        offset_units="L", device=run.device, **options))
+        for strategy in sorted({p["class"] for p in policies})}
+    return {"policies": policies, "rules": rules, "instances": trained["instances"],
+            "episodes": trained["episodes"], "final": trained["final"]}
+
+
+def _policy_success(strategy: str) -> Callable[[Run], dict]:
+    """The mean success of the converged policies of class ``strategy`` (None: none)."""
+    def measure(run: Run) -> dict:
+        record = _policies(run)
+        rates = [p["success"] for p in record["policies"] if p["class"] == strategy]
+        return {"value": float(np.mean(rates)) if rates else None, **record}
+
+    return measure
+
+
+def _policies_slower(run: Run) -> dict:
+    """How much later the converged policies arrive than the rule of their class: the mean
+    over policies of their median arrival time minus the rule's (T; None: no policy)."""
+    record = _policies(run)
+    later = [p["arrival_median"] - record["rules"][p["class"]]["arrival_median"]
+             for p in record["policies"]
+             if p["arrival_median"] is not None
+             and record["rules"][p["class"]]["arrival_median"] is not None]
+    return {"value": float(np.mean(later)) if later else None, **record}
+
+
+def _policies_findings() -> list[Finding]:
+    rows = [Finding(
+        key=f"table2-policies-{strategy}-success", group="table2",
+        statement=f"the converged {strategy} speed policies reach {100 * published:.0f} % of "
+                  "the trials in the training wake (the study: all 76,500; value: their mean "
+                  "success, final policies)",
+        published=published, measure=_policy_success(strategy),
+        agrees=_rate_close, reason="", explain=_budget_reason, field=TRAINING_WAKE,
+        trains=True) for strategy, published in POLICY_SUCCESS.items()]
+    rows.append(Finding(
+        key="fig3b-policies-slower", group="table2",
+        statement="fig. 3b: learned policies are slower than the rules; value: the converged "
+                  "speed policies' median arrival time minus the rule of their class's, on "
+                  "the same trials (mean over policies)",
+        published=None, measure=_policies_slower,
+        agrees=lambda p, m: m is not None and m > 0.0, reason="", explain=_budget_reason,
+        field=TRAINING_WAKE, unit="T", trains=True))
+    return rows
+
+
 def _budget_reason(measured: dict[str, dict | None]) -> str:
     """Why a table II row below the study's budget is no verdict, from its trainings: their
     budgets and each instance's final success."""
@@ -384,8 +458,8 @@ def _budget_reason(measured: dict[str, dict | None]) -> str:
     instances, episodes = TRAINING
     return (f"open: trained below the study's {instances} x {episodes:,} episodes ("
             + "; ".join(runs) + "); at 1,000 episodes the last 1,000 hold the learning too. "
-            "Settled by the study's budget: 30-50 h of 2 cores here per cue and protocol "
-            "(docs/guide/reproduce.md; docs/results.md section 11.6)")
+            "Settled by the study's budget: about 19 h of 2 cores here per cue and protocol "
+            "with the study's trainer (docs/guide/reproduce.md; docs/results.md section 11.6)")
 
 
 def _value(measure: Callable[[Run], dict], *keys: str) -> Callable[[Run], dict]:
@@ -568,5 +642,6 @@ def _text() -> list[Finding]:
 
 def findings() -> list[Finding]:
     """Every finding of the study trailtrack measures, in report order."""
-    return [*_table3(), *_table3_side_cues(), *_table2(), *_robust(), *_temporal(),
+    return [*_table3(), *_table3_side_cues(), *_table2(), *_policies_findings(), *_robust(),
+            *_temporal(),
             *_vorticity(), *_text()]

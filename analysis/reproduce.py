@@ -191,6 +191,8 @@ def markdown_report(report: dict) -> str:
             return "-"
         if unit == "rate":
             return f"{100 * value:.1f} %"
+        if unit == "T":
+            return f"{value:+.2f} T"
         return f"{100 * value:+.1f} points" if unit == "points" else f"{value:.2f} L"
 
     instances, episodes = TRAINING

@@ -138,3 +138,53 @@ def test_the_robust_region_counts_the_cells_its_sweep_measured(tmp_path, monkeyp
         assert measured["success_min"] == pytest.approx(single, abs=1 / 60)
         assert measured["value"] == float(measured["success_min"] >= 0.8)
     assert (tmp_path / "robust-study-60.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def _hand_made_instance():
+    """tests/train/test_train.py's hand-made training instance (a saturated rule as PPO's
+    actor, with the learning curve given)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "train" / "test_train.py"
+    spec = importlib.util.spec_from_file_location("hand_made_training", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module._hand_made_instance
+
+
+def test_the_policy_rows_measure_each_converged_policy_beside_the_rule_of_its_class(
+        tmp_path, monkeypatch):
+    import numpy as np
+
+    import trailtrack.analysis.findings as module
+
+    made = _hand_made_instance()
+    learned = np.ones(1000, bool)
+    for k, sign in enumerate((+1.0, -1.0, +1.0)):  # the third never converges
+        made(tmp_path / "run" / f"instance-0{k}", sign, learned if k < 2 else ~learned)
+    training = {"folder": str(tmp_path / "run"), "instances": 3, "episodes": 1000,
+                "final": {"converged": 2 / 3, "recent_success": [1.0, 1.0, 0.0]}}
+    monkeypatch.setattr(module, "_trained", lambda *cue: lambda run: training)
+    module._policies.cache_clear()
+    report = reproduce(tmp_path / "out", only=("table2-policies", "fig3b"),
+                       protocols=("study",), trials=60, progress=False)
+    module._policies.cache_clear()
+    rows = {r["key"]: r for r in report["rows"]}
+    assert {k for k, r in rows.items() if r["measured"]["study"]} == {
+        "table2-policies-excitatory-success", "table2-policies-inhibitory-success",
+        "fig3b-policies-slower"}
+    measured = rows["fig3b-policies-slower"]["measured"]["study"]
+    policies, rules = measured["policies"], measured["rules"]
+    assert [(p["name"], p["class"]) for p in policies] == [
+        ("instance-00", "excitatory"), ("instance-01", "inhibitory")]
+    assert set(rules) == {"excitatory", "inhibitory"}
+    for p in policies:
+        row = rows[f"table2-policies-{p['class']}-success"]
+        assert row["measured"]["study"]["value"] == p["success"]
+        assert row["published"] == module.POLICY_SUCCESS[p["class"]]
+        assert row["verdict"] == "reduced budget"  # 3 instances of 1,000 episodes
+    later = [p["arrival_median"] - rules[p["class"]]["arrival_median"] for p in policies]
+    assert measured["value"] == pytest.approx(np.mean(later))
+    assert all(p["arrival_median"] is not None for p in policies)  # each reaches the source
+    assert f"{measured['value']:+.2f} T" in (tmp_path / "out" / "report.md").read_text()

@@ -95,9 +95,6 @@ def evaluate(field, policy, trust_pickle, quantity, reading, offset, offset_unit
     from trailtrack.core.records import write_json
 
     offset, offset_units = sensor_offset(offset, offset_units)
-    if policy is not None and trials is None and progress:
-        click.echo("a trained policy runs from Python, a decision of every trial at a time: "
-                   "the full protocol takes minutes; --trials N runs N of its trials", err=True)
     record = evaluate_named(
         field, policy=policy, agent=agent, quantity=quantity, reading=reading,
         strategy=strategy, offset=offset, offset_units=offset_units, omega=omega, speed=speed,
