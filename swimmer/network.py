@@ -36,10 +36,8 @@ def tanh32(x):
     b0, b2, b4, b6 = _BETA
     c = min(max(x, -_CLAMP), _CLAMP)
     x2 = c * c
-    x4 = x2 * x2
-    x8 = x4 * x4  # Estrin's scheme: short chains of dependent operations, which overlap
-    p = ((a1 + a3 * x2) + x4 * (a5 + a7 * x2) + x8 * ((a9 + a11 * x2) + x4 * a13)) * c
-    q = (b0 + b2 * x2) + x4 * (b4 + b6 * x2)
+    p = ((((((a13 * x2 + a11) * x2 + a9) * x2 + a7) * x2 + a5) * x2 + a3) * x2 + a1) * c
+    q = ((b6 * x2 + b4) * x2 + b2) * x2 + b0
     return x if abs(x) < _TINY else p / q
 
 
@@ -60,14 +58,16 @@ def compressed(s, scale):
     return np.float32(np.arcsinh(s32 / scale)) if scale > 0.0 else s32
 
 
-@nb.njit(cache=True, fastmath=True, error_model="numpy")
+@nb.njit(cache=True, error_model="numpy")
 def block_means(inputs, flat, sizes, squash, out):
     """The actor's mean actions of :data:`BLOCK` agents: ``inputs`` ``(sizes[0], BLOCK)``
     float32, the compressed readings (:func:`compressed`), into ``out`` ``(BLOCK,)``; ``flat``,
     ``sizes`` and ``squash`` as :func:`actor_means`. Each layer's products run over the agents
     in vector instructions, four outputs at a time in registers (the weights read at unsigned
     indices, so that no bounds wrap-around is computed); an agent's value does not depend on
-    the others'."""
+    the others'. No fast-math: with it LLVM fuses products and sums differently once the
+    function is linked into another, and the rollout's lanes and :func:`actor_means` would
+    decide differently."""
     h_at, z_at = reserve(_SCRATCH, np.float32), reserve(_SCRATCH, np.float32)
     h, z = nb.carray(h_at, (MAX_WIDTH, BLOCK)), nb.carray(z_at, (MAX_WIDTH, BLOCK))
     h_flat, z_flat = nb.carray(h_at, (_SCRATCH,)), nb.carray(z_at, (_SCRATCH,))
@@ -105,15 +105,29 @@ def block_means(inputs, flat, sizes, squash, out):
                 for j in range(BLOCK):
                     z[o, j], z[o + 1, j], z[o + 2, j], z[o + 3, j] = a0[j], a1[j], a2[j], a3[j]
             o += 4
-        while o < fan_out:
+        while o < fan_out:  # an output alone: four partial sums over the inputs, then theirs
             for j in range(BLOCK):
-                a0[j] = flat[bias + o]
-            for i in range(fan_in):
+                a0[j], a1[j], a2[j], a3[j] = flat[bias + o], 0.0, 0.0, 0.0
+            i = 0
+            while i + 4 <= fan_in:
+                r = nb.uint64(at + i * fan_out + o)
+                step = nb.uint64(fan_out)
+                w0, w1 = flat[r], flat[r + step]
+                w2, w3 = flat[r + _TWO * step], flat[r + _THREE * step]
+                for j in range(BLOCK):
+                    a0[j] += h[i, j] * w0
+                    a1[j] += h[i + 1, j] * w1
+                    a2[j] += h[i + 2, j] * w2
+                    a3[j] += h[i + 3, j] * w3
+                i += 4
+            while i < fan_in:
                 w0 = flat[nb.uint64(at + i * fan_out + o)]
                 for j in range(BLOCK):
                     a0[j] += h[i, j] * w0
+                i += 1
             for j in range(BLOCK):
-                z[o, j] = tanh32(a0[j]) if squashed else a0[j]
+                total = (a0[j] + a1[j]) + (a2[j] + a3[j])
+                z[o, j] = tanh32(total) if squashed else total
             o += 1
         for k in range(fan_out * BLOCK):
             h_flat[k] = z_flat[k]

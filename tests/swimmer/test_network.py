@@ -43,8 +43,8 @@ def test_the_rational_tanh_is_within_eight_float32_units_in_the_last_place():
 
 
 def test_the_actors_squashing_tanh_is_as_accurate_as_the_rational_tanh():
-    """The actor's layers compile with fast arithmetic (its division a refined reciprocal):
-    ``tanh`` after a unit weight stays within eight float32 units of the exact value."""
+    """``tanh`` after a unit weight, as the actor's layers compute it, stays within eight
+    float32 units of the exact value."""
     x = np.linspace(-9.0, 9.0, 200_001).astype(np.float32)
     flat, sizes = pack([(np.ones((1, 1), np.float32), np.zeros(1, np.float32))])
     exact = np.tanh(x.astype(np.float64))
