@@ -8,8 +8,9 @@ run, on the same trials and field.
 The policy is the study's actor (2 -> 64 -> 32 -> 1, tanh, squashed) initialised from
 ``--seed``: the cost of a decision does not depend on what the network learned, and an
 untrained one swims to the time limit, the longest episodes. ``--trials 0`` runs the whole
-protocol in the rollout (the stepped runs take the first 5,000). Prints agent-steps per second
-of each, the rollout's ratio to each, the shares of equal outcomes, and the machine.
+protocol in the rollout (the stepped runs take 5,000 of them). For scale, the inhibitory rule
+on the tail sensor runs the rollout's trials too. Prints agent-steps per second of each, the
+rollout's ratio to each, the shares of equal outcomes, and the machine.
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ def main() -> None:
     from trailtrack.dynamics.protocol import named_protocol
     from trailtrack.flows.named import build_field
     from trailtrack.swimmer import Sensor, Swimmer
+    from trailtrack.swimmer.controllers import Braitenberg
     from trailtrack.train.policy import PolicyController
     from trailtrack.train.population import Population
     from trailtrack.train.population_run import policy_weights
@@ -61,10 +63,11 @@ def main() -> None:
     options = {"dt": rules.dt_periods(field), "time_limit": rules.time_limit_periods(field),
                "progress": False, "hold_when_blank": rules.hold_when_blank}
     runs = {"rollout": (controller, trials, None), "stepped": (controller, stepped, False),
-            "numpy": (NumpyPolicy(controller), stepped, False)}
+            "numpy": (NumpyPolicy(controller), stepped, False),
+            "rule": (Braitenberg(3.0, excitatory=False), trials, None)}
     results, outcomes = {}, {}
     for name, (policy, batch, compiled) in runs.items():
-        swimmer = Swimmer(policy, sensors)
+        swimmer = Swimmer(policy, sensors[-policy.n_inputs:])
         evaluate(field, swimmer, batch.subset(64, 1), compiled=compiled,
                  **options)  # compile, warm
         start = time.perf_counter()
@@ -80,6 +83,7 @@ def main() -> None:
     print(json.dumps({"case": "policy over protocol trials", "field": args.field, **results,
                       "ratio_to_stepped": speed["rollout"] / speed["stepped"],
                       "ratio_to_numpy": speed["rollout"] / speed["numpy"],
+                      "ratio_to_rule": speed["rollout"] / speed["rule"],
                       "equal_outcomes_stepped": float(np.mean(first == outcomes["stepped"])),
                       "equal_outcomes_numpy": float(np.mean(first == outcomes["numpy"])),
                       "machine": machine()}))
