@@ -11,7 +11,8 @@ rewritten from the cache at the end. ``quick`` runs the findings whose fields sh
 package or are generated already (:func:`flows.catalogue.is_available`) and that need no
 training, on ``QUICK_TRIALS`` trials each; the full run uses all 76,500 trials and the
 catalogue, generating a wake on first use (about an hour each), and trains table II's policies
-(:data:`analysis.findings.TRAINING`); the findings themselves are in :mod:`analysis.findings`.
+(:data:`analysis.finding.TRAINING`); the findings themselves are in :mod:`analysis.findings`
+and :mod:`analysis.table2`.
 """
 
 from __future__ import annotations
@@ -21,16 +22,15 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from trailtrack.analysis.findings import (
+from trailtrack.analysis.finding import (
     GROUPS,
-    SIDE_CUES,
     TOLERANCE,
     TRAINER,
     TRAINING,
     Finding,
     Run,
-    findings,
 )
+from trailtrack.analysis.findings import SIDE_CUES, findings
 from trailtrack.core.pool import check_ray
 from trailtrack.core.records import read_record, write_json
 from trailtrack.core.validation import ParameterError

@@ -9,7 +9,7 @@ import json
 import pytest
 from click.testing import CliRunner
 
-from trailtrack.analysis.findings import TOLERANCE
+from trailtrack.analysis.finding import TOLERANCE
 from trailtrack.analysis.reproduce import reproduce
 from trailtrack.cli import main
 
@@ -91,7 +91,7 @@ def test_quick_trains_nothing_and_says_how_table_two_is_measured(tmp_path):
 
 
 def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, monkeypatch):
-    import trailtrack.analysis.findings as module
+    import trailtrack.analysis.table2 as module
 
     monkeypatch.setattr(module, "TABLE2", (("speed", "speed", None, 20, 17, 8, 9),))
     report = reproduce(tmp_path, only=("table2",), protocols=("study",), training=(1, 1),
@@ -157,7 +157,7 @@ def test_the_policy_rows_measure_each_converged_policy_beside_the_rule_of_its_cl
         tmp_path, monkeypatch):
     import numpy as np
 
-    import trailtrack.analysis.findings as module
+    import trailtrack.analysis.table2 as module
 
     made = _hand_made_instance()
     learned = np.ones(1000, bool)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from trailtrack.analysis.findings import TRAINING
+from trailtrack.analysis.finding import TRAINING
 from trailtrack.cli.options import (
     compose,
     device_option,
