@@ -392,7 +392,8 @@ def _run_compiled(field, swimmer, trials, table, step, max_steps, seed, progress
                 swimmer.omega, step, max_steps, field_geometry(field), seed, precision)
             bar.update(len(trials))
         return columns
-    rollout, _, _ = rollout_kernels(k.sample, k.velocity)
+    rollout = _bound(k.sample, k.velocity).rollout_policy if code == POLICY else \
+        rollout_kernels(k.sample, k.velocity)[0]
     n = len(trials)
     chunk = max(4096, -(-n // 10))  # ten updates of the progress bar
     parts = []

@@ -34,7 +34,7 @@ from trailtrack.dynamics.rules import (
 )
 from trailtrack.flows.uniform import _sample as sample
 from trailtrack.flows.uniform import _velocity as velocity
-from trailtrack.swimmer.controllers import POLICY, control, turn_levels
+from trailtrack.swimmer.controllers import control, turn_levels
 from trailtrack.swimmer.network import BLOCK, MAX_INPUTS, block_means, compressed, policy_parts
 from trailtrack.swimmer.sensors import detected, impair, noisy, reading_of, sensor_position
 from trailtrack.swimmer.unicycle import arc_chord, arc_move, wrap_angle
@@ -159,9 +159,8 @@ def rollout(
 ):  # fmt: skip
     """What :func:`rollout_per_trial` returns, trial for trial the same numbers, computed
     :data:`LANES` trials at a time on each core: every step of every lane is the same
-    arithmetic, in loops over lanes that the compiler turns into vector instructions. A
-    trained actor (``code`` ``POLICY``, :func:`swimmer.network.policy_params`) decides for
-    all lanes at once, as :func:`swimmer.network.actor_means` decides for a batch."""
+    arithmetic, in loops over lanes that the compiler turns into vector instructions; the
+    rules' codes (a trained actor runs in :func:`rollout_policy`)."""
     n = x0.size
     outcome = np.full(n, TIMEOUT, np.int8)
     steps = np.zeros(n, np.int64)
@@ -172,6 +171,36 @@ def rollout(
         share = fetch_add(taken, 1)
         while share < shares:
             _lanes(
+                share * CHUNK, min(n, (share + 1) * CHUNK), has_velocity, params, data, x0,
+                y0, heading0, t0, trial_id, s_offset, s_quantity, s_reading, s_threshold,
+                s_noise, s_delay, code, control_params, speed, omega, dt, max_steps, goal_x,
+                xmin, xmax, ymin, ymax, seed, outcome, steps, elapsed, x_end, y_end, agreement,
+                thrust,
+            )  # fmt: skip
+            share = fetch_add(taken, 1)
+    return outcome, steps, elapsed, x_end, y_end, agreement, thrust
+
+
+@nb.njit(cache=True, parallel=True, error_model="numpy")
+def rollout_policy(
+    has_velocity, params, data, x0, y0, heading0, t0, trial_id,
+    s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
+    code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
+):  # fmt: skip
+    """:func:`rollout` for a trained actor (``code`` ``POLICY``,
+    :func:`swimmer.network.policy_params`), which decides for all lanes at once as
+    :func:`swimmer.network.actor_means` decides for a batch: compiled only when a policy
+    runs."""
+    n = x0.size
+    outcome = np.full(n, TIMEOUT, np.int8)
+    steps = np.zeros(n, np.int64)
+    elapsed, x_end, y_end = np.empty(n), np.empty(n), np.empty(n)
+    agreement, thrust = np.zeros(n), np.zeros(n)
+    shares, taken = (n + CHUNK - 1) // CHUNK, np.zeros(1, np.int64)
+    for _ in nb.prange(TAKERS):
+        share = fetch_add(taken, 1)
+        while share < shares:
+            _policy_lanes(
                 share * CHUNK, min(n, (share + 1) * CHUNK), has_velocity, params, data, x0,
                 y0, heading0, t0, trial_id, s_offset, s_quantity, s_reading, s_threshold,
                 s_noise, s_delay, code, control_params, speed, omega, dt, max_steps, goal_x,
@@ -218,132 +247,142 @@ def _move(lanes, j, chord, cos_half, sin_half, dt, max_steps, goal_x, xmin, xmax
     lanes[_STATUS + j] = status if moves else (INVALID if running else lanes[_STATUS + j])
 
 
-@nb.njit(error_model="numpy")
-def _lanes(
-    lo, hi, has_velocity, params, data, x0, y0, heading0, t0, trial_id,
-    s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
-    code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
-    outcome, steps, elapsed, x_end, y_end, agreement, thrust,
-):  # fmt: skip
-    """Trials ``lo`` to ``hi`` through LANES lanes; a lane whose trial ends takes up the next.
+def _lanes_for(policy: bool):
+    """The lanes' loop for the rules (``policy`` false) or for a trained actor: numba prunes
+    the branch of the other while it compiles, so a rule's rollout compiles no network."""
 
-    The lanes' state and readings are on the stack (:mod:`core.stack`): so the compiler knows
-    them apart from the field's arrays, and vectorises a gridded field's sampling too."""
-    channels, depth = s_offset.size, s_delay.max() + 1
-    lanes = nb.carray(reserve(_STATE, np.float64), (_STATE,))
-    readings = nb.carray(reserve(_READINGS, np.float64), (_READINGS,))
-    lanes[:] = 0.0
-    readings[:] = 0.0  # row c: channel c (compiled rules read two at most; the second 0 if unused)
-    policy = code == POLICY
-    p_omega, hold, scale, squash, sizes, flat = policy_parts(code, control_params)
-    inputs = np.zeros((channels if policy else 1, BLOCK), np.float32)
-    means = np.zeros(BLOCK, np.float32)
-    history = np.zeros((LANES, depth, channels))
-    slot = np.zeros(LANES, np.int64)
-    trial = np.full(LANES, -1, np.int64)
-    for j in range(LANES):
-        lanes[_STATUS + j] = TIMEOUT  # empty: not running
-        lanes[_ARC_TURN + j] = np.nan  # no arc yet
-    # the three turn rates of a three-level rule and their arcs, as run_trial computes them
-    a_low = clip_turn(control(code, control_params, -1.0, 0.0), omega)
-    a_mid = clip_turn(control(code, control_params, 0.0, 0.0), omega)
-    a_high = clip_turn(control(code, control_params, 1.0, 0.0), omega)
-    chord_low, cos_low, sin_low = arc_chord(a_low, speed, dt)
-    chord_mid, cos_mid, sin_mid = arc_chord(a_mid, speed, dt)
-    chord_high, cos_high, sin_high = arc_chord(a_high, speed, dt)
-    levels = turn_levels(code)
-    following, ended = lo, LANES
-    while True:
-        if ended:
-            for j in range(LANES):  # retire ended trials, start the next ones
-                if lanes[_STATUS + j] == RUNNING:
-                    continue
-                i = trial[j]
-                if i >= 0:
-                    steps[i], status = int(lanes[_STEP + j]), int(lanes[_STATUS + j])
-                    x, y = lanes[_X + j], lanes[_Y + j]
-                    fraction = goal_fraction(lanes[_X_PREV + j], x, goal_x) \
-                        if status == SUCCESS else 1.0
-                    outcome[i], elapsed[i], x_end[i], y_end[i] = trial_end(
-                        status, steps[i], fraction, dt, x, y, lanes[_Y_PREV + j], goal_x)
-                    agreement[i], thrust[i] = lanes[_AGREE + j], lanes[_PUSH + j]
-                    trial[j] = -1
-                if following < hi:  # its delay line is read only lag steps after a write
-                    _start(lanes, j, following, x0, y0, heading0, t0)
-                    trial[j] = following
-                    following += 1
-            if trial.max() < 0:
-                break
+    @nb.njit(error_model="numpy")
+    def lanes_of(
+        lo, hi, has_velocity, params, data, x0, y0, heading0, t0, trial_id,
+        s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
+        code, control_params, speed, omega, dt, max_steps, goal_x, xmin, xmax, ymin, ymax, seed,
+        outcome, steps, elapsed, x_end, y_end, agreement, thrust,
+    ):  # fmt: skip
+        """Trials ``lo`` to ``hi`` through LANES lanes; a lane whose trial ends takes up the next.
+
+        The lanes' state and readings are on the stack (:mod:`core.stack`): so the compiler knows
+        them apart from the field's arrays, and vectorises a gridded field's sampling too."""
+        channels, depth = s_offset.size, s_delay.max() + 1
+        lanes = nb.carray(reserve(_STATE, np.float64), (_STATE,))
+        readings = nb.carray(reserve(_READINGS, np.float64), (_READINGS,))
+        lanes[:] = 0.0
+        readings[:] = 0.0  # row c: channel c (the rules read two at most; the second 0 if unused)
+        if policy:
+            p_omega, hold, scale, squash, sizes, flat = policy_parts(code, control_params)
+            inputs = np.zeros((channels, BLOCK), np.float32)
+            means = np.zeros(BLOCK, np.float32)
+        history = np.zeros((LANES, depth, channels))
+        slot = np.zeros(LANES, np.int64)
+        trial = np.full(LANES, -1, np.int64)
         for j in range(LANES):
-            lanes[_VALID + j] = 1.0
-        for c in range(channels):
-            row = c * LANES
-            offset, quantity, reading = s_offset[c], s_quantity[c], s_reading[c]
-            threshold, noise = s_threshold[c], s_noise[c]
-            first = threshold if noise == 0.0 else 0.0  # with noise, the threshold comes after
+            lanes[_STATUS + j] = TIMEOUT  # empty: not running
+            lanes[_ARC_TURN + j] = np.nan  # no arc yet
+        # the three turn rates of a three-level rule and their arcs, as run_trial computes them
+        a_low = clip_turn(control(code, control_params, -1.0, 0.0), omega)
+        a_mid = clip_turn(control(code, control_params, 0.0, 0.0), omega)
+        a_high = clip_turn(control(code, control_params, 1.0, 0.0), omega)
+        chord_low, cos_low, sin_low = arc_chord(a_low, speed, dt)
+        chord_mid, cos_mid, sin_mid = arc_chord(a_mid, speed, dt)
+        chord_high, cos_high, sin_high = arc_chord(a_high, speed, dt)
+        levels = turn_levels(code)
+        following, ended = lo, LANES
+        while True:
+            if ended:
+                for j in range(LANES):  # retire ended trials, start the next ones
+                    if lanes[_STATUS + j] == RUNNING:
+                        continue
+                    i = trial[j]
+                    if i >= 0:
+                        steps[i], status = int(lanes[_STEP + j]), int(lanes[_STATUS + j])
+                        x, y = lanes[_X + j], lanes[_Y + j]
+                        fraction = goal_fraction(lanes[_X_PREV + j], x, goal_x) \
+                            if status == SUCCESS else 1.0
+                        outcome[i], elapsed[i], x_end[i], y_end[i] = trial_end(
+                            status, steps[i], fraction, dt, x, y, lanes[_Y_PREV + j], goal_x)
+                        agreement[i], thrust[i] = lanes[_AGREE + j], lanes[_PUSH + j]
+                        trial[j] = -1
+                    if following < hi:  # its delay line is read only lag steps after a write
+                        _start(lanes, j, following, x0, y0, heading0, t0)
+                        trial[j] = following
+                        following += 1
+                if trial.max() < 0:
+                    break
             for j in range(LANES):
-                s = sense(params, data, lanes[_X + j], lanes[_Y + j], lanes[_COS + j],
-                          lanes[_SIN + j], lanes[_T + j], offset, quantity, reading)
-                lanes[_VALID + j] = lanes[_VALID + j] if math.isfinite(s) else 0.0
-                readings[row + j] = detected(s, first)
-            if noise > 0.0:
+                lanes[_VALID + j] = 1.0
+            for c in range(channels):
+                row = c * LANES
+                offset, quantity, reading = s_offset[c], s_quantity[c], s_reading[c]
+                threshold, noise = s_threshold[c], s_noise[c]
+                first = threshold if noise == 0.0 else 0.0  # with noise, the threshold comes after
                 for j in range(LANES):
-                    readings[row + j] = detected(noisy(
-                        readings[row + j], noise, seed, trial_id[max(trial[j], 0)],
-                        int(lanes[_STEP + j]), c), threshold)
-        if depth > 1:
-            for j in range(LANES):
-                k = int(lanes[_STEP + j])
-                for c in range(channels):
-                    readings[c * LANES + j] = delayed(history[j], slot[j], k, c,
-                                                      readings[c * LANES + j], s_delay[c])
-                slot[j] = slot[j] + 1 if slot[j] + 1 < depth else 0
-        if policy:  # the actor's mean action times its Omega (0 where all reads 0 and it holds)
-            for lo_block in range(0, LANES, BLOCK):
-                for c in range(channels):
-                    for j in range(BLOCK):
-                        inputs[c, j] = compressed(readings[c * LANES + lo_block + j], scale)
-                block_means(inputs, flat, sizes, squash, means)
-                for j in range(BLOCK):
-                    blank = hold
+                    s = sense(params, data, lanes[_X + j], lanes[_Y + j], lanes[_COS + j],
+                              lanes[_SIN + j], lanes[_T + j], offset, quantity, reading)
+                    lanes[_VALID + j] = lanes[_VALID + j] if math.isfinite(s) else 0.0
+                    readings[row + j] = detected(s, first)
+                if noise > 0.0:
+                    for j in range(LANES):
+                        readings[row + j] = detected(noisy(
+                            readings[row + j], noise, seed, trial_id[max(trial[j], 0)],
+                            int(lanes[_STEP + j]), c), threshold)
+            if depth > 1:
+                for j in range(LANES):
+                    k = int(lanes[_STEP + j])
                     for c in range(channels):
-                        blank = blank and readings[c * LANES + lo_block + j] == 0.0
-                    turn = p_omega * clamp(np.float64(means[j]), -1.0, 1.0)
-                    lanes[_TURN + lo_block + j] = 0.0 if blank else clip_turn(turn, omega)
-        else:
+                        readings[c * LANES + j] = delayed(history[j], slot[j], k, c,
+                                                          readings[c * LANES + j], s_delay[c])
+                    slot[j] = slot[j] + 1 if slot[j] + 1 < depth else 0
+            if policy:  # the actor's mean action times its Omega (0 where all reads 0 and it holds)
+                for lo_block in range(0, LANES, BLOCK):
+                    for c in range(channels):
+                        for j in range(BLOCK):
+                            inputs[c, j] = compressed(readings[c * LANES + lo_block + j], scale)
+                    block_means(inputs, flat, sizes, squash, means)
+                    for j in range(BLOCK):
+                        blank = hold
+                        for c in range(channels):
+                            blank = blank and readings[c * LANES + lo_block + j] == 0.0
+                        turn = p_omega * clamp(np.float64(means[j]), -1.0, 1.0)
+                        lanes[_TURN + lo_block + j] = 0.0 if blank else clip_turn(turn, omega)
+            else:
+                for j in range(LANES):
+                    lanes[_TURN + j] = clip_turn(control(code, control_params, readings[j],
+                                                         readings[LANES + j]), omega)
+            if has_velocity:
+                for j in range(LANES):
+                    _, v, vorticity = velocity(params, data, lanes[_X + j], lanes[_Y + j],
+                                               lanes[_T + j])
+                    da, dp = flow_terms(v, vorticity, lanes[_SIN + j], lanes[_TURN + j], speed)
+                    counts = lanes[_STATUS + j] == RUNNING and lanes[_VALID + j] != 0.0
+                    lanes[_AGREE + j] += da * dt if counts else 0.0
+                    lanes[_PUSH + j] += dp * dt if counts else 0.0
+            if levels:
+                for j in range(LANES):
+                    a = lanes[_TURN + j]
+                    high, low = a == a_high, a == a_low
+                    _move(lanes, j,
+                          chord_high if high else (chord_low if low else chord_mid),
+                          cos_high if high else (cos_low if low else cos_mid),
+                          sin_high if high else (sin_low if low else sin_mid),
+                          dt, max_steps, goal_x, xmin, xmax, ymin, ymax)
+            else:  # each lane keeps its last arc, computed anew when its turn rate changes
+                for j in range(LANES):
+                    a = lanes[_TURN + j]
+                    if a != lanes[_ARC_TURN + j]:
+                        lanes[_ARC_CHORD + j], lanes[_ARC_COS + j], lanes[_ARC_SIN + j] = \
+                            arc_chord(a, speed, dt)
+                        lanes[_ARC_TURN + j] = a
+                for j in range(LANES):
+                    _move(lanes, j, lanes[_ARC_CHORD + j], lanes[_ARC_COS + j],
+                          lanes[_ARC_SIN + j], dt, max_steps, goal_x, xmin, xmax, ymin, ymax)
+            ended = 0
             for j in range(LANES):
-                lanes[_TURN + j] = clip_turn(control(code, control_params, readings[j],
-                                                     readings[LANES + j]), omega)
-        if has_velocity:
-            for j in range(LANES):
-                _, v, vorticity = velocity(params, data, lanes[_X + j], lanes[_Y + j],
-                                           lanes[_T + j])
-                da, dp = flow_terms(v, vorticity, lanes[_SIN + j], lanes[_TURN + j], speed)
-                counts = lanes[_STATUS + j] == RUNNING and lanes[_VALID + j] != 0.0
-                lanes[_AGREE + j] += da * dt if counts else 0.0
-                lanes[_PUSH + j] += dp * dt if counts else 0.0
-        if levels:
-            for j in range(LANES):
-                a = lanes[_TURN + j]
-                high, low = a == a_high, a == a_low
-                _move(lanes, j,
-                      chord_high if high else (chord_low if low else chord_mid),
-                      cos_high if high else (cos_low if low else cos_mid),
-                      sin_high if high else (sin_low if low else sin_mid),
-                      dt, max_steps, goal_x, xmin, xmax, ymin, ymax)
-        else:  # each lane keeps its last arc, computed anew when its turn rate changes
-            for j in range(LANES):
-                a = lanes[_TURN + j]
-                if a != lanes[_ARC_TURN + j]:
-                    lanes[_ARC_CHORD + j], lanes[_ARC_COS + j], lanes[_ARC_SIN + j] = \
-                        arc_chord(a, speed, dt)
-                    lanes[_ARC_TURN + j] = a
-            for j in range(LANES):
-                _move(lanes, j, lanes[_ARC_CHORD + j], lanes[_ARC_COS + j],
-                      lanes[_ARC_SIN + j], dt, max_steps, goal_x, xmin, xmax, ymin, ymax)
-        ended = 0
-        for j in range(LANES):
-            ended += lanes[_STATUS + j] != RUNNING and trial[j] >= 0
+                ended += lanes[_STATUS + j] != RUNNING and trial[j] >= 0
+
+    return lanes_of
+
+
+_lanes = _lanes_for(False)
+_policy_lanes = _lanes_for(True)
 
 
 @nb.njit(inline="always")
