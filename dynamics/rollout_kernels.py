@@ -247,6 +247,70 @@ def _move(lanes, j, chord, cos_half, sin_half, dt, max_steps, goal_x, xmin, xmax
     lanes[_STATUS + j] = status if moves else (INVALID if running else lanes[_STATUS + j])
 
 
+@nb.njit(inline="always")
+def _retire(lanes, j, i, dt, goal_x, outcome, steps, elapsed, x_end, y_end, agreement, thrust):
+    """Lane ``j``'s ended trial ``i``: its results written at ``i`` (as :func:`run_trial`)."""
+    steps[i], status = int(lanes[_STEP + j]), int(lanes[_STATUS + j])
+    x, y = lanes[_X + j], lanes[_Y + j]
+    fraction = goal_fraction(lanes[_X_PREV + j], x, goal_x) if status == SUCCESS else 1.0
+    outcome[i], elapsed[i], x_end[i], y_end[i] = trial_end(status, steps[i], fraction, dt, x, y,
+                                                           lanes[_Y_PREV + j], goal_x)
+    agreement[i], thrust[i] = lanes[_AGREE + j], lanes[_PUSH + j]
+
+
+@nb.njit(inline="always")
+def _policy_turns(lanes, readings, channels, inputs, means, p_omega, hold, scale, squash, sizes,
+                  flat, omega):
+    """Every lane's turn rate from a trained actor: its mean action times its Omega, 0 where
+    all its readings are 0 and it ``hold``s."""
+    for lo in range(0, LANES, BLOCK):
+        for c in range(channels):
+            for j in range(BLOCK):
+                inputs[c, j] = compressed(readings[c * LANES + lo + j], scale)
+        block_means(inputs, flat, sizes, squash, means)
+        for j in range(BLOCK):
+            blank = hold
+            for c in range(channels):
+                blank = blank and readings[c * LANES + lo + j] == 0.0
+            turn = p_omega * clamp(np.float64(means[j]), -1.0, 1.0)
+            lanes[_TURN + lo + j] = 0.0 if blank else clip_turn(turn, omega)
+
+
+@nb.njit(inline="always", error_model="numpy")
+def _add_flow_terms(lanes, params, data, speed, dt):
+    """The flow terms of every lane's step, added where it runs and read finite values."""
+    for j in range(LANES):
+        _, v, vorticity = velocity(params, data, lanes[_X + j], lanes[_Y + j], lanes[_T + j])
+        da, dp = flow_terms(v, vorticity, lanes[_SIN + j], lanes[_TURN + j], speed)
+        counts = lanes[_STATUS + j] == RUNNING and lanes[_VALID + j] != 0.0
+        lanes[_AGREE + j] += da * dt if counts else 0.0
+        lanes[_PUSH + j] += dp * dt if counts else 0.0
+
+
+@nb.njit(inline="always", error_model="numpy")
+def _sense_lanes(lanes, readings, params, data, s_offset, s_quantity, s_reading, s_threshold,
+                 s_noise, seed, trial_id, trial):
+    """Every lane's readings of every channel, impaired; a lane that reads a value that is not
+    finite is marked invalid."""
+    for j in range(LANES):
+        lanes[_VALID + j] = 1.0
+    for c in range(s_offset.size):
+        row = c * LANES
+        offset, quantity, reading = s_offset[c], s_quantity[c], s_reading[c]
+        threshold, noise = s_threshold[c], s_noise[c]
+        first = threshold if noise == 0.0 else 0.0  # with noise, the threshold comes after
+        for j in range(LANES):
+            s = sense(params, data, lanes[_X + j], lanes[_Y + j], lanes[_COS + j],
+                      lanes[_SIN + j], lanes[_T + j], offset, quantity, reading)
+            lanes[_VALID + j] = lanes[_VALID + j] if math.isfinite(s) else 0.0
+            readings[row + j] = detected(s, first)
+        if noise > 0.0:
+            for j in range(LANES):
+                readings[row + j] = detected(noisy(
+                    readings[row + j], noise, seed, trial_id[max(trial[j], 0)],
+                    int(lanes[_STEP + j]), c), threshold)
+
+
 def _lanes_for(policy: bool):
     """The lanes' loop for the rules (``policy`` false) or for a trained actor: numba prunes
     the branch of the other while it compiles, so a rule's rollout compiles no network."""
@@ -291,15 +355,9 @@ def _lanes_for(policy: bool):
                 for j in range(LANES):  # retire ended trials, start the next ones
                     if lanes[_STATUS + j] == RUNNING:
                         continue
-                    i = trial[j]
-                    if i >= 0:
-                        steps[i], status = int(lanes[_STEP + j]), int(lanes[_STATUS + j])
-                        x, y = lanes[_X + j], lanes[_Y + j]
-                        fraction = goal_fraction(lanes[_X_PREV + j], x, goal_x) \
-                            if status == SUCCESS else 1.0
-                        outcome[i], elapsed[i], x_end[i], y_end[i] = trial_end(
-                            status, steps[i], fraction, dt, x, y, lanes[_Y_PREV + j], goal_x)
-                        agreement[i], thrust[i] = lanes[_AGREE + j], lanes[_PUSH + j]
+                    if trial[j] >= 0:
+                        _retire(lanes, j, trial[j], dt, goal_x, outcome, steps, elapsed, x_end,
+                                y_end, agreement, thrust)
                         trial[j] = -1
                     if following < hi:  # its delay line is read only lag steps after a write
                         _start(lanes, j, following, x0, y0, heading0, t0)
@@ -307,23 +365,8 @@ def _lanes_for(policy: bool):
                         following += 1
                 if trial.max() < 0:
                     break
-            for j in range(LANES):
-                lanes[_VALID + j] = 1.0
-            for c in range(channels):
-                row = c * LANES
-                offset, quantity, reading = s_offset[c], s_quantity[c], s_reading[c]
-                threshold, noise = s_threshold[c], s_noise[c]
-                first = threshold if noise == 0.0 else 0.0  # with noise, the threshold comes after
-                for j in range(LANES):
-                    s = sense(params, data, lanes[_X + j], lanes[_Y + j], lanes[_COS + j],
-                              lanes[_SIN + j], lanes[_T + j], offset, quantity, reading)
-                    lanes[_VALID + j] = lanes[_VALID + j] if math.isfinite(s) else 0.0
-                    readings[row + j] = detected(s, first)
-                if noise > 0.0:
-                    for j in range(LANES):
-                        readings[row + j] = detected(noisy(
-                            readings[row + j], noise, seed, trial_id[max(trial[j], 0)],
-                            int(lanes[_STEP + j]), c), threshold)
+            _sense_lanes(lanes, readings, params, data, s_offset, s_quantity, s_reading,
+                         s_threshold, s_noise, seed, trial_id, trial)
             if depth > 1:
                 for j in range(LANES):
                     k = int(lanes[_STEP + j])
@@ -331,30 +374,15 @@ def _lanes_for(policy: bool):
                         readings[c * LANES + j] = delayed(history[j], slot[j], k, c,
                                                           readings[c * LANES + j], s_delay[c])
                     slot[j] = slot[j] + 1 if slot[j] + 1 < depth else 0
-            if policy:  # the actor's mean action times its Omega (0 where all reads 0 and it holds)
-                for lo_block in range(0, LANES, BLOCK):
-                    for c in range(channels):
-                        for j in range(BLOCK):
-                            inputs[c, j] = compressed(readings[c * LANES + lo_block + j], scale)
-                    block_means(inputs, flat, sizes, squash, means)
-                    for j in range(BLOCK):
-                        blank = hold
-                        for c in range(channels):
-                            blank = blank and readings[c * LANES + lo_block + j] == 0.0
-                        turn = p_omega * clamp(np.float64(means[j]), -1.0, 1.0)
-                        lanes[_TURN + lo_block + j] = 0.0 if blank else clip_turn(turn, omega)
+            if policy:
+                _policy_turns(lanes, readings, channels, inputs, means, p_omega, hold, scale,
+                              squash, sizes, flat, omega)
             else:
                 for j in range(LANES):
                     lanes[_TURN + j] = clip_turn(control(code, control_params, readings[j],
                                                          readings[LANES + j]), omega)
             if has_velocity:
-                for j in range(LANES):
-                    _, v, vorticity = velocity(params, data, lanes[_X + j], lanes[_Y + j],
-                                               lanes[_T + j])
-                    da, dp = flow_terms(v, vorticity, lanes[_SIN + j], lanes[_TURN + j], speed)
-                    counts = lanes[_STATUS + j] == RUNNING and lanes[_VALID + j] != 0.0
-                    lanes[_AGREE + j] += da * dt if counts else 0.0
-                    lanes[_PUSH + j] += dp * dt if counts else 0.0
+                _add_flow_terms(lanes, params, data, speed, dt)
             if levels:
                 for j in range(LANES):
                     a = lanes[_TURN + j]
