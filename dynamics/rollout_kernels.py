@@ -332,7 +332,7 @@ def _lanes_for(policy: bool):
         lanes[:] = 0.0
         readings[:] = 0.0  # row c: channel c (the rules read two at most; the second 0 if unused)
         if policy:
-            p_omega, hold, scale, squash, sizes, flat = policy_parts(code, control_params)
+            p_omega, hold, scale, squash, sizes, flat = policy_parts(control_params)
             inputs = np.zeros((channels, BLOCK), np.float32)
             means = np.zeros(BLOCK, np.float32)
         history = np.zeros((LANES, depth, channels))

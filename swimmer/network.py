@@ -17,7 +17,6 @@ import numpy as np
 
 from trailtrack.core.stack import reserve
 from trailtrack.core.validation import ParameterError
-from trailtrack.swimmer.controllers import POLICY
 
 _CLAMP = np.float32(7.90531110763549805)
 _TINY = np.float32(0.0004)
@@ -201,11 +200,9 @@ def policy_params(omega: float, flat: np.ndarray, sizes: np.ndarray, scale: floa
 
 
 @nb.njit(cache=True)
-def policy_parts(code, params):
+def policy_parts(params):
     """``(omega, hold, scale, squash, sizes, flat)`` of a compiled actor's ``params``
-    (:func:`policy_params`); empty arrays for another code, whose params are a rule's."""
-    if code != POLICY:
-        return 0.0, False, 0.0, False, np.zeros(1, np.int64), np.zeros(0, np.float32)
+    (:func:`policy_params`)."""
     layers = int(params[4])
     sizes = params[_HEADER:_HEADER + layers + 1].astype(np.int64)
     flat = params[_HEADER + layers + 1:].astype(np.float32)

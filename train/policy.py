@@ -35,6 +35,7 @@ class PolicyController:
         packed = pack(weights.actor)
         self._compiled = packed if compilable(packed[1]) else None
         self.code: int | None = None
+        self.params: np.ndarray | None = None
         if self._compiled is not None:
             self.code = POLICY
             self.params = policy_params(self.omega, *self._compiled, self.scale or 0.0,

@@ -10,7 +10,6 @@ import pytest
 import torch
 
 from trailtrack.core.validation import ParameterError
-from trailtrack.swimmer.controllers import BRAITENBERG, POLICY
 from trailtrack.swimmer.network import (
     BLOCK,
     HOLD,
@@ -89,13 +88,12 @@ def test_an_agents_action_does_not_depend_on_the_agents_beside_it():
 def test_a_compiled_forms_parameters_give_back_the_network_exactly():
     flat, sizes = _packed(_actor(5, True))
     params = policy_params(3.0, flat, sizes, 0.25, True)
-    omega, hold, scale, squash, got_sizes, got_flat = policy_parts(POLICY, params)
+    omega, hold, scale, squash, got_sizes, got_flat = policy_parts(params)
     assert (omega, hold, scale, squash) == (3.0, False, 0.25, True)
     np.testing.assert_array_equal(got_sizes, sizes)
     np.testing.assert_array_equal(got_flat, flat)
     params[HOLD] = 1.0
-    assert policy_parts(POLICY, params)[1]
-    assert policy_parts(BRAITENBERG, np.array([3.0, 1.0]))[4].tolist() == [0]
+    assert policy_parts(params)[1]
 
 
 def test_networks_the_compiled_actor_cannot_hold_are_refused():
