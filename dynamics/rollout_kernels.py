@@ -313,9 +313,12 @@ def _sense_lanes(lanes, readings, params, data, s_offset, s_quantity, s_reading,
 
 def _lanes_for(policy: bool):
     """The lanes' loop for the rules (``policy`` false) or for a trained actor: numba prunes
-    the branch of the other while it compiles, so a rule's rollout compiles no network."""
+    the branch of the other while it compiles, so a rule's rollout compiles no network.
 
-    @nb.njit(error_model="numpy")
+    Each gets a name of its own: numba names compiled code by its qualified name and a count
+    kept per process, so two closures of one name, cached by two processes, may share a symbol,
+    and a process that loads both from the cache runs the first loaded in place of the other."""
+
     def lanes_of(
         lo, hi, has_velocity, params, data, x0, y0, heading0, t0, trial_id,
         s_offset, s_quantity, s_reading, s_threshold, s_noise, s_delay,
@@ -406,7 +409,9 @@ def _lanes_for(policy: bool):
             for j in range(LANES):
                 ended += lanes[_STATUS + j] != RUNNING and trial[j] >= 0
 
-    return lanes_of
+    lanes_of.__name__ = "policy_lanes" if policy else "rule_lanes"
+    lanes_of.__qualname__ = f"{_lanes_for.__qualname__}.<locals>.{lanes_of.__name__}"
+    return nb.njit(error_model="numpy")(lanes_of)
 
 
 _lanes = _lanes_for(False)

@@ -70,3 +70,29 @@ def test_a_field_function_that_is_not_module_level_is_refused():
     with pytest.raises(ValueError, match="is not a module-level function"):
         bound_module("trailtrack.flows.point_kernels", sample=make(),
                      velocity=make())
+
+
+def test_no_two_compiled_functions_of_a_module_share_a_name():
+    """numba names compiled code by its qualified name and a count kept per process: two
+    functions of one name in a module (closures made by one factory), each cached by another
+    process, can share a symbol, and a process loading both runs one in place of the other (a
+    trained policy ran as the rule whose kernel loaded first)."""
+    import importlib
+    import pkgutil
+
+    from numba.core.dispatcher import Dispatcher
+
+    from trailtrack.core.compiled import _PACKAGES
+
+    names = {}
+    for package in _PACKAGES:
+        root = importlib.import_module(package)
+        for info in pkgutil.walk_packages(root.__path__, f"{package}."):
+            module = importlib.import_module(info.name)
+            for value in vars(module).values():
+                if isinstance(value, Dispatcher) and value.py_func.__module__ == info.name:
+                    names.setdefault((info.name, value.py_func.__qualname__), set()).add(
+                        id(value))
+    assert len(names) > 50  # the kernels were found
+    shared = sorted(f"{module}.{name}" for (module, name), ids in names.items() if len(ids) > 1)
+    assert not shared, shared
