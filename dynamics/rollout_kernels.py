@@ -312,12 +312,10 @@ def _sense_lanes(lanes, readings, params, data, s_offset, s_quantity, s_reading,
 
 
 def _lanes_for(policy: bool):
-    """The lanes' loop for the rules (``policy`` false) or for a trained actor: numba prunes
-    the branch of the other while it compiles, so a rule's rollout compiles no network.
-
-    Each gets a name of its own: numba names compiled code by its qualified name and a count
-    kept per process, so two closures of one name, cached by two processes, may share a symbol,
-    and a process that loads both from the cache runs the first loaded in place of the other."""
+    """The lanes' loop for the rules (``policy`` false) or for a trained actor: numba prunes the
+    other's branch as it compiles (a rule's rollout compiles no network). Each has a name of its
+    own: numba names compiled code by qualified name and a count kept per process, so closures
+    of one name cached by two processes may share a symbol, and one run in the other's place."""
 
     def lanes_of(
         lo, hi, has_velocity, params, data, x0, y0, heading0, t0, trial_id,
@@ -409,8 +407,8 @@ def _lanes_for(policy: bool):
             for j in range(LANES):
                 ended += lanes[_STATUS + j] != RUNNING and trial[j] >= 0
 
-    lanes_of.__name__ = "policy_lanes" if policy else "rule_lanes"
-    lanes_of.__qualname__ = f"{_lanes_for.__qualname__}.<locals>.{lanes_of.__name__}"
+    lanes_of.__name__ = name = "policy_lanes" if policy else "rule_lanes"
+    lanes_of.__qualname__ = f"{_lanes_for.__qualname__}.<locals>.{name}"
     return nb.njit(error_model="numpy")(lanes_of)
 
 
