@@ -94,7 +94,7 @@ def learn_to_target(model, field, sensors, speed: float, omega: float, scale: fl
             tick = time.perf_counter()
             controller = PolicyController(weights.from_model(model, scale), omega)
             rate = evaluate(field, Swimmer(controller, sensors, speed), grid,
-                            time_limit=time_limit, compiled=False, progress=False).success_rate
+                            time_limit=time_limit, progress=False).success_rate
             evaluation_s += time.perf_counter() - tick
             history.append({"steps": int(self.num_timesteps), "success": rate,
                             "training_s": time.perf_counter() - start - evaluation_s})
