@@ -262,7 +262,53 @@ def _temporal() -> list[Finding]:
                 reason="the plume model decides it: the cited simulator's plume doubles the "
                        "success of swimmers that never turn, the Farrell-style plume barely "
                        "beats them (docs/results.md section 11.4)"))
+    for flow, quantity, where in TEMPORAL_FAILS:
+        for strategy in ("temporal-difference", "temporal-difference-inverse"):
+            findings.append(Finding(
+                key=f"temporal-fails-{flow}-{strategy}", group="temporal",
+                statement=f"appendix C2: {strategy} (tau = 1, Omega = 2, the raw {quantity} at "
+                          f"the centre) fails in {where} ({flow}); value: its success minus "
+                          "that of swimmers that never turn ('fails' read as within 10 points "
+                          "of them)",
+                published=0.0, measure=_beside_never_turn(flow, quantity, strategy),
+                agrees=lambda p, m: m <= TOLERANCE, unit="points", field=_wake(flow),
+                reason="open: the rule succeeds here with the study's definitions (the raw "
+                       "value at the centre, tau 1 in T or in L/U, Omega 2), far above "
+                       "swimmers that never turn, both signs alike; " + (
+                           "in this steady plume it turns where the odor changes along its "
+                           "path" if _wake(flow) is None else
+                           "it reads the pattern moving past it: in the wake frozen in one "
+                           "frame it loses much of it") +
+                       " (docs/results.md section 11.12); the study's test of the claim is "
+                       "not in its code"))
     return findings
+
+
+TEMPORAL_FAILS = (("laminar-plume", "odor", "the laminar plume"),
+                  ("default", "speed", "the vortical wake of a cylinder at Re 200"),
+                  (TRAINING_WAKE, "speed", "the vortical training wake"))
+"""Where the study says the temporal-difference rules fail: field, cue, description."""
+
+
+def _wake(flow: str) -> str | None:
+    """The catalogued wake a finding in ``flow`` needs (None: an analytic field)."""
+    return None if flow.endswith("plume") else flow
+
+
+def _beside_never_turn(flow: str, quantity: str, strategy: str) -> Callable:
+    """A temporal-difference rule's success minus that of swimmers that never turn (a reading
+    below its threshold everywhere), both kept; tau 1 in the protocol's time unit (periods T
+    under the text's protocol, L/U under the study's)."""
+    def measure(run: Run) -> dict:
+        from trailtrack.flows.named import build_field
+
+        tau = 1.0 / build_field(flow).period if run.protocol == "study" else 1.0
+        rule = _rule(flow, quantity, "raw", strategy, offset=0.0, omega=2.0, tau=tau)(run)
+        still = _rule(flow, quantity, "transverse", "excitatory", offset=0.0,
+                      threshold=1e300)(run)
+        return {"value": rule["value"] - still["value"], "rule": rule, "never_turn": still}
+
+    return measure
 
 
 def _vorticity() -> list[Finding]:

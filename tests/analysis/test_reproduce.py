@@ -188,3 +188,41 @@ def test_the_policy_rows_measure_each_converged_policy_beside_the_rule_of_its_cl
     assert measured["value"] == pytest.approx(np.mean(later))
     assert all(p["arrival_median"] is not None for p in policies)  # each reaches the source
     assert f"{measured['value']:+.2f} T" in (tmp_path / "out" / "report.md").read_text()
+
+
+def test_swimmers_that_read_below_their_threshold_everywhere_swim_straight_lines():
+    """The never-turn baseline of the temporal rows: every reading is under the threshold, so
+    the rule reads 0 and does not turn; a trial that times out has swum V t along its start
+    heading."""
+    import numpy as np
+
+    from trailtrack.dynamics.evaluation import evaluate
+    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.dynamics.rules import TIMEOUT
+    from trailtrack.flows.laminar_plume import LaminarPlume
+    from trailtrack.swimmer import Sensor, make_swimmer
+
+    plume = LaminarPlume()
+    trials = protocol_trials(plume).subset(200, 0)
+    swimmer = make_swimmer("excitatory", Sensor("odor", "transverse", 0.0, threshold=1e300))
+    result = evaluate(plume, swimmer, trials, time_limit=4.0, progress=False)
+    ran = result.outcome == TIMEOUT  # never crossed the goal line or an edge
+    assert ran.sum() > 50
+    dx, dy = result.final_x[ran] - trials.x[ran], result.final_y[ran] - trials.y[ran]
+    travelled = swimmer.speed * result.steps[ran] * 0.05 * plume.period
+    np.testing.assert_allclose(np.hypot(dx, dy), travelled, rtol=1e-9)
+    np.testing.assert_allclose(np.arctan2(dy, dx), np.angle(np.exp(1j * trials.heading[ran])),
+                               atol=1e-9)
+
+
+def test_a_temporal_failure_row_measures_the_rule_beside_swimmers_that_never_turn(tmp_path):
+    from trailtrack.analysis.finding import Run
+    from trailtrack.analysis.findings import findings
+
+    row = next(f for f in findings()
+               if f.key == "temporal-fails-laminar-plume-temporal-difference")
+    measured = row.measure(Run(protocol="text", trials=400, folder=tmp_path))
+    rule, still = measured["rule"]["value"], measured["never_turn"]["value"]
+    assert measured["value"] == pytest.approx(rule - still)
+    assert still < 0.4 < rule  # comparing the odor now and tau ago finds this plume's source
+    assert not row.agrees(row.published, measured["value"])
