@@ -241,10 +241,11 @@ def _robust() -> list[Finding]:
                   "share of the region's 15 x 12 cells above 80 % (transverse speed, training "
                   "wake; 'nearly all' read as at least 90 %)",
         published=None, measure=share(strategy), agrees=lambda p, m: m >= 0.9,
-        reason="not the protocol (52-53 % excitatory, 70-73 % inhibitory under both): the "
-               "excitatory rule fades at large turning radii (all offsets fail from 0.22), the "
-               "inhibitory one circles at small radii with the sensor far behind; open: which "
-               "turning rates the study swept (docs/results.md section 11.5)",
+        reason="not the protocol (52-53 % excitatory, 70-73 % inhibitory under both), nor "
+               "how the text's range Omega L / U in [0.5, 10] is sampled (evenly in Omega, 20 "
+               "rates: 72-73 % and 54-58 %): the excitatory rule fades at large turning radii "
+               "(all offsets fail from 0.22), the inhibitory one circles at small radii with "
+               "the sensor far behind (docs/results.md section 11.5)",
         field=TRAINING_WAKE) for strategy in ("excitatory", "inhibitory")]
 
 
