@@ -418,8 +418,65 @@ def _text() -> list[Finding]:
     ]
 
 
+FIG3E_DTS = (0.1, 0.2, 0.3, 0.4, 0.5)
+"""Fig. 3e's decision steps beside the protocol's 0.05, in periods T: up to 0.5 T."""
+FIG3E_THRESHOLDS = (0.001, 0.01)
+"""Fig. 3e's thresholds s_min beside none, as fractions of the speed's largest gradient in the
+training wake (``Field.gradient_scale``; the values of the study's axis are not given)."""
+
+
+def _fig3e() -> list[Finding]:
+    """Fig. 3e: the rules' success is robust to the decision step and to the threshold."""
+    def worst(strategy: str, varied: str) -> Callable:
+        def measure(run: Run) -> dict:
+            from trailtrack.flows.named import build_field
+
+            def rate(**options) -> dict:
+                return _rule(TRAINING_WAKE, "speed", "transverse", strategy, offset=-0.25,
+                             offset_units="lambda", **options)(run)
+
+            base = rate()
+            if varied == "dt":
+                others = {dt: rate(dt=dt) for dt in FIG3E_DTS}
+            else:
+                scale = build_field(TRAINING_WAKE).gradient_scale("speed")
+                others = {f: rate(threshold=f * scale) for f in FIG3E_THRESHOLDS}
+            drops = {k: r["value"] - base["value"] for k, r in others.items()}
+            return {"value": min(drops.values()), "base": base["value"],
+                    "rates": {str(k): r["value"] for k, r in others.items()}}
+
+        return measure
+
+    varied = {"dt": "the decision step (0.1 to 0.5 T against the protocol's)",
+              "threshold": "the sensing threshold s_min (0.1 % and 1 % of the speed's largest "
+                           "gradient against none)"}
+    return [Finding(
+        key=f"fig3e-{name}-{strategy}", group="robust",
+        statement=f"fig. 3e: the {strategy} rule's success is robust to {what}; value: its "
+                  "largest fall in success (transverse speed at l = -0.25 lambda, training "
+                  "wake; 'robust' read as within 10 points)",
+        published=0.0, measure=worst(strategy, name), agrees=lambda p, m: m >= -TOLERANCE,
+        unit="points", field=TRAINING_WAKE,
+        reason=FIG3E_REASONS[name])
+        for name, what in varied.items() for strategy in ("excitatory", "inhibitory")]
+
+
+FIG3E_REASONS = {
+    "dt": "it holds up to 0.4 T (the inhibitory rule within 6 points, the excitatory within 23, "
+          "its dip at 0.3 T) and breaks at 0.5 T: deciding once every half period, the swimmer "
+          "reads the street, whose transverse gradient alternates each half period, at the "
+          "same two phases, and each decision turns it 1.5 rad (Omega 3); the inhibitory rule "
+          "falls from 85 % at 0.45 T to 9 % at 0.5 T and 0 at 0.55 T (docs/results.md section "
+          "11.13)",
+    "threshold": "open: a threshold of 0.1 % of the speed's largest gradient costs the rules "
+                 "4-21 points and 1 % 16-26 points in the training wake (the excitatory rule in "
+                 "the cylinder wake loses none: docs/results.md sections 1.5 and 11.13); the "
+                 "study's values of s_min are not given"}
+"""What explains each of fig. 3e's rows: the measurements of docs/results.md section 11.13."""
+
+
 def findings() -> list[Finding]:
     """Every finding of the study trailtrack measures, in report order."""
     return [*_table3(), *_table3_side_cues(), *table2_findings(), *policy_findings(), *_robust(),
-            *_temporal(),
+            *_fig3e(), *_temporal(),
             *_vorticity(), *_text()]
