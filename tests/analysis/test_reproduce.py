@@ -128,7 +128,7 @@ def test_the_robust_region_counts_the_cells_its_sweep_measured(tmp_path, monkeyp
     monkeypatch.setattr(module, "ROBUST_REGION", (np.array([-0.25]), np.array([0.25 / 3.0])))
     report = reproduce(tmp_path, only=("robust",), protocols=("study",), trials=60,
                        workers=1, progress=False)
-    for row in (r for r in report["rows"] if r["group"] == "robust"):
+    for row in (r for r in report["rows"] if r["key"].startswith("robust-")):
         strategy = row["key"].removeprefix("robust-")
         measured = row["measured"]["study"]
         single = evaluate_named(module.TRAINING_WAKE, quantity="speed", reading="transverse",
@@ -225,4 +225,20 @@ def test_a_temporal_failure_row_measures_the_rule_beside_swimmers_that_never_tur
     rule, still = measured["rule"]["value"], measured["never_turn"]["value"]
     assert measured["value"] == pytest.approx(rule - still)
     assert still < 0.4 < rule  # comparing the odor now and tau ago finds this plume's source
+    assert not row.agrees(row.published, measured["value"])
+
+
+def test_the_decision_step_row_finds_the_inhibitory_rule_lost_at_half_a_period(tmp_path):
+    """Fig. 3e in the training wake: the value is the largest fall from the protocol's step;
+    deciding every half period (the street's transverse gradient alternates each half period),
+    the inhibitory rule that reaches every start at 0.05 T reaches almost none."""
+    from trailtrack.analysis.finding import Run
+    from trailtrack.analysis.findings import FIG3E_DTS, findings
+
+    row = next(f for f in findings() if f.key == "fig3e-dt-inhibitory")
+    measured = row.measure(Run(protocol="text", trials=300, folder=tmp_path))
+    drops = [measured["rates"][str(dt)] - measured["base"] for dt in FIG3E_DTS]
+    assert measured["value"] == pytest.approx(min(drops))
+    assert measured["base"] > 0.95 and measured["rates"]["0.4"] > 0.9
+    assert measured["rates"]["0.5"] < 0.3
     assert not row.agrees(row.published, measured["value"])
