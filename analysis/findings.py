@@ -475,8 +475,34 @@ FIG3E_REASONS = {
 """What explains each of fig. 3e's rows: the measurements of docs/results.md section 11.13."""
 
 
+def _gradient_bias() -> list[Finding]:
+    """Fig. 1e / 2h: the gradient the successful swimmers sense points across the stream more
+    often than the wake's gradient does."""
+    def measure(run: Run) -> dict:
+        from trailtrack.analysis.stats import part, trajectory_statistics
+
+        record = trajectory_statistics(
+            TRAINING_WAKE, quantity="speed", reading="transverse", strategy="excitatory",
+            offset=-0.25, offset_units="lambda", protocol=run.protocol, trials=run.trials,
+            path_trials=min(run.trials or 1000, 1000), progress=False)
+        directions = part(record, "directions")
+        grid = directions["grid"]["cross_stream_fraction"]
+        paths = directions["successful_paths"]["cross_stream_fraction"]
+        return {"value": paths - grid, "grid": grid, "successful_paths": paths,
+                "success": part(record, "outcomes")["success_rate"]}
+
+    return [Finding(
+        key="fig1e-gradient-bias", group="text",
+        statement="fig. 1e / 2h: along successful paths the sensed gradient is biased across "
+                  "the stream; value: the share of across-stream speed gradients along the "
+                  "excitatory rule's successful paths minus on a grid of the training wake "
+                  "(published: no number; 'biased' read as above 0)",
+        published=None, measure=measure, agrees=lambda p, m: m > 0.0, unit="points",
+        field=TRAINING_WAKE, reason="")]
+
+
 def findings() -> list[Finding]:
     """Every finding of the study trailtrack measures, in report order."""
     return [*_table3(), *_table3_side_cues(), *table2_findings(), *policy_findings(), *_robust(),
-            *_fig3e(), *_temporal(),
+            *_fig3e(), *_gradient_bias(), *_temporal(),
             *_vorticity(), *_text()]

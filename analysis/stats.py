@@ -27,45 +27,51 @@ ANGLE_BINS = 36
 def trajectory_statistics(flow: str, *, quantity: str = "speed", reading: str = "transverse",
                           strategy: str = "excitatory", offset: float = -0.25,
                           offset_units: str = "lambda", omega: float = 3.0,
-                          speed: float = 0.25, tau: float = 0.25, time_limit: float = 200.0,
-                          trials: int | None = None, path_trials: int = 1000,
-                          grid_spacing: float = 0.05, phases: int = 8, seed: int = 0,
-                          path: str | Path | None = None, progress: bool = True) -> dict:
+                          speed: float = 0.25, tau: float = 0.25, protocol: str = "text",
+                          time_limit: float | None = None, trials: int | None = None,
+                          path_trials: int = 1000, grid_spacing: float = 0.05, phases: int = 8,
+                          seed: int = 0, path: str | Path | None = None,
+                          progress: bool = True) -> dict:
     """The two parts of the statistics for the swimmer of ``strategy`` in the field ``flow``
-    (``tau``: the temporal-difference interval, in periods)."""
+    under the named ``protocol`` (``tau``: the temporal-difference interval, and
+    ``time_limit``, in periods; None: the protocol's limit)."""
     from trailtrack.dynamics.evaluation import evaluate
-    from trailtrack.dynamics.protocol import protocol_trials
+    from trailtrack.dynamics.protocol import named_protocol
     from trailtrack.flows.named import build_field
     from trailtrack.swimmer import Sensor, make_swimmer
 
+    rules = named_protocol(protocol)
     positive("grid spacing", grid_spacing)
     if int(phases) != phases or phases < 1 or int(path_trials) != path_trials or path_trials < 1:
         raise ParameterError(f"phases and path trials must be whole numbers >= 1 (got {phases}, "
                              f"{path_trials})")
-    field = build_field(flow, seed=seed, duration=time_limit + 1.0)
+    limit = rules.time_limit if time_limit is None else time_limit
+    field = rules.field(build_field(flow, seed=seed, duration=limit + 1.0))
     field.quantity_id(quantity)
+    dt = rules.dt_periods(field)
+    time_limit = rules.time_limit_periods(field) if time_limit is None else time_limit
     scale = field.wavelength if offset_units == "lambda" else 1.0
     swimmer = make_swimmer(strategy, Sensor(quantity, reading, offset * scale), omega=omega,
                            speed=speed, tau=tau * field.period)
-    grid = protocol_trials(field)
+    grid = rules.trials(field)
     chosen = grid if trials is None else grid.subset(trials, seed)
     parameters = {"flow": flow, "field": field.describe(), "quantity": quantity,
                   "reading": reading, "strategy": strategy, "offset": offset,
                   "offset_units": offset_units, "omega": omega, "speed": speed, "tau": tau,
-                  "time_limit_periods": time_limit,
+                  "protocol": rules.name, "time_limit_periods": time_limit,
                   "trials": "full" if trials is None else trials, "path_trials": path_trials,
                   "grid_spacing": grid_spacing, "phases": phases, "seed": seed}
     record = resumed_record(path, parameters)
     parts = {cell["part"] for cell in record["cells"]}
+    run = dict(dt=dt, time_limit=time_limit, seed=seed, progress=progress,
+               hold_when_blank=rules.hold_when_blank)
     if "outcomes" not in parts:
-        result = evaluate(field, swimmer, chosen, time_limit=time_limit, seed=seed,
-                          progress=progress)
+        result = evaluate(field, swimmer, chosen, **run)
         record["cells"].append(_outcomes(result))
         save(record, path)
     if "directions" not in parts:
         sample = chosen.subset(min(path_trials, len(chosen)), seed)
-        shown = evaluate(field, swimmer, sample, time_limit=time_limit, seed=seed,
-                         progress=progress, record_paths=True)
+        shown = evaluate(field, swimmer, sample, record_paths=True, **run)
         record["cells"].append(_directions(field, quantity, shown, grid_spacing, phases))
         save(record, path)
     return record

@@ -77,3 +77,22 @@ def test_gradient_directions_in_the_wave_lie_along_the_stream_and_the_run_resume
     assert again == record
     plot(record, tmp_path / "stats.png")
     assert (tmp_path / "stats.png").stat().st_size > 10_000
+
+
+def test_under_the_studys_protocol_the_statistics_run_its_step_limit_and_grid():
+    """The study's protocol: steps of 0.05 L/U, a limit of 203.5 L/U and its start grid; the
+    wave's gradient still lies along the stream everywhere its swimmers go."""
+    from trailtrack.dynamics.protocol import STUDY
+    from trailtrack.flows.traveling_wave import TravelingWave
+
+    record = trajectory_statistics("traveling-wave", protocol="study", trials=300,
+                                   path_trials=30, progress=False)
+    period = TravelingWave().period
+    assert record["parameters"]["protocol"] == "study"
+    assert record["parameters"]["time_limit_periods"] == pytest.approx(
+        STUDY.time_limit / period)
+    assert part(record, "outcomes")["n_trials"] == 300
+    directions = part(record, "directions")
+    assert directions["successful_paths"]["n"] > 0
+    for key in ("grid", "paths", "successful_paths"):
+        assert directions[key]["cross_stream_fraction"] == 0.0

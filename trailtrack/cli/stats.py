@@ -14,6 +14,7 @@ from trailtrack.cli.options import (
     omega_option,
     out_option,
     progress_option,
+    protocol_option,
     quantity_option,
     reading_option,
     restart_option,
@@ -37,6 +38,7 @@ _options = compose(
     omega_option(),
     speed_option(),
     tau_option(),
+    protocol_option(),
     trials_option(help="'full' for the 76,500-trial protocol, or a number drawn from it."),
     click.option("--path-trials", type=click.IntRange(1), default=1000,
                  help="Trials whose paths are sampled for the gradient's direction."),
@@ -53,8 +55,8 @@ _HISTOGRAMS = (("terminal_y", "terminal y/L"), ("arrival_time_periods", "arrival
 @_options
 @rules(belongs_to("strategy", {"temporal-difference": ("tau",),
                                "temporal-difference-inverse": ("tau",)}))
-def stats(field, quantity, reading, strategy, offset, offset_units, omega, speed, tau, trials,
-          path_trials, seed, out, restart, progress) -> None:
+def stats(field, quantity, reading, strategy, offset, offset_units, omega, speed, tau, protocol,
+          trials, path_trials, seed, out, restart, progress) -> None:
     """Histograms of terminal y/L, arrival time, flow agreement and thrust of the successful
     trials, and the gradient's direction on a grid of the field against along the paths."""
     from trailtrack.analysis import stats as study
@@ -67,7 +69,8 @@ def stats(field, quantity, reading, strategy, offset, offset_units, omega, speed
                              quantity=quantity or default_quantity(field),
                              reading=reading or default_reading(field, strategy),
                              strategy=strategy, offset=offset, offset_units=offset_units,
-                             omega=omega, speed=speed, tau=tau, trials=trials,
+                             omega=omega, speed=speed, tau=tau, protocol=protocol,
+                             trials=trials,
                              path_trials=path_trials, seed=seed, progress=progress)
     outcomes, directions = study.part(record, "outcomes"), study.part(record, "directions")
     click.echo(f"success {100 * outcomes['success_rate']:.1f} % of {outcomes['n_trials']:,}")
