@@ -86,7 +86,7 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
         raise ParameterError(f"amplitude, wavelength and frequency shape the traveling wave "
                              f"alone, not {flow}; leave them at 1 (got {amplitude:g}, "
                              f"{wavelength:g}, {frequency:g})")
-    field, chosen = _field_and_trials(flow, amplitude, wavelength, frequency, trials, seed,
+    field, chosen = field_and_trials(flow, amplitude, wavelength, frequency, trials, seed,
                                       rules, time_limit, None if generate else policy)
     dt = rules.dt_periods(field) if dt is None else dt
     time_limit = rules.time_limit_periods(field) if time_limit is None else time_limit
@@ -126,9 +126,10 @@ def evaluate_named(flow: str | None = None, *, policy: str | Path | None = None,
     return record
 
 
-def _field_and_trials(flow, amplitude, wavelength, frequency, trials, seed, rules, time_limit,
-                      policy=None):
-    """The field and the trials; the field of a ``policy``'s config only if it is at hand
+def field_and_trials(flow, amplitude, wavelength, frequency, trials, seed, rules, time_limit,
+                     policy=None):
+    """The field ``flow`` with the protocol ``rules``' domain and ``trials`` of its test grid
+    drawn with ``seed`` (None: all); the field of a ``policy``'s config only if it is at hand
     (shipped, analytic or generated already), else a one-line error saying how to make it."""
     from trailtrack.flows.catalogue import WakeNotGeneratedError
     from trailtrack.flows.named import build_field

@@ -35,9 +35,9 @@ def trajectory_statistics(flow: str, *, quantity: str = "speed", reading: str = 
     """The two parts of the statistics for the swimmer of ``strategy`` in the field ``flow``
     under the named ``protocol`` (``tau``: the temporal-difference interval, and
     ``time_limit``, in periods; None: the protocol's limit)."""
+    from trailtrack.analysis.evaluate import field_and_trials
     from trailtrack.dynamics.evaluation import evaluate
     from trailtrack.dynamics.protocol import named_protocol
-    from trailtrack.flows.named import build_field
     from trailtrack.swimmer import Sensor, make_swimmer
 
     rules = named_protocol(protocol)
@@ -45,16 +45,13 @@ def trajectory_statistics(flow: str, *, quantity: str = "speed", reading: str = 
     if int(phases) != phases or phases < 1 or int(path_trials) != path_trials or path_trials < 1:
         raise ParameterError(f"phases and path trials must be whole numbers >= 1 (got {phases}, "
                              f"{path_trials})")
-    limit = rules.time_limit if time_limit is None else time_limit
-    field = rules.field(build_field(flow, seed=seed, duration=limit + 1.0))
+    field, chosen = field_and_trials(flow, 1.0, 1.0, 1.0, trials, seed, rules, time_limit)
     field.quantity_id(quantity)
     dt = rules.dt_periods(field)
     time_limit = rules.time_limit_periods(field) if time_limit is None else time_limit
     scale = field.wavelength if offset_units == "lambda" else 1.0
     swimmer = make_swimmer(strategy, Sensor(quantity, reading, offset * scale), omega=omega,
                            speed=speed, tau=tau * field.period)
-    grid = rules.trials(field)
-    chosen = grid if trials is None else grid.subset(trials, seed)
     parameters = {"flow": flow, "field": field.describe(), "quantity": quantity,
                   "reading": reading, "strategy": strategy, "offset": offset,
                   "offset_units": offset_units, "omega": omega, "speed": speed, "tau": tau,
