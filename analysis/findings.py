@@ -49,6 +49,14 @@ def _rule(flow: str, quantity: str, reading: str, strategy: str, **options) -> C
     return measure
 
 
+@cache
+def _shared_rule(run: Run, flow: str, quantity: str, reading: str, strategy: str,
+                 options: tuple[tuple[str, float | str], ...] = ()) -> dict:
+    """:func:`_rule`'s measurement under ``run``, made once: the rows that share it (a
+    baseline) read it again."""
+    return _rule(flow, quantity, reading, strategy, **dict(options))(run)
+
+
 def _difference(first: Callable, second: Callable, names: tuple[str, str],
                 key: str = "value") -> Callable:
     """A measurement of ``first``'s ``key`` minus ``second``'s, both kept under ``names``."""
@@ -293,7 +301,9 @@ TEMPORAL_FAILS = (("laminar-plume", "odor", "the laminar plume"),
 
 def _wake(flow: str) -> str | None:
     """The catalogued wake a finding in ``flow`` needs (None: an analytic field)."""
-    return None if flow.endswith("plume") else flow
+    from trailtrack.flows.named import ANALYTIC_FIELDS
+
+    return None if flow in ANALYTIC_FIELDS else flow
 
 
 def _beside_never_turn(flow: str, quantity: str, strategy: str) -> Callable:
@@ -305,8 +315,8 @@ def _beside_never_turn(flow: str, quantity: str, strategy: str) -> Callable:
 
         tau = 1.0 / build_field(flow).period if run.protocol == "study" else 1.0
         rule = _rule(flow, quantity, "raw", strategy, offset=0.0, omega=2.0, tau=tau)(run)
-        still = _rule(flow, quantity, "transverse", "excitatory", offset=0.0,
-                      threshold=1e300)(run)
+        still = _shared_rule(run, flow, quantity, "transverse", "excitatory",
+                             (("offset", 0.0), ("threshold", 1e300)))
         return {"value": rule["value"] - still["value"], "rule": rule, "never_turn": still}
 
     return measure
@@ -431,9 +441,10 @@ def _fig3e() -> list[Finding]:
         def measure(run: Run) -> dict:
             from trailtrack.flows.named import build_field
 
-            def rate(**options) -> dict:
-                return _rule(TRAINING_WAKE, "speed", "transverse", strategy, offset=-0.25,
-                             offset_units="lambda", **options)(run)
+            def rate(**options) -> dict:  # the base rate is the dt and threshold rows' both
+                return _shared_rule(run, TRAINING_WAKE, "speed", "transverse", strategy,
+                                    (("offset", -0.25), ("offset_units", "lambda"),
+                                     *options.items()))
 
             base = rate()
             if varied == "dt":
