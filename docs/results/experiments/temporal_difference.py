@@ -107,7 +107,8 @@ def main() -> None:
         return
     rows, start = [], time.perf_counter()
     for flow, quantity in FIELDS.items():
-        period = build_field(flow).period
+        field = build_field(flow)
+        period = field.period
         for protocol in ("text", "study"):
             common = dict(quantity=quantity, reading="raw", offset=0.0, omega=OMEGA,
                           protocol=protocol, trials=args.trials, progress=False)
@@ -117,7 +118,7 @@ def main() -> None:
                    "never_turn": evaluate_named(flow, strategy="excitatory", threshold=1e300,
                                                 **{**common, "reading": "transverse"}
                                                 )["success_rate"]}
-            step = named_protocol(protocol).dt_periods(build_field(flow))
+            step = named_protocol(protocol).dt_periods(field)
             whole = [round(tau / step) * step for tau in (TAU, TAU / period)]  # whole steps
             for strategy in STRATEGIES:
                 for unit, tau in zip(("T", "L/U"), whole, strict=True):
