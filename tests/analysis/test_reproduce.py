@@ -5,6 +5,7 @@ against its own measurements, resuming from the cache, and never generating a wa
 from __future__ import annotations
 
 import json
+from functools import cache
 
 import pytest
 from click.testing import CliRunner
@@ -139,6 +140,55 @@ def test_the_robust_region_counts_the_cells_its_sweep_measured(tmp_path, monkeyp
         assert measured["value"] == float(measured["success_min"] >= 0.8)
     assert (tmp_path / "robust-study-60.png").read_bytes()[:4] == b"\x89PNG"
 
+
+
+def test_the_cue_maps_count_the_cells_each_rule_reaches_on_the_evaluators_trials(
+        tmp_path, monkeypatch):
+    """Figs. 9 and 10 on one cell of the region: each share is its cell's success against
+    80 %, the cell is the evaluator's on the same seeded trials, each difference is of those
+    shares, and the transverse speed's map is the robust rows' (not swept again)."""
+    import numpy as np
+
+    import trailtrack.analysis.findings as module
+    from trailtrack.analysis.evaluate import evaluate_named
+
+    monkeypatch.setattr(module, "ROBUST_REGION", (np.array([-0.25]), np.array([0.25 / 3.0])))
+    report = reproduce(tmp_path, only=("fig9", "fig10"), protocols=("study",), trials=60,
+                       workers=1, progress=False)
+    rows = {r["key"]: r["measured"]["study"] for r in report["rows"]
+            if r["key"].startswith(("fig9-", "fig10-"))}
+    assert len(rows) == 17
+
+    @cache
+    def passes(quantity: str, reading: str, strategy: str) -> tuple[float, float]:
+        rate = evaluate_named(module.TRAINING_WAKE, quantity=quantity, reading=reading,
+                              strategy=strategy, offset=-0.25, protocol="study", trials=60,
+                              progress=False)["success_rate"]
+        return rate, float(rate >= 0.8)
+
+    for cue in ("pressure", "vorticity", "odor"):
+        for strategy in ("excitatory", "inhibitory"):
+            measured = rows[f"fig9-{cue}-{strategy}"]
+            rate, passed = passes(cue, "transverse", strategy)
+            assert measured["success_min"] == rate and measured["value"] == passed
+            assert measured["cells"] == 1 and measured["trials_per_cell"] == 60
+    for cue in module.CUES:
+        for strategy in ("excitatory", "inhibitory"):
+            measured = rows[f"fig10-{cue}-{strategy}"]
+            along, across = passes(cue, "longitudinal", strategy), \
+                passes(cue, "transverse", strategy)
+            assert measured["longitudinal"]["success_min"] == along[0]
+            assert measured["transverse"]["success_min"] == across[0]
+            assert measured["value"] == along[1] - across[1]
+    for strategy in ("excitatory", "inhibitory"):
+        assert rows[f"fig9-vorticity-underperforms-{strategy}"]["value"] == \
+            passes("vorticity", "transverse", strategy)[1] - \
+            passes("speed", "transverse", strategy)[1]
+    # at the rules' own point the inhibitory pressure rule passes and the excitatory one fails
+    assert rows["fig9-pressure-favours-inhibitory"]["value"] == 1.0
+    for name in ("robust-study-60", "map-odor-longitudinal-study-60"):
+        assert (tmp_path / f"{name}.png").read_bytes()[:4] == b"\x89PNG"
+    assert not list(tmp_path.rglob("map-speed-transverse-*"))  # the robust rows' map
 
 def _hand_made_instance():
     """tests/train/test_train.py's hand-made training instance (a saturated rule as PPO's
