@@ -30,10 +30,13 @@ from trailtrack.core.compiled import CACHE_ENV, cache_root
 from trailtrack.core.records import parse_json, regular_file
 from trailtrack.core.validation import ParameterError
 from trailtrack.flows.cfd.cylinder import simulate_cylinder
+from trailtrack.flows.cfd.fish3d import DEFAULT_OPTIONS as FISH3D_OPTIONS
+from trailtrack.flows.cfd.fish3d import CarangiformMotion, FishBody, simulate_fish3d
 from trailtrack.flows.cfd.foil import FoilMotion, simulate_foil
 from trailtrack.flows.cfd.frames import WakeFrames
 from trailtrack.flows.cfd.options import SOLVERS, WakeOptions
 from trailtrack.flows.gridded import GriddedWake, WakeFileError
+from trailtrack.flows.volume import GriddedVolume
 
 DEFAULT_WAKE = Path(__file__).parent / "data" / "cylinder-re200.npz"
 """The wake shipped with the package (see its metadata for the command that made it)."""
@@ -80,6 +83,9 @@ class WakeRecipe:
     body: Mapping[str, Any] = field(default_factory=dict)
     minutes: int = 60
     """About how long the simulation takes on one core (docs/benchmarks.md)."""
+    dimensions: int = 2
+    """2: a wake (:class:`flows.gridded.GriddedWake`); 3: a volume
+    (:class:`flows.volume.GriddedVolume`, for the 3D agent)."""
 
     def changed(self, overrides: Mapping[str, Any]) -> dict[str, Any]:
         """The ``overrides`` that differ from the recipe's own values, sorted by name."""
@@ -150,7 +156,7 @@ class WakeRecipe:
         return 600.0 + 10.0 * 60.0 * self.minutes * work
 
     def generate(self, progress: bool = True, processes: int = 1,
-                 **overrides) -> GriddedWake | None:
+                 **overrides) -> GriddedWake | GriddedVolume | None:
         """Run the simulation (minutes) and return the wake, its command recorded.
         ``overrides`` replace fields of ``options`` (``cells_per_length``, ...) or the body's
         keyword arguments. ``processes`` > 1 runs it on that many MPI processes
@@ -158,6 +164,9 @@ class WakeRecipe:
         free (:func:`core.mpi.free_cores`). Run under MPI itself, it returns the wake on the
         first process and None on the others."""
         self.changed(overrides)  # a clear error for a parameter the recipe lacks
+        if processes > 1 and self.dimensions == 3:
+            raise ParameterError(f"{self.name} is a 3D lattice, which runs on one process "
+                                 "(leave --processes out)")
         if processes > 1:
             free = mpi.free_cores()
             if free < processes - 0.5:
@@ -173,7 +182,7 @@ class WakeRecipe:
                                **body)
         if frames is None:
             return None
-        wake = frames.to_wake()
+        wake = frames.to_wake() if isinstance(frames, WakeFrames) else frames
         wake.metadata["command"] = self.command(**overrides)
         wake.metadata["name"] = self.name
         wake.metadata["cache_entry"] = self.entry(**overrides)
@@ -225,7 +234,12 @@ def _recipes() -> list[WakeRecipe]:
              "left and right (+-0.5 rad over 8 periods)", 1000, 4,
              frequency=1.25, amplitude=0.2, turn=0.5, cycle_periods=8),
     ]
-    return cylinders + pitching + variants
+    fish = [WakeRecipe("fish3d-re2400-st0.42", "undulating 3D fish (carangiform) at Re 2400, "
+                       "St 0.42, held in the stream: its wake as a volume for the 3D agent",
+                       simulate_fish3d, FISH3D_OPTIONS,
+                       {"motion": CarangiformMotion(), "body": FishBody(), "store_stride": 2},
+                       minutes=30, dimensions=3)]
+    return cylinders + pitching + variants + fish
 
 
 CATALOGUE: dict[str, WakeRecipe] = {recipe.name: recipe for recipe in _recipes()}
@@ -299,6 +313,20 @@ def solver_variant(name: str) -> tuple[str, dict[str, str]] | None:
     return None
 
 
+def open_volume_wake(name: str, progress: bool = True, generate: bool = True) -> GriddedVolume:
+    """The catalogued 3D wake ``name`` from the cache, else generated into it (or with
+    ``generate=False`` a :class:`WakeNotGeneratedError` that says how)."""
+    if _recipe(name).dimensions != 3:
+        raise WakeFileError(f"{name} is a 2D wake; the 3D agent swims in a volume: "
+                            f"{', '.join(n for n, r in CATALOGUE.items() if r.dimensions == 3)}")
+    path = cached_path(name)
+    if not path.exists():
+        if not generate:
+            raise WakeNotGeneratedError(not_generated_message(name))
+        path = generate_wake(name, progress=progress)
+    return GriddedVolume.load(path)
+
+
 def open_wake(name_or_path: str | Path, progress: bool = True,
               generate: bool = True) -> GriddedWake:
     """The wake a name stands for: ``default``, a catalogue name (from the cache, else the
@@ -306,6 +334,9 @@ def open_wake(name_or_path: str | Path, progress: bool = True,
     :class:`WakeNotGeneratedError` that says how), a recipe on the second solver
     (:func:`solver_variant`, from the cache or generated) or a wake file (``.npz``)."""
     name = str(name_or_path)
+    if name in CATALOGUE and CATALOGUE[name].dimensions == 3:
+        raise WakeFileError(f"{name} is a 3D wake (a volume): the 3D agent swims in it "
+                            f"(trailtrack evaluate3d --field {name})")
     if name in CATALOGUE and cached_path(name).exists():
         return GriddedWake.load(cached_path(name))
     if name in SHIPPED:

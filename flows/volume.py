@@ -31,9 +31,10 @@ The frames cover one whole cycle; the frame after the last is the first again.
 are the exact derivatives of that interpolant. A sensor that reaches past the grid reads the edge
 values (held constant outward); an agent whose centre leaves the grid has left the domain.
 
-There is no 3D CFD in this project: :meth:`GriddedVolume.extruded` builds a volume from a 2D
-wake by a Gaussian envelope across z, a constructed field for demonstrating the 3D agent, not a
-3D wake.
+The 3D CFD wake is the undulating fish's (:mod:`flows.cfd.fish3d`, catalogued as
+``fish3d-re2400-st0.42``, which :func:`open_volume` opens by name); :meth:`GriddedVolume.extruded`
+builds a volume from a 2D wake by a Gaussian envelope across z, a constructed field for
+demonstrating the 3D agent, not a 3D wake.
 """
 
 from __future__ import annotations
@@ -317,10 +318,11 @@ class GriddedVolume(VolumeField):
         """A constructed 3D field from a 2D wake: ``g(x, y, z, t) = g2(x, y, t) exp(-z^2 /
         (2 width^2))`` for one ``quantity``, on the wake's grid and frames across ``z``.
 
-        For demonstrating the 3D agent only: there is no 3D CFD here, and this is not a 3D
-        wake. ``g2`` is taken at the wake's nodes, so between them the field is the trilinear
-        interpolant of those values (for speed and vorticity magnitude this differs slightly
-        from the 2D field, which takes the magnitude of interpolated components). The source
+        For demonstrating the 3D agent only: this is not a 3D wake (the fish's is,
+        :mod:`flows.cfd.fish3d`). ``g2`` is taken at the wake's nodes, so between them the
+        field is the trilinear interpolant of those values (for speed and vorticity magnitude
+        this differs slightly from the 2D field, which takes the magnitude of interpolated
+        components). The source
         sits at z = 0, the plane of the 2D wake.
         """
         width = positive("extrusion width", width)
@@ -430,7 +432,12 @@ def open_volume(name: str) -> VolumeField:
         from trailtrack.flows.catalogue import open_wake
 
         return GriddedVolume.extruded(open_wake("default"), EXTRUDED_Z, EXTRUDED_WIDTH)
+    from trailtrack.flows.catalogue import CATALOGUE, open_volume_wake
+
+    if name in CATALOGUE and CATALOGUE[name].dimensions == 3:
+        return open_volume_wake(name)
     if name.endswith(".npz") or Path(name).exists():
         return GriddedVolume.load(name)
-    raise ParameterError(f"unknown 3D flow {name!r}; choose one of: {', '.join(VOLUME_FIELDS)}, "
-                         "or a volume file (.npz)")
+    wakes = [n for n, recipe in CATALOGUE.items() if recipe.dimensions == 3]
+    raise ParameterError(f"unknown 3D flow {name!r}; choose one of: "
+                         f"{', '.join((*VOLUME_FIELDS, *wakes))}, or a volume file (.npz)")

@@ -29,6 +29,7 @@ from trailtrack.flows.catalogue import (
 )
 from trailtrack.flows.cfd.options import SOLVERS
 from trailtrack.flows.gridded import GriddedWake
+from trailtrack.flows.volume import GriddedVolume
 
 
 def wake() -> None:
@@ -114,12 +115,21 @@ def wake_generate(name: str, out: Path | None, cells_per_length: int | None,
         if target.exists():
             raise ParameterError(f"{target} holds this wake already; `trailtrack wake remove "
                                  f"{target.stem}` first to generate it again")
-        result = GriddedWake.load(generate_wake(name, processes=processes, **overrides))
+        path = generate_wake(name, processes=processes, **overrides)
+        three_d = CATALOGUE[name].dimensions == 3
+        result = GriddedVolume.load(path) if three_d else GriddedWake.load(path)
     else:
         target = out
         result = CATALOGUE[name].generate(processes=processes, **overrides)
         result.save(target)
     meta = result.metadata
+    if CATALOGUE[name].dimensions == 3:
+        check = meta["validation"]
+        click.echo(f"wrote {target} in {time.perf_counter() - start:.0f} s: St = "
+                   f"{meta['strouhal']:.3f} (the wake's {check['wake_strouhal']:.3f}), "
+                   f"wavelength {result.wavelength:.3f} L, mean thrust coefficient "
+                   f"{check['forces']['thrust_coefficient_mean']:+.4f} (docs/validation.md)")
+        return
     forces = meta.get("forces") or {}
     drag = forces.get("drag_coefficient_mean")
     click.echo(f"wrote {target} in {time.perf_counter() - start:.0f} s: St = "
