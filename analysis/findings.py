@@ -76,6 +76,9 @@ TABLE3 = (  # catalogue name, published excitatory and inhibitory success (table
 )
 """Table III as published: the speed rules at the tail sensor in each CFD wake."""
 
+TABLE3_FISH = ("fish3d-re2400-st0.42", 1.00, 0.76)
+"""Table III's last row: the 3D agent's rules in the wake of a 3D undulating fish."""
+
 TABLE3_DEFAULT = next(row for row in TABLE3 if row[0] == "default")
 """Table III's Re 200 cylinder row, which its rows on the second solver share."""
 
@@ -112,6 +115,37 @@ def _table3_side_cues() -> list[Finding]:
                            "like",
                     field=name))
     return findings
+
+
+def _volume_rule(flow: str, strategy: str) -> Callable:
+    """A measurement of the 3D agent's rule in the volume ``flow`` (random starts, 90,000 in
+    all), the decision step and time limit in the protocol's unit."""
+    def measure(run: Run) -> dict:
+        from trailtrack.analysis.evaluate import evaluate_volume
+        from trailtrack.dynamics.evaluation3d import FULL_TRIALS_3D
+        from trailtrack.dynamics.protocol import named_protocol
+        from trailtrack.flows.volume import open_volume
+
+        protocol = named_protocol(run.protocol)
+        field = open_volume(flow)
+        record = evaluate_volume(flow, strategy=strategy, offset=-0.25, offset_units="lambda",
+                                 dt=protocol.dt_periods(field),
+                                 time_limit=protocol.time_limit_periods(field),
+                                 trials=run.trials or FULL_TRIALS_3D, progress=False)
+        s = record["summary"]
+        return {"value": record["success_rate"], "outcomes": s["outcomes"],
+                "terminal_radius_mean": s["terminal_radius_mean"],
+                "arrival_time_periods_mean": s["arrival_time_periods"]["mean"],
+                "n_trials": record["n_trials"]}
+
+    return measure
+
+
+FISH3D_REASONS = {
+    "excitatory": "differs by more than the tolerance; not yet explained",
+    "inhibitory": "differs by more than the tolerance; not yet explained",
+}
+"""Why the 3D rows differ, from the measurements of docs/results.md section 11.15."""
 
 
 def _table3_speed(label: str, field: str, strategy: str, published: float, where: str,
@@ -204,12 +238,15 @@ def _table3() -> list[Finding]:
             "pylbm's: docs/validation.md) gives the inhibitory speed rule's failure as "
             "pylbm's does (the cylinder-re200 rows): not the numerics of either solver",
             prefix="table III on the second solver"))
-    findings.append(Finding(
-        key="table3-fish-3d", group="table3",
-        statement="table III: both rules in the wake of a 3D undulating fish (100 % / 76 %)",
-        published=None, measure=None, agrees=lambda p, m: False,
-        reason="open: trailtrack has no 3D fish wake (CFD of an undulating body); the 3D agent "
-               "runs in a constructed field only (docs/science.md section 3.4)"))
+    name, *published_3d = TABLE3_FISH
+    for strategy, published in zip(("excitatory", "inhibitory"), published_3d, strict=True):
+        findings.append(Finding(
+            key=f"table3-fish3d-{strategy[:2]}", group="table3",
+            statement=f"table III: the 3D agent's {strategy} rule (yaw and pitch by the speed's "
+                      "transverse gradients at l = -0.25 lambda) in the wake of a 3D "
+                      f"undulating fish ({name}, Re 2400, St 0.42)",
+            published=published, measure=_volume_rule(name, strategy), agrees=rate_close,
+            reason=FISH3D_REASONS[strategy], field=name))
     return findings
 
 

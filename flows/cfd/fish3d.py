@@ -22,6 +22,7 @@ none, or a deficit) and the vortex rows of the street in the plane ``z = 0``.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import dataclass
@@ -30,11 +31,12 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from trailtrack.core.compiled import cache_root
 from trailtrack.core.validation import ParameterError
-from trailtrack.flows.cfd.frames import period_from_crossings, street_wavelength
+from trailtrack.flows.cfd.frames import period_from_crossings
 from trailtrack.flows.cfd.lattice3d import Lattice3D, feq19
 from trailtrack.flows.cfd.options import WakeOptions
-from trailtrack.flows.volume import GriddedVolume
+from trailtrack.flows.volume import GriddedVolume, VolumeFileError
 
 __all__ = ["DEFAULT_OPTIONS", "CarangiformMotion", "FishBody", "simulate_fish3d"]
 
@@ -43,6 +45,10 @@ DEFAULT_OPTIONS = WakeOptions(reynolds=2400.0, cells_per_length=16, box=(-12.0, 
 """The 3D fish's defaults: the study's Re 2400 at 16 cells per L (the coarsest grid that holds
 the body two cells wide), Mach 0.1; the box spans the 3D protocol's starts (1 to 9.8 L behind
 the tail, within 1.6 L of the axis) with room to turn."""
+
+STORED = ("speed", "pressure", "vorticity", "vorticity-magnitude", "cross-stream-velocity")
+"""The frames' quantities; ``vorticity`` is the vertical component ``dv/dx - du/dy`` (the 2D
+wakes' signed vorticity)."""
 
 HEAD = 0.25
 """The snout's x (reference frame); the tail tip lies one body length downstream."""
@@ -218,19 +224,32 @@ class _Fish:
         self.volume = volume * lat.dx**3
 
 
+SERIES_INTERVAL = 0.02
+"""The spacing (L/U) of the force series the metadata keeps: each value the mean over that
+interval."""
+
+
 def _force_statistics(series: np.ndarray, period: float, t_from: float) -> dict[str, Any]:
     """Means and amplitudes over the whole periods after ``t_from`` of the force on the body
-    (``C = F / (rho U^2 L^2 / 2)``): thrust along +x (upstream), lateral along +y."""
+    (``C = F / (rho U^2 L^2 / 2)``): thrust along +x (upstream), lateral along +y; and the
+    series of both, averaged over :data:`SERIES_INTERVAL`."""
     t, fx, fy, _ = series.T
     n = int((t[-1] - t_from) / period)
     keep = (t > t[-1] - n * period) if n >= 1 else t > t_from
     thrust, lateral = 2.0 * fx[keep], 2.0 * fy[keep]
+    per = max(1, round(SERIES_INTERVAL / (t[1] - t[0]))) if t.size > 1 else 1
+    whole = t.size // per * per
+
+    def binned(a: np.ndarray) -> list[float]:
+        return np.round(a[:whole].reshape(-1, per).mean(1), 5).tolist()
+
     return {"reference_area": "L^2", "periods_averaged": n,
+            "series": {"t": binned(t), "thrust_coefficient": binned(2.0 * fx),
+                       "lateral_coefficient": binned(2.0 * fy)},
             "thrust_coefficient_mean": float(thrust.mean()),
             "thrust_coefficient_amplitude": 0.5 * float(np.ptp(thrust)),
             "lateral_coefficient_mean": float(lateral.mean()),
-            "lateral_coefficient_amplitude": 0.5 * float(np.ptp(lateral)),
-            "series_every_s": float(t[1] - t[0]) if t.size > 1 else 0.0}
+            "lateral_coefficient_amplitude": 0.5 * float(np.ptp(lateral))}
 
 
 def _vortex_rows(x: np.ndarray, y: np.ndarray, wz: np.ndarray,
@@ -250,6 +269,21 @@ def _vortex_rows(x: np.ndarray, y: np.ndarray, wz: np.ndarray,
             "row_separation": abs(y_pos - y_neg), "lateral_spread_rms": spread,
             "street": ("reverse (thrust): positive vorticity at y < 0" if y_pos < y_neg else
                        "von Karman (drag): positive vorticity at y > 0")}
+
+
+def _street_wavelength(x: np.ndarray, y: np.ndarray, v: np.ndarray, period: float,
+                       frame_dt: float, x_range: tuple[float, float] = (-8.0, -2.5)) -> float:
+    """The wavelength of the cross-stream velocity ``v`` (frames ``(nt, ny, nx)`` in the plane
+    z = 0) along the axis: ``2 pi`` over the slope of its phase at the tail-beat frequency,
+    unwrapped along the contiguous stretch ``x_range``; NaN where that gives no wavelength
+    shorter than the stretch (no street travelling through it)."""
+    line = v[:, int(np.argmin(np.abs(y))), :]
+    times = np.arange(line.shape[0]) * frame_dt
+    mode = np.exp(-2j * np.pi * times / period) @ (line - line.mean(axis=0))
+    keep = (x >= x_range[0]) & (x <= x_range[1])
+    slope = np.polyfit(x[keep], np.unwrap(np.angle(mode[keep])), 1)[0]
+    wavelength = 2.0 * np.pi / abs(slope) if slope else math.inf
+    return float(wavelength) if wavelength < x_range[1] - x_range[0] else math.nan
 
 
 def _progress(total: float, enabled: bool, desc: str):
@@ -305,8 +339,7 @@ def simulate_fish3d(options: WakeOptions = DEFAULT_OPTIONS, *, progress: bool = 
     frame_dt = period / nt
     x, y, z = lat.grid(store_stride)
     shape = (nt, z.size, y.size, x.size)
-    stored = {q: np.empty(shape, dtype=options.dtype)
-              for q in ("speed", "pressure", "vorticity-magnitude")}
+    stored = {q: np.empty(shape, dtype=options.dtype) for q in STORED}
     plane_v = np.empty((nt, *lat.grid()[1].shape, lat.grid()[0].size))
     plane_wz = np.empty_like(plane_v)
     mean_u = None
@@ -339,6 +372,8 @@ def simulate_fish3d(options: WakeOptions = DEFAULT_OPTIONS, *, progress: bool = 
         stored["speed"][m] = np.sqrt(frame["u"]**2 + frame["v"]**2 + frame["w"]**2)[sl]
         stored["pressure"][m] = frame["p"][sl]
         stored["vorticity-magnitude"][m] = np.sqrt(wx**2 + wy**2 + wz**2)[sl]
+        stored["vorticity"][m] = wz[sl]
+        stored["cross-stream-velocity"][m] = frame["v"][sl]
         if bar is not None:
             bar.update(min(frame_dt, bar.total - bar.n))
     if bar is not None:
@@ -347,10 +382,14 @@ def simulate_fish3d(options: WakeOptions = DEFAULT_OPTIONS, *, progress: bool = 
     stored["pressure"] -= inflow
     periodicity = float(np.abs(last["u"] - frame0["u"]).max())
     full_x, full_y, full_z = lat.grid()
-    wavelength, phase_speed = street_wavelength(full_x, full_y, plane_v, period, frame_dt,
-                                                x_range=(-10.0, -2.0))
+    measured = _street_wavelength(full_x, full_y, plane_v, period, frame_dt)
+    # offsets in lambda need a wavelength: where none is measured, the free stream's U T
+    wavelength = measured if math.isfinite(measured) else period
     centre = (int(np.argmin(np.abs(full_z))), int(np.argmin(np.abs(full_y))))
-    centreline = {f"{d:g}": float(mean_u[centre[0], centre[1], int(np.argmin(np.abs(full_x + d)))])
+    tail = HEAD - 1.0
+    # the mean downstream velocity (U: the free stream; above it a jet, below it a deficit)
+    centreline = {f"{d:g}": float(-mean_u[centre[0], centre[1],
+                                          int(np.argmin(np.abs(full_x - (tail - d))))])
                   for d in (1.0, 2.0, 4.0, 8.0)}
     forces = np.array(fish.force)
     metadata = {
@@ -358,7 +397,10 @@ def simulate_fish3d(options: WakeOptions = DEFAULT_OPTIONS, *, progress: bool = 
         "motion": motion.describe(), "body": body.describe(),
         "reynolds": options.reynolds, "U": 1.0, "L": 1.0,
         "period": period, "cycle": period, "periods": 1, "frames_per_period": nt,
-        "wavelength": wavelength, "phase_speed": phase_speed,
+        "wavelength": wavelength, "phase_speed": wavelength / period,
+        "wavelength_source": ("the phase of v along the axis, 1.75-7.25 L behind the tail"
+                              if math.isfinite(measured) else
+                              "U T: the phase of v along the axis gave no wavelength"),
         "strouhal": motion.strouhal,
         "trailing_edge": [HEAD - 1.0, 0.0, 0.0],
         **lat.metadata(),
@@ -371,7 +413,7 @@ def simulate_fish3d(options: WakeOptions = DEFAULT_OPTIONS, *, progress: bool = 
             "wake_period_spread": spread, "probe_amplitude_v": probe_amplitude,
             "probe": [-2.0, 0.0, 0.0],
             "forces": _force_statistics(forces, period, transient / 2),
-            "centreline_mean_u": centreline,
+            "centreline_mean_downstream_velocity_behind_tail": centreline,
             "vortex_rows_z0": _vortex_rows(full_x, full_y, plane_wz),
             "periodicity_error_u": periodicity,
             "solid_volume": fish.volume,
@@ -381,4 +423,11 @@ def simulate_fish3d(options: WakeOptions = DEFAULT_OPTIONS, *, progress: bool = 
     }
     metadata["source"] = list(metadata["trailing_edge"])
     t = np.arange(nt) * frame_dt
-    return GriddedVolume(x, y, z, t, stored, metadata)
+    try:
+        return GriddedVolume(x, y, z, t, stored, metadata)
+    except VolumeFileError as error:  # keep the run's frames: they took the run to make
+        kept = cache_root() / "failed" / f"fish3d-{int(time.time())}.npz"
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(kept, x=x, y=y, z=z, t=t, metadata=json.dumps(metadata), **stored)
+        raise ParameterError(f"fish3d: the frames make no volume ({error}); they are kept in "
+                             f"{kept}") from None

@@ -19,6 +19,7 @@ from trailtrack.flows.cfd.fish3d import (
     CarangiformMotion,
     FishBody,
     _blend_fish,
+    _street_wavelength,
     _thickness,
 )
 from trailtrack.flows.cfd.options import WakeOptions
@@ -122,6 +123,23 @@ def test_cells_inside_the_body_move_with_it():
     assert velocity[i, j, k, 1] == pytest.approx(vy[0], abs=1e-12)
     assert velocity[i, j, k, 0] == pytest.approx(0.0, abs=1e-12)
     assert np.abs(velocity[i, -1, k]).max() < 1e-12  # the water away from it is untouched
+
+
+def test_the_streets_wavelength_is_read_from_a_wave_travelling_downstream():
+    x = np.linspace(-12.0, 1.5, 109)
+    y = np.linspace(-2.5, 2.5, 41)
+    period, nt = 0.48, 20
+    t = np.arange(nt) * period / nt
+    for wavelength in (0.45, 0.8):
+        # v travels toward -x at wavelength / period, decaying downstream
+        v = (np.exp(0.1 * x) * np.sin(2 * np.pi * (x / wavelength + t[:, None] / period)))
+        frames = np.repeat(v[:, None, :], y.size, axis=1)
+        measured = _street_wavelength(x, y, frames, period, period / nt)
+        assert measured == pytest.approx(wavelength, rel=0.01)
+    # an oscillation in phase everywhere (a sloshing box, no street) has none
+    standing = np.repeat(np.sin(2 * np.pi * t / period)[:, None, None] * np.ones(x.size),
+                         y.size, axis=1)
+    assert math.isnan(_street_wavelength(x, y, standing, period, period / nt))
 
 
 @pytest.fixture(scope="module")
