@@ -49,9 +49,13 @@ def test_quick_runs_the_shipped_wakes_only_and_says_what_the_rest_need(tmp_path,
     assert (cylinder["verdict"] == "agrees") == (abs(published - measured) <= TOLERANCE)
     assert rows["table3-cylinder-re300-in"]["verdict"] == "not run"
     assert "trailtrack wake generate cylinder-re300" in rows["table3-cylinder-re300-in"]["reason"]
-    assert rows["table3-fish-3d"]["verdict"] == "open"
+    for rule in ("ex", "in"):  # the 3D fish's wake is not shipped: generated, not in --quick
+        assert rows[f"table3-fish3d-{rule}"]["verdict"] == "not run"
+        assert "trailtrack wake generate fish3d-re2400-st0.42" in \
+            rows[f"table3-fish3d-{rule}"]["reason"]
     assert (tmp_path / "results" / "table3.png").read_bytes()[:4] == b"\x89PNG"
-    assert not (tmp_path / "empty-cache").exists()  # no wake was generated
+    # no wake was generated (compiled kernels may be kept there, when not in memory already)
+    assert not list((tmp_path / "empty-cache").glob("**/*.npz"))
 
 
 def test_a_full_run_without_generating_measures_the_wakes_it_has(tmp_path, monkeypatch):

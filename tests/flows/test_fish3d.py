@@ -221,6 +221,14 @@ def test_the_catalogue_keeps_the_3d_wake_apart_from_the_2d_ones(tmp_path, monkey
         open_volume_wake("cylinder-re200", generate=False)
     with pytest.raises(ParameterError, match="runs on one process"):
         recipe.generate(processes=2)
+    from click.testing import CliRunner
+
+    from trailtrack.cli import main
+
+    refused = CliRunner().invoke(main, ["wake", "validate", "fish3d-re2400-st0.42"])
+    assert refused.exit_code == 2 and "is a 3D wake" in refused.output
+    recipe_info = CliRunner().invoke(main, ["wake", "info", "fish3d-re2400-st0.42", "--json"])
+    assert recipe_info.exit_code == 0 and '"generated": false' in recipe_info.output
     with pytest.raises(ParameterError, match="pylbm only"):
         from trailtrack.flows.cfd.fish3d import simulate_fish3d
 

@@ -214,6 +214,8 @@ def wake_info(name: str, as_json: bool) -> None:
     yet, its recipe (nothing is generated)."""
     if name in CATALOGUE and not is_available(name):
         info = {"generated": False, **CATALOGUE[name].describe()}
+    elif name in CATALOGUE and CATALOGUE[name].dimensions == 3:
+        info = GriddedVolume.load(cached_path(name)).parameters()
     else:
         info = open_wake(name).parameters()
     info = _json_ready(info)
@@ -254,7 +256,12 @@ def wake_validate(names: tuple[str, ...], every: bool, json_out: Path | None,
 
     if every == bool(names):
         raise ParameterError("give wake names (or files) or --all, not both and not neither")
-    chosen = list(CATALOGUE) if every else list(names)
+    flat = [n for n, recipe in CATALOGUE.items() if recipe.dimensions == 2]
+    solid = sorted(set(names) - set(flat) & set(CATALOGUE))
+    if solid:
+        raise ParameterError(f"{', '.join(solid)} is a 3D wake, validated on its own terms in "
+                             "its metadata (`trailtrack wake info NAME`, docs/validation.md)")
+    chosen = flat if every else list(names)
     skipped = [n for n in chosen if every and not is_available(n)]
     results = []
     for name in chosen:
