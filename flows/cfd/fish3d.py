@@ -145,6 +145,10 @@ def _blend_fish(f, xl, yl, zl, i0, i1, j0, j1, k0, k1, t, coef, c, dx, motion, s
     """Penalize the fish at time ``t``: ``f = (1 - chi) f + chi feq(rho, rho u_body)`` at the
     cells of the interior box ``[i0, i1) x [j0, j1) x [k0, k1)``, ``chi = clip(0.5 - d / dx,
     0, 1)``, ``d`` the signed distance to the surface (negative inside, across the section).
+    Where the body is thinner than the grid (half-width at most ``fin_b``: the caudal fin, the
+    peduncle) only the lateral momentum is blended toward the body's: such a part holds the
+    water across itself, not along (its skin friction is not resolved, and a sheet of cells
+    held at the body's streamwise velocity would drag the water far more than the thin fin).
     ``motion`` holds ``c0, c1, c2, wavenumber, angular frequency``, ``shape`` ``width, height,
     trunk, fin_start, fin_span, fin half-thickness``. Returns the solid volume (in cells) and
     the momentum the blend gives the fluid (lattice frame, units of U, summed over cells)."""
@@ -152,6 +156,7 @@ def _blend_fish(f, xl, yl, zl, i0, i1, j0, j1, k0, k1, t, coef, c, dx, motion, s
     width, height, trunk, fin0, span, fin_b = (shape[0], shape[1], shape[2], shape[3],
                                                shape[4], shape[5])
     feq = np.empty(c.shape[0])
+    now = np.empty(c.shape[0])
     volume = gx = gy = gz = 0.0
     for i in range(i0, i1):
         s = HEAD + xl[i]  # x = -xl
@@ -168,6 +173,7 @@ def _blend_fish(f, xl, yl, zl, i0, i1, j0, j1, k0, k1, t, coef, c, dx, motion, s
             h = max(h, span * (s - fin0) / (1.0 - fin0))
         if b <= 0.0 or h <= 0.0:
             continue
+        thin = b <= fin_b
         for j in range(j0, j1):
             r = abs(yl[j] - yc)
             for k in range(k0, k1):
@@ -180,10 +186,19 @@ def _blend_fish(f, xl, yl, zl, i0, i1, j0, j1, k0, k1, t, coef, c, dx, motion, s
                 if chi <= 0.0:
                     continue
                 cell = f[i + 1, j + 1, k + 1]
-                rho = 0.0
+                rho = qx = qy = qz = 0.0
                 for q in range(cell.size):
                     rho += cell[q]
-                feq19(coef, rho, 0.0, rho * vy, 0.0, feq)
+                    qx += cell[q] * c[q, 0]
+                    qy += cell[q] * c[q, 1]
+                    qz += cell[q] * c[q, 2]
+                if thin:  # only across the part: its lateral momentum toward the body's
+                    feq19(coef, rho, qx, qy, qz, now)
+                    feq19(coef, rho, qx, rho * vy, qz, feq)
+                    for q in range(cell.size):
+                        feq[q] = cell[q] + feq[q] - now[q]
+                else:
+                    feq19(coef, rho, 0.0, rho * vy, 0.0, feq)
                 for q in range(cell.size):
                     change = chi * (feq[q] - cell[q])
                     cell[q] += change

@@ -80,16 +80,18 @@ def test_kinematics_out_of_range_are_refused_in_one_line():
         CarangiformMotion(envelope=(0.0, 0.0, 0.0))
 
 
-def _blend_on_grid(motion: CarangiformMotion, body: FishBody, dx: float, t: float):
+def _blend_on_grid(motion: CarangiformMotion, body: FishBody, dx: float, t: float,
+                   stream: float = 0.0):
     """The body penalized once on a grid of cell size ``dx`` (mirrored x), on distributions
-    at rest: the solid volume and the velocity the cells are left with."""
+    at the equilibrium of a uniform ``stream`` (lattice frame, along x): the solid volume and
+    the velocity the cells are left with."""
     xl = np.arange(-HEAD - 0.2, 1.0 - HEAD + 0.2, dx) + dx / 2
     yl = np.arange(-0.4, 0.4, dx) + dx / 2
     zl = np.arange(-0.3, 0.3, dx) + dx / 2
     e = _d3q19()
     coef = _textbook_coefficients(e)
     f = np.empty((xl.size + 2, yl.size + 2, zl.size + 2, 19))
-    f[...] = coef[0]  # rho = 1, at rest
+    f[...] = coef[0] + stream * coef[1] + stream**2 * coef[4]  # rho = 1, u = (stream, 0, 0)
     params = np.array([*motion.coefficients(), 2 * math.pi / motion.wavelength,
                        2 * math.pi * motion.frequency])
     shape = np.array([body.width, body.height, body.trunk, body.fin_start, body.fin_span,
@@ -140,6 +142,26 @@ def test_the_streets_wavelength_is_read_from_a_wave_travelling_downstream():
     standing = np.repeat(np.sin(2 * np.pi * t / period)[:, None, None] * np.ones(x.size),
                          y.size, axis=1)
     assert math.isnan(_street_wavelength(x, y, standing, period, period / nt))
+
+
+def test_the_fin_thinner_than_a_cell_turns_the_water_across_it_but_not_along_it():
+    motion, body, dx = CarangiformMotion(), FishBody(), 1.0 / 16
+    t = 0.1
+    _, xl, yl, zl, velocity = _blend_on_grid(motion, body, dx, t, stream=1.0)
+    i = int(np.argmin(np.abs(xl - (0.95 - HEAD))))  # in the fin, 0.05 L before the tail tip
+    _, vy = motion.centreline(np.array([HEAD + xl[i]]), t)
+    k = int(np.argmin(np.abs(zl)))
+    moved = np.flatnonzero(np.abs(velocity[i, :, k, 1]) > 1e-9)
+    assert moved.size  # the cells beside the fin's plane took some of its lateral velocity
+    for j in moved:
+        # toward the fin's lateral velocity, never past it; the stream along it untouched
+        assert 0.0 < velocity[i, j, k, 1] / vy[0] <= 1.0 + 1e-12
+        assert velocity[i, j, k, 0] == pytest.approx(1.0, abs=1e-12)
+        assert velocity[i, j, k, 2] == pytest.approx(0.0, abs=1e-12)
+    # the trunk, two cells wide and more, holds the water still along it too
+    i = int(np.argmin(np.abs(xl - (0.3 - HEAD))))
+    j = int(np.argmin(np.abs(yl - motion.centreline(np.array([HEAD + xl[i]]), t)[0][0])))
+    assert velocity[i, j, k, 0] == pytest.approx(0.0, abs=1e-12)
 
 
 @pytest.fixture(scope="module")

@@ -43,8 +43,19 @@ def summarize(volume: GriddedVolume) -> dict:
         profiles[f"{d:g}"] = {"y": volume.y.round(4).tolist(), "mean_speed": row.round(4).tolist(),
                               "peak_y": float(volume.y[np.argmax(row)]),
                               "axis": float(row[np.argmin(np.abs(volume.y))])}
+    rows = {}
+    wz = np.abs(volume.fields["vorticity"][:, k]).mean(axis=0)  # (ny, nx), over the beat
+    for d in (2.0, 4.0, 6.0):
+        i = int(np.argmin(np.abs(volume.x - (meta["source"][0] - d))))
+        line = wz[:, i]
+        peaks = [j for j in range(1, line.size - 1)
+                 if line[j] >= line[j - 1] and line[j] > line[j + 1]
+                 and line[j] > 0.3 * line.max()]
+        rows[f"{d:g}"] = {"peaks_y": [float(volume.y[j]) for j in peaks],
+                          "peak_values": [float(line[j]) for j in peaks],
+                          "axis_value": float(line[np.argmin(np.abs(volume.y))])}
     return {**{key: meta.get(key) for key in KEPT}, "validation": validation,
-            "mean_speed_across_z0": profiles}
+            "mean_speed_across_z0": profiles, "mean_abs_vertical_vorticity_z0": rows}
 
 
 def plot(volume: GriddedVolume, out: Path) -> None:
