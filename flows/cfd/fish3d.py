@@ -50,6 +50,11 @@ STORED = ("speed", "pressure", "vorticity", "vorticity-magnitude", "cross-stream
 """The frames' quantities; ``vorticity`` is the vertical component ``dv/dx - du/dy`` (the 2D
 wakes' signed vorticity)."""
 
+SMAGORINSKY = 0.1
+"""The Smagorinsky constant of the sub-grid viscosity
+(:func:`flows.cfd.lattice3d.smagorinsky_relax`): 16 cells per L do not resolve Re 2400, and
+without it grid-scale noise grew around the fish (docs/notes/cfd.md)."""
+
 HEAD = 0.25
 """The snout's x (reference frame); the tail tip lies one body length downstream."""
 
@@ -312,7 +317,8 @@ def _progress(total: float, enabled: bool, desc: str):
 
 def simulate_fish3d(options: WakeOptions = DEFAULT_OPTIONS, *, progress: bool = True,
                     motion: CarangiformMotion = CarangiformMotion(),
-                    body: FishBody = FishBody(), store_stride: int = 2) -> GriddedVolume:
+                    body: FishBody = FishBody(), store_stride: int = 2,
+                    smagorinsky: float = SMAGORINSKY) -> GriddedVolume:
     """The wake of the undulating fish as a volume (:mod:`flows.volume`): a transient
     (``options.transient``, or the time the stream takes to cross the box and four tail beats
     more), then ``options.frames_per_period`` frames over one tail beat, each interpolated
@@ -324,7 +330,7 @@ def simulate_fish3d(options: WakeOptions = DEFAULT_OPTIONS, *, progress: bool = 
     if int(store_stride) != store_stride or store_stride < 1:
         raise ParameterError(f"store_stride must be a whole number >= 1 (got {store_stride})")
     wall = time.perf_counter()
-    lat = Lattice3D(options)
+    lat = Lattice3D(options, smagorinsky=smagorinsky)
     fish = _Fish(lat, motion, body)
     lat.hooks.append(fish)
     period = motion.period

@@ -25,6 +25,7 @@ is the 2D ``options.box`` with z spanning what y spans.
 from __future__ import annotations
 
 import functools
+import math
 import time
 
 import numba as nb
@@ -39,7 +40,8 @@ from trailtrack.flows.cfd.lattice import (
 )
 from trailtrack.flows.cfd.options import WakeOptions
 
-__all__ = ["BULK_RATE", "GHOST_RATE", "Lattice3D", "feq19", "relax_cells"]
+__all__ = ["BULK_RATE", "GHOST_RATE", "Lattice3D", "feq19", "relax_cells",
+           "smagorinsky_relax"]
 
 GHOST_RATE = 1.0
 """The relaxation rate of the third- and fourth-order moments: each reaches its equilibrium
@@ -58,6 +60,48 @@ def relax_cells(f, cells, rate, feq):
         c, r = cells[n], rate[n]
         for k in range(feq.size):
             f[c, k] += r * (feq[k] - f[c, k])
+
+
+@nb.njit(cache=True, parallel=True)
+def smagorinsky_relax(f, e, c, coef, s0, c2):
+    """The Smagorinsky sub-grid viscosity (Hou et al. 1996) on the pre-collision distributions
+    ``f`` (halo of one cell): each cell's shear relaxes at ``1 / tau`` with ``tau = (tau0 +
+    sqrt(tau0^2 + 18 sqrt(2) C^2 Q / rho)) / 2``, ``Q`` the size of its non-equilibrium second
+    moments (lattice units, velocities ``e``), ``tau0 = 1 / s0`` the scheme's; done here by
+    damping the non-equilibrium part by ``eps``, which the collision at ``s0`` then completes
+    (``(1 - s0)(1 - eps) = 1 - 1 / tau``). ``c2`` is ``C^2``."""
+    nx, ny, nz, nq = f.shape
+    tau0 = 1.0 / s0
+    for i in nb.prange(1, nx - 1):
+        feq = np.empty(nq)
+        for j in range(1, ny - 1):
+            for k in range(1, nz - 1):
+                cell = f[i, j, k]
+                rho = qx = qy = qz = 0.0
+                for q in range(nq):
+                    rho += cell[q]
+                    qx += cell[q] * c[q, 0]
+                    qy += cell[q] * c[q, 1]
+                    qz += cell[q] * c[q, 2]
+                feq19(coef, rho, qx, qy, qz, feq)
+                pxx = pyy = pzz = pxy = pyz = pxz = 0.0
+                for q in range(nq):
+                    n = cell[q] - feq[q]
+                    ex, ey, ez = e[q, 0], e[q, 1], e[q, 2]
+                    pxx += ex * ex * n
+                    pyy += ey * ey * n
+                    pzz += ez * ez * n
+                    pxy += ex * ey * n
+                    pyz += ey * ez * n
+                    pxz += ex * ez * n
+                size = math.sqrt(pxx * pxx + pyy * pyy + pzz * pzz
+                                 + 2.0 * (pxy * pxy + pyz * pyz + pxz * pxz))
+                tau = 0.5 * (tau0 + math.sqrt(tau0 * tau0 + 18.0 * math.sqrt(2.0) * c2
+                                              * size / rho))
+                eps = 1.0 - (1.0 - 1.0 / tau) / (1.0 - s0)
+                if eps > 0.0:
+                    for q in range(nq):
+                        cell[q] -= eps * (cell[q] - feq[q])
 
 
 @nb.njit(cache=True)
@@ -129,7 +173,7 @@ class Lattice3D:
     thickness ``(inflow, outflow, sides)``. After each step the ``hooks`` run on the lattice.
     """
 
-    def __init__(self, options: WakeOptions):
+    def __init__(self, options: WakeOptions, smagorinsky: float = 0.0):
         pylbm, _ = require_pylbm()
         _, _, _, RHO, QX, QY, QZ, LA = _symbols()
         n = options.cells_per_length
@@ -177,6 +221,8 @@ class Lattice3D:
         self.feq_free = np.empty(Q)
         feq19(self.feq_coef, 1.0, 1.0, 0.0, 0.0, self.feq_free)
         self.hooks: list = []
+        self.smagorinsky = float(smagorinsky)
+        self._e = np.round(e).astype(np.float64)
         self._sponges(options.sponge_rate)
         self.window = (np.flatnonzero((self.xl >= -xmax - 1e-9) & (self.xl <= -xmin + 1e-9)),
                        np.flatnonzero((self.yl >= ymin - 1e-9) & (self.yl <= ymax + 1e-9)),
@@ -254,6 +300,9 @@ class Lattice3D:
         self.sim.one_time_step()
         f = self.populations()
         relax_cells(f.reshape(-1, Q), self.sponge_cells, self.sponge_rate, self.feq_free)
+        if self.smagorinsky:
+            smagorinsky_relax(f, self._e, self.c, self.feq_coef, self.rates["shear"],
+                              self.smagorinsky**2)
         for hook in self.hooks:
             hook(self)
 
@@ -292,6 +341,7 @@ class Lattice3D:
             "lattice_velocity": self.la, "mach": self.mach, "nu": self.nu,
             "lattice_cells": [self.xl.size, self.yl.size, self.zl.size],
             "relaxation_rates": self.rates,
+            "smagorinsky_constant": self.smagorinsky,
             "sponge": {"thickness_in_out_side": list(self.pad),
                        "max_rate_per_step": float(self.sponge_rate.max(initial=0.0))},
             "build_time_s": self.build_s,

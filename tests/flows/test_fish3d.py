@@ -255,3 +255,29 @@ def test_the_catalogue_keeps_the_3d_wake_apart_from_the_2d_ones(tmp_path, monkey
         from trailtrack.flows.cfd.fish3d import simulate_fish3d
 
         simulate_fish3d(replace(DEFAULT_OPTIONS, solver="xlb"))
+
+
+def test_the_subgrid_viscosity_relaxes_the_shear_as_hou_et_al_give_it():
+    """A cell with a shear stress out of equilibrium: the Smagorinsky hook damps its
+    non-equilibrium part by ``eps`` so that the collision at ``s0`` ends at ``1 / tau``, ``tau
+    = (tau0 + sqrt(tau0^2 + 18 sqrt(2) C^2 Q / rho)) / 2``; a cell at equilibrium is left as it
+    is."""
+    from trailtrack.flows.cfd.lattice3d import smagorinsky_relax
+
+    e = _d3q19()
+    coef = _textbook_coefficients(e)
+    f = np.empty((3, 3, 3, 19))
+    f[...] = coef[0] + 0.3 * coef[1] + 0.09 * coef[4]  # rho = 1, q = (0.3, 0, 0): equilibrium
+    shear = 1e-3 * e[:, 0] * e[:, 1] * np.where((e**2).sum(1) == 2, 1.0, 0.0)  # a pure xy part
+    f[1, 1, 1] += shear
+    before = f.copy()
+    s0, c = 1.99, 0.17
+    smagorinsky_relax(f, e, e * LA, coef, s0, c**2)
+    np.testing.assert_array_equal(f[0], before[0])  # the halo untouched
+    q = np.sqrt(2.0) * abs((shear * e[:, 0] * e[:, 1]).sum())  # the xy and yx entries
+    rho = before[1, 1, 1].sum()
+    tau = 0.5 * (1 / s0 + np.sqrt(1 / s0**2 + 18 * np.sqrt(2) * c**2 * q / rho))
+    eps = 1 - (1 - 1 / tau) / (1 - s0)
+    np.testing.assert_allclose(f[1, 1, 1] - before[1, 1, 1], -eps * shear, rtol=1e-9,
+                               atol=1e-15)
+    assert eps > 0

@@ -54,8 +54,17 @@ def summarize(volume: GriddedVolume) -> dict:
         rows[f"{d:g}"] = {"peaks_y": [float(volume.y[j]) for j in peaks],
                           "peak_values": [float(line[j]) for j in peaks],
                           "axis_value": float(line[np.argmin(np.abs(volume.y))])}
+    heights = {}
+    magnitude = volume.fields["vorticity-magnitude"].mean(axis=0)  # (nz, ny, nx)
+    for d in (1.0, 2.0, 4.0):
+        i = int(np.argmin(np.abs(volume.x - (meta["source"][0] - d))))
+        column = magnitude[:, :, i].max(axis=1)  # the largest across y, at each z
+        above = volume.z[column >= 0.5 * column.max()]
+        heights[f"{d:g}"] = float(above.max() - above.min())
     return {**{key: meta.get(key) for key in KEPT}, "validation": validation,
-            "mean_speed_across_z0": profiles, "mean_abs_vertical_vorticity_z0": rows}
+            "mean_speed_across_z0": profiles, "mean_abs_vertical_vorticity_z0": rows,
+            "vorticity_half_height_extent": heights,
+            "fin_span": 2.0 * meta["body"]["caudal_fin"]["half_span_at_tail"]}
 
 
 def plot(volume: GriddedVolume, out: Path) -> None:
