@@ -164,17 +164,23 @@ def test_the_fin_thinner_than_a_cell_turns_the_water_across_it_but_not_along_it(
     assert velocity[i, j, k, 0] == pytest.approx(0.0, abs=1e-12)
 
 
+LATTICE_OPTIONS = WakeOptions(reynolds=40.0, cells_per_length=16, box=(-4.0, 0.0, -0.5, 0.5),
+                              mach=0.1, sponge=(0.0, 0.0, 0.0))
+
+
 @pytest.fixture(scope="module")
-def lattice_options() -> WakeOptions:
-    return WakeOptions(reynolds=40.0, cells_per_length=16, box=(-4.0, 0.0, -0.5, 0.5),
-                       mach=0.1, sponge=(0.0, 0.0, 0.0))
+def lattice():
+    """One small D3Q19 lattice for the file (pylbm's build of it takes seconds)."""
+    from trailtrack.flows.cfd.lattice3d import Lattice3D
+
+    return Lattice3D(LATTICE_OPTIONS)
 
 
 @needs_pylbm
-def test_the_d3q19_equilibrium_is_the_textbooks(lattice_options):
-    from trailtrack.flows.cfd.lattice3d import Lattice3D, feq19
+def test_the_d3q19_equilibrium_is_the_textbooks(lattice):
+    from trailtrack.flows.cfd.lattice3d import feq19
 
-    lat = Lattice3D(lattice_options)
+    lat = lattice
     ours, theirs = np.empty(19), np.empty(19)
     e = np.round(lat.c / lat.la).astype(int)
     order = [next(n for n, row in enumerate(_d3q19()) if tuple(row) == tuple(v)) for v in e]
@@ -186,15 +192,15 @@ def test_the_d3q19_equilibrium_is_the_textbooks(lattice_options):
 
 
 @needs_pylbm
-def test_a_streamwise_shear_mode_decays_at_the_viscous_rate(lattice_options):
+def test_a_streamwise_shear_mode_decays_at_the_viscous_rate(lattice):
     """``u = U + A sin(2 pi y) cos(pi z)`` between walls moving at ``U`` solves the
     Navier-Stokes equations exactly (no x-dependence: no advection, no pressure; no net flux
     to adjust) and decays as ``exp(-5 pi^2 nu t)``; the inflow's unperturbed water reaches the
     middle of the box only after the times measured. Measured: 3.1 % faster at 16 cells per
     L, 2.3 % at 32, 2.8 % at 16 and half the Mach number."""
-    from trailtrack.flows.cfd.lattice3d import Lattice3D, feq19
+    from trailtrack.flows.cfd.lattice3d import feq19
 
-    lat = Lattice3D(lattice_options)
+    lat = lattice
     f = lat.populations()
     amplitude = 0.05
     mode = np.sin(2 * np.pi * lat.yl)[:, None] * np.cos(np.pi * lat.zl)[None, :]
@@ -217,9 +223,9 @@ def test_a_streamwise_shear_mode_decays_at_the_viscous_rate(lattice_options):
             times.append(lat.t)
             amplitudes.append(amplitude_now())
     times, amplitudes = np.array(times), np.array(amplitudes)
-    keep = times > 0.2
+    keep = times > lat.t - 1.0
     rate = -np.polyfit(times[keep], np.log(amplitudes[keep]), 1)[0]
-    assert rate == pytest.approx(5 * np.pi**2 / lattice_options.reynolds, rel=0.05)
+    assert rate == pytest.approx(5 * np.pi**2 / LATTICE_OPTIONS.reynolds, rel=0.05)
 
 
 def test_the_catalogue_keeps_the_3d_wake_apart_from_the_2d_ones(tmp_path, monkeypatch):
