@@ -141,10 +141,14 @@ def _volume_rule(flow: str, strategy: str) -> Callable:
     return measure
 
 
-FISH3D_REASONS = {
-    "excitatory": "differs by more than the tolerance; not yet explained",
-    "inhibitory": "differs by more than the tolerance; not yet explained",
-}
+_FISH3D_WAKE = ("trailtrack's 3D fish wake is stored within 2.5 L of the axis (the 2D wakes: 8 L), "
+                "and 60-79 % of the trials leave it; at 16 cells per L its one-cell fin sheds "
+                "too little (the lateral velocity on the axis falls from 1.25 U at the tail to "
+                "0.016 U 0.75 L behind) and the towed fish feels a net drag (C_T -0.054) where "
+                "the study's table calls its wake balanced (docs/validation.md, docs/results.md "
+                "section 11.15); open: a resolved fin (32-48 cells per L) in a wider box, GPU "
+                "work, would settle it")
+FISH3D_REASONS = {"excitatory": _FISH3D_WAKE, "inhibitory": _FISH3D_WAKE}
 """Why the 3D rows differ, from the measurements of docs/results.md section 11.15."""
 
 

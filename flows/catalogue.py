@@ -238,7 +238,7 @@ def _recipes() -> list[WakeRecipe]:
                        "St 0.42, held in the stream: its wake as a volume for the 3D agent",
                        simulate_fish3d, FISH3D_OPTIONS,
                        {"motion": CarangiformMotion(), "body": FishBody(), "store_stride": 2},
-                       minutes=20, dimensions=3)]
+                       minutes=35, dimensions=3)]
     return cylinders + pitching + variants + fish
 
 

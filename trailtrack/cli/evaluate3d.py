@@ -27,7 +27,7 @@ _options = compose(
     field_option(default="wave3d",
                  help="3D field: 'wave3d' (the traveling wave in a box), "
                       "'fish3d-re2400-st0.42' (the CFD wake of an undulating 3D fish, generated "
-                      "on first use: about 20 min of one core), 'extruded-default' "
+                      "on first use: about 35 min of one core), 'extruded-default' "
                       "(the shipped 2D wake's flow speed with a Gaussian envelope across z: a "
                       "constructed field, not a 3D wake), or a volume file (.npz, see "
                       "flows.volume); 'extruded_default' too."),

@@ -40,8 +40,10 @@ def summarize(volume: GriddedVolume) -> dict:
     for d in (2.0, 4.0, 8.0):
         i = int(np.argmin(np.abs(volume.x - (meta["source"][0] - d))))
         row = speed[k, :, i]
+        minima = [float(volume.y[n]) for n in range(1, row.size - 1)
+                  if row[n] < row[n - 1] and row[n] <= row[n + 1] and row[n] < 0.97]
         profiles[f"{d:g}"] = {"y": volume.y.round(4).tolist(), "mean_speed": row.round(4).tolist(),
-                              "peak_y": float(volume.y[np.argmax(row)]),
+                              "deficit_minima_y": minima,
                               "axis": float(row[np.argmin(np.abs(volume.y))])}
     rows = {}
     wz = np.abs(volume.fields["vorticity"][:, k]).mean(axis=0)  # (ny, nx), over the beat
@@ -54,17 +56,8 @@ def summarize(volume: GriddedVolume) -> dict:
         rows[f"{d:g}"] = {"peaks_y": [float(volume.y[j]) for j in peaks],
                           "peak_values": [float(line[j]) for j in peaks],
                           "axis_value": float(line[np.argmin(np.abs(volume.y))])}
-    heights = {}
-    magnitude = volume.fields["vorticity-magnitude"].mean(axis=0)  # (nz, ny, nx)
-    for d in (1.0, 2.0, 4.0):
-        i = int(np.argmin(np.abs(volume.x - (meta["source"][0] - d))))
-        column = magnitude[:, :, i].max(axis=1)  # the largest across y, at each z
-        above = volume.z[column >= 0.5 * column.max()]
-        heights[f"{d:g}"] = float(above.max() - above.min())
     return {**{key: meta.get(key) for key in KEPT}, "validation": validation,
-            "mean_speed_across_z0": profiles, "mean_abs_vertical_vorticity_z0": rows,
-            "vorticity_half_height_extent": heights,
-            "fin_span": 2.0 * meta["body"]["caudal_fin"]["half_span_at_tail"]}
+            "mean_speed_across_z0": profiles, "mean_abs_vertical_vorticity_z0": rows}
 
 
 def plot(volume: GriddedVolume, out: Path) -> None:
