@@ -178,11 +178,11 @@ def evaluate_volume(flow: str = "wave3d", *, strategy: str = "excitatory",
                     trials: int = 90_000, seed: int = 0, plot: str | Path | None = None,
                     plot_trials: int = 40, progress: bool = True) -> dict:
     """The 3D agent's record (:func:`dynamics.evaluation3d.evaluate_3d`) in the volume field
-    ``flow`` (:func:`flows.volume.open_volume`'s name) from ``trials`` random starts, with the
+    ``flow`` (:func:`flows.named.open_volume`'s name) from ``trials`` random starts, with the
     options under ``parameters.command``; with ``plot``, the first ``plot_trials`` paths drawn
     there in 3D."""
     from trailtrack.dynamics.evaluation3d import evaluate_3d, random_starts_3d
-    from trailtrack.flows.volume import open_volume
+    from trailtrack.flows.named import open_volume
     from trailtrack.tasks.plots import plot_trajectories_3d
 
     if plot is not None:

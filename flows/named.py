@@ -4,15 +4,23 @@ the wakes (shipped, catalogued or from a file)."""
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 from trailtrack.core.validation import ParameterError, instance
 from trailtrack.flows.base import Field
-from trailtrack.flows.catalogue import CATALOGUE, is_wake_name, open_wake
+from trailtrack.flows.catalogue import CATALOGUE, is_wake_name, open_volume_wake, open_wake
 from trailtrack.flows.laminar_plume import LaminarPlume
 from trailtrack.flows.traveling_wave import TravelingWave
 from trailtrack.flows.turbulent_plume import TurbulentPlume, plumetracknets_plume
 from trailtrack.flows.uniform import UniformFlow
-from trailtrack.flows.volume import VOLUME_FIELDS
+from trailtrack.flows.volume import (
+    EXTRUDED_WIDTH,
+    EXTRUDED_Z,
+    VOLUME_FIELDS,
+    GriddedVolume,
+    TravelingWave3D,
+    VolumeField,
+)
 
 ANALYTIC_FIELDS = ("traveling-wave", "laminar-plume", "turbulent-plume",
                    "turbulent-plume-plumetracknets", "uniform")
@@ -22,7 +30,7 @@ SEEDED_FIELDS = ("turbulent-plume", "turbulent-plume-plumetracknets")
 """The fields whose realisation is drawn from a seed (:func:`build_field`'s ``seed``)."""
 
 FIELD_NAMES: tuple[str, ...] = (*ANALYTIC_FIELDS, "default", *CATALOGUE, *VOLUME_FIELDS)
-"""Every named field, as :func:`build_field` (and :func:`flows.volume.open_volume`) spell them:
+"""Every named field, as :func:`build_field` (and :func:`open_volume`) spell them:
 the command line's spelling."""
 
 
@@ -72,3 +80,21 @@ def build_field(name: str, amplitude: float = 1.0, wavelength: float = 1.0,
         return open_wake(name, generate=generate)
     raise ParameterError(f"unknown field {name!r}; choose one of: {', '.join(ANALYTIC_FIELDS)}, "
                          f"default, {', '.join(CATALOGUE)}, or a wake file (.npz)")
+
+
+def open_volume(name: str) -> VolumeField:
+    """The volume field a name stands for: ``wave3d`` (:class:`flows.volume.TravelingWave3D`),
+    ``extruded-default`` (the shipped 2D wake's flow speed extruded across z, see
+    :meth:`flows.volume.GriddedVolume.extruded`), a catalogued 3D wake or a volume file
+    (``.npz``)."""
+    if name == "wave3d":
+        return TravelingWave3D()
+    if name == "extruded-default":
+        return GriddedVolume.extruded(open_wake("default"), EXTRUDED_Z, EXTRUDED_WIDTH)
+    if name in CATALOGUE and CATALOGUE[name].dimensions == 3:
+        return open_volume_wake(name)
+    if name.endswith(".npz") or Path(name).exists():
+        return GriddedVolume.load(name)
+    wakes = [n for n, recipe in CATALOGUE.items() if recipe.dimensions == 3]
+    raise ParameterError(f"unknown 3D flow {name!r}; choose one of: "
+                         f"{', '.join((*VOLUME_FIELDS, *wakes))}, or a volume file (.npz)")

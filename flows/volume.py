@@ -32,9 +32,9 @@ are the exact derivatives of that interpolant. A sensor that reaches past the gr
 values (held constant outward); an agent whose centre leaves the grid has left the domain.
 
 The 3D CFD wake is the undulating fish's (:mod:`flows.cfd.fish3d`, catalogued as
-``fish3d-re2400-st0.42``, which :func:`open_volume` opens by name); :meth:`GriddedVolume.extruded`
-builds a volume from a 2D wake by a Gaussian envelope across z, a constructed field for
-demonstrating the 3D agent, not a 3D wake.
+``fish3d-re2400-st0.42``, which :func:`flows.named.open_volume` opens by name);
+:meth:`GriddedVolume.extruded` builds a volume from a 2D wake by a Gaussian envelope across z,
+a constructed field for demonstrating the 3D agent, not a 3D wake.
 """
 
 from __future__ import annotations
@@ -68,7 +68,7 @@ REQUIRED_METADATA = ("period", "cycle", "wavelength", "source")
 
 VOLUME_FIELDS = ("wave3d", "extruded-default")
 """Volume fields by name (besides volume files): the analytic wave and the field extruded from
-the shipped 2D wake (:func:`open_volume`)."""
+the shipped 2D wake (:func:`flows.named.open_volume`)."""
 EXTRUDED_Z = np.linspace(-4.0, 4.0, 33)
 """The z grid of ``extruded-default`` (0.25 L apart). A node sits on the plane z = 0, so the
 envelope's peak is sampled exactly; the interpolant has a kink there rather than a flat top, so
@@ -420,24 +420,3 @@ def _check_volume(x, y, z, t, fields, metadata, origin) -> None:
         fail(f"metadata source must be [x, y, z] (got {source!r})")
     if not all(a[0] <= s <= a[-1] for a, s in zip((x, y, z), source, strict=True)):
         fail(f"the source {source} lies outside the grid")
-
-
-def open_volume(name: str) -> VolumeField:
-    """The volume field a name stands for: ``wave3d`` (:class:`TravelingWave3D`),
-    ``extruded-default`` (the shipped 2D wake's flow speed extruded across z, see
-    :meth:`GriddedVolume.extruded`) or a volume file (``.npz``)."""
-    if name == "wave3d":
-        return TravelingWave3D()
-    if name == "extruded-default":
-        from trailtrack.flows.catalogue import open_wake
-
-        return GriddedVolume.extruded(open_wake("default"), EXTRUDED_Z, EXTRUDED_WIDTH)
-    from trailtrack.flows.catalogue import CATALOGUE, open_volume_wake
-
-    if name in CATALOGUE and CATALOGUE[name].dimensions == 3:
-        return open_volume_wake(name)
-    if name.endswith(".npz") or Path(name).exists():
-        return GriddedVolume.load(name)
-    wakes = [n for n, recipe in CATALOGUE.items() if recipe.dimensions == 3]
-    raise ParameterError(f"unknown 3D flow {name!r}; choose one of: "
-                         f"{', '.join((*VOLUME_FIELDS, *wakes))}, or a volume file (.npz)")

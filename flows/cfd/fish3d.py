@@ -315,6 +315,57 @@ def _progress(total: float, enabled: bool, desc: str):
                 bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} L/U [{elapsed}<{remaining}]")
 
 
+def _frames(lat: Lattice3D, period: float, nt: int, store_stride: int, dtype,
+            progress: bool):
+    """``nt`` frames over one tail beat from now, each interpolated between the two lattice
+    steps around it: the stored quantities (every ``store_stride``-th cell), the cross-stream
+    velocity and vertical vorticity in the plane z = 0, the mean streamwise velocity, and the
+    frames' periodicity error (the largest change of u over the beat)."""
+    frame_dt = period / nt
+    x, y, z = lat.grid(store_stride)
+    shape = (nt, z.size, y.size, x.size)
+    stored = {q: np.empty(shape, dtype=dtype) for q in STORED}
+    plane_v = np.empty((nt, *lat.grid()[1].shape, lat.grid()[0].size))
+    plane_wz = np.empty_like(plane_v)
+    mean_u = None
+    last = None
+    t_start = lat.t
+    bar = _progress(period, progress, "fish3d frames")
+    for m in range(nt + 1):
+        target = t_start + m * frame_dt
+        while lat.t + lat.dt <= target + 1e-9 * lat.dt:
+            lat.step()
+        a, t_a = lat.fields(), lat.t
+        lat.step()
+        b = lat.fields()
+        weight = (target - t_a) / lat.dt
+        frame = {q: (1 - weight) * a[q] + weight * b[q] for q in a}
+        if m == nt:
+            last = frame
+            break
+        full_x, full_y, full_z = lat.grid()
+        mid = int(np.argmin(np.abs(full_z)))
+        (dudz, dudy, _), (dvdz, _, dvdx), (_, dwdy, dwdx) = (
+            np.gradient(frame[q], full_z, full_y, full_x) for q in ("u", "v", "w"))
+        wx, wy, wz = dwdy - dvdz, dudz - dwdx, dvdx - dudy
+        if m == 0:
+            frame0 = frame
+        plane_v[m] = frame["v"][mid]
+        plane_wz[m] = wz[mid]
+        mean_u = frame["u"] / nt if mean_u is None else mean_u + frame["u"] / nt
+        sl = (slice(None, None, store_stride),) * 3
+        stored["speed"][m] = np.sqrt(frame["u"]**2 + frame["v"]**2 + frame["w"]**2)[sl]
+        stored["pressure"][m] = frame["p"][sl]
+        stored["vorticity-magnitude"][m] = np.sqrt(wx**2 + wy**2 + wz**2)[sl]
+        stored["vorticity"][m] = wz[sl]
+        stored["cross-stream-velocity"][m] = frame["v"][sl]
+        if bar is not None:
+            bar.update(min(frame_dt, bar.total - bar.n))
+    if bar is not None:
+        bar.close()
+    return stored, plane_v, plane_wz, mean_u, float(np.abs(last["u"] - frame0["u"]).max())
+
+
 def simulate_fish3d(options: WakeOptions = DEFAULT_OPTIONS, *, progress: bool = True,
                     motion: CarangiformMotion = CarangiformMotion(),
                     body: FishBody = FishBody(), store_stride: int = 2,
@@ -359,49 +410,10 @@ def simulate_fish3d(options: WakeOptions = DEFAULT_OPTIONS, *, progress: bool = 
     nt = options.frames_per_period
     frame_dt = period / nt
     x, y, z = lat.grid(store_stride)
-    shape = (nt, z.size, y.size, x.size)
-    stored = {q: np.empty(shape, dtype=options.dtype) for q in STORED}
-    plane_v = np.empty((nt, *lat.grid()[1].shape, lat.grid()[0].size))
-    plane_wz = np.empty_like(plane_v)
-    mean_u = None
-    last = None
-    t_start = lat.t
-    bar = _progress(period, progress, "fish3d frames")
-    for m in range(nt + 1):
-        target = t_start + m * frame_dt
-        while lat.t + lat.dt <= target + 1e-9 * lat.dt:
-            lat.step()
-        a, t_a = lat.fields(), lat.t
-        lat.step()
-        b = lat.fields()
-        weight = (target - t_a) / lat.dt
-        frame = {q: (1 - weight) * a[q] + weight * b[q] for q in a}
-        if m == nt:
-            last = frame
-            break
-        full_x, full_y, full_z = lat.grid()
-        mid = int(np.argmin(np.abs(full_z)))
-        (dudz, dudy, _), (dvdz, _, dvdx), (_, dwdy, dwdx) = (
-            np.gradient(frame[q], full_z, full_y, full_x) for q in ("u", "v", "w"))
-        wx, wy, wz = dwdy - dvdz, dudz - dwdx, dvdx - dudy
-        if m == 0:
-            frame0 = frame
-        plane_v[m] = frame["v"][mid]
-        plane_wz[m] = wz[mid]
-        mean_u = frame["u"] / nt if mean_u is None else mean_u + frame["u"] / nt
-        sl = (slice(None, None, store_stride),) * 3
-        stored["speed"][m] = np.sqrt(frame["u"]**2 + frame["v"]**2 + frame["w"]**2)[sl]
-        stored["pressure"][m] = frame["p"][sl]
-        stored["vorticity-magnitude"][m] = np.sqrt(wx**2 + wy**2 + wz**2)[sl]
-        stored["vorticity"][m] = wz[sl]
-        stored["cross-stream-velocity"][m] = frame["v"][sl]
-        if bar is not None:
-            bar.update(min(frame_dt, bar.total - bar.n))
-    if bar is not None:
-        bar.close()
+    stored, plane_v, plane_wz, mean_u, periodicity = _frames(lat, period, nt, store_stride,
+                                                             options.dtype, progress)
     inflow = stored["pressure"][:, :, :, -1].mean()
     stored["pressure"] -= inflow
-    periodicity = float(np.abs(last["u"] - frame0["u"]).max())
     full_x, full_y, full_z = lat.grid()
     measured = _street_wavelength(full_x, full_y, plane_v, period, frame_dt)
     # offsets in lambda need a wavelength: where none is measured, the free stream's U T

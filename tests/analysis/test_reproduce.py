@@ -126,7 +126,7 @@ def test_a_training_row_reports_what_its_instances_did_and_resumes(tmp_path, mon
 def test_the_robust_region_counts_the_cells_its_sweep_measured(tmp_path, monkeypatch):
     import numpy as np
 
-    import trailtrack.analysis.findings as module
+    import trailtrack.analysis.map_findings as module
     from trailtrack.analysis.evaluate import evaluate_named
 
     # one cell: the rules' own point (l = -0.25 L, V / (Omega L) = 0.25 / 3)
@@ -153,7 +153,7 @@ def test_the_cue_maps_count_the_cells_each_rule_reaches_on_the_evaluators_trials
     shares, and the transverse speed's map is the robust rows' (not swept again)."""
     import numpy as np
 
-    import trailtrack.analysis.findings as module
+    import trailtrack.analysis.map_findings as module
     from trailtrack.analysis.evaluate import evaluate_named
 
     monkeypatch.setattr(module, "ROBUST_REGION", (np.array([-0.25]), np.array([0.25 / 3.0])))
